@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.25)
+project(mocap VERSION 0.1.0 LANGUAGES CXX)
+
+# The folder tree is the dependency graph: data/ at the bottom, the four stage
+# modules side by side on it, app/ (the `mocap` executable) composing them.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(MOCAP_WERROR "Treat warnings as errors" OFF)
+add_library(mocap_warnings INTERFACE)
+target_compile_options(mocap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow)
+if(MOCAP_WERROR)
+  target_compile_options(mocap_warnings INTERFACE -Werror)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core)
+find_package(TinyGLTF 2.7 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(pugixml REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(data)
+add_subdirectory(capture)
+add_subdirectory(solve)
+add_subdirectory(retarget)
+add_subdirectory(playback)
+add_subdirectory(app)
+
+include(CTest)
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_subdirectory(bench)
+endif()

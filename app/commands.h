@@ -1,0 +1,16 @@
+// The subcommands of `mocap`. Each Register* adds its CLI11 subcommand with a
+// callback that runs the work and returns the exit code through *exit_code:
+// 0 success, 1 the work ran but failed its quality gate, 2 bad input or usage.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace mocap::app {
+
+void RegisterInfo(CLI::App& app, int* exit_code);
+void RegisterConvert(CLI::App& app, int* exit_code);
+
+// Prints a failed status as one line on stderr and returns 2.
+int ReportError(const std::string& message);
+
+}  // namespace mocap::app

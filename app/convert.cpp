@@ -1,0 +1,4 @@
+#include "app/commands.h"
+namespace mocap::app {
+void RegisterConvert(CLI::App&, int*) {}
+}

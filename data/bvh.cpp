@@ -1,0 +1,2 @@
+// Implemented by its own change; see the header.
+#include "data/bvh.h"

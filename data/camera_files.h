@@ -1,0 +1,25 @@
+// Camera calibration files.
+// - OpenCV FileStorage YAML (ours, the contract's cameras.yaml; read + write):
+//   world in metres, Y up.
+// - Pose2Sim / Qualisys-converted TOML (import): [cam_NN] sections with size,
+//   matrix, distortions (k1 k2 p1 p2), rotation (Rodrigues, world->camera),
+//   translation (m). Its world is Z up; converted to ours at the reader.
+// - Qualisys QTM .qca.txt XML (import): camera pose in world (mm, Z up) and
+//   intrinsics in sub-pixel units (1/64 px).
+#pragma once
+
+#include <string>
+
+#include "data/camera_rig.h"
+#include "data/status.h"
+
+namespace mocap {
+
+// By extension: .yaml/.yml/.xml -> FileStorage, .toml -> Pose2Sim, .qca/.qca.txt -> Qualisys.
+Status ReadCameraRig(const std::string& path, CameraRig* rig);
+Status WriteCameraRig(const std::string& path, const CameraRig& rig);
+
+// The rotation taking a Z-up world point into our Y-up world: (x, y, z) -> (x, z, -y).
+Rigid3d YupFromZup();
+
+}  // namespace mocap

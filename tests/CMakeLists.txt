@@ -1,0 +1,26 @@
+# One test executable per module folder (tests/<module>/*_test.cpp), each test
+# registered in ctest as <module>/<Suite>.<Name>. Shared helpers: tests/support/.
+include(GoogleTest)
+
+add_library(mocap_test_support STATIC support/test_paths.cpp support/cli_runner.cpp)
+target_include_directories(mocap_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(mocap_test_support PRIVATE
+  MOCAP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data/real"
+  MOCAP_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}"
+  MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MOCAP_BIN="$<TARGET_FILE:mocap>")
+target_link_libraries(mocap_test_support PUBLIC mocap_data GTest::gtest Eigen3::Eigen)
+
+foreach(module data capture solve retarget playback app)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
+  if(sources)
+    add_executable(${module}_tests ${sources})
+    target_link_libraries(${module}_tests PRIVATE mocap_test_support mocap_${module} mocap_warnings
+      GTest::gtest_main)
+    if(module STREQUAL "app")
+      add_dependencies(${module}_tests mocap)
+    endif()
+    gtest_discover_tests(${module}_tests TEST_PREFIX "${module}/" DISCOVERY_TIMEOUT 60
+      WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+  endif()
+endforeach()
