@@ -9,7 +9,7 @@ target_compile_definitions(mocap_test_support PRIVATE
   MOCAP_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}"
   MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MOCAP_BIN="$<TARGET_FILE:mocap>")
-target_link_libraries(mocap_test_support PUBLIC mocap_data GTest::gtest Eigen3::Eigen)
+target_link_libraries(mocap_test_support PUBLIC mocap_data GTest::gtest Eigen3::Eigen Ceres::ceres)
 
 foreach(module data capture solve retarget playback app)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
