@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   mocap::app::RegisterInfo(app, &exit_code);
   mocap::app::RegisterConvert(app, &exit_code);
+  mocap::app::RegisterDemo(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,3 +1,10 @@
-# Benchmarks (Google Benchmark): each figure beside a baseline measured in the same run.
-add_executable(mocap_bench bench_main.cpp)
-target_link_libraries(mocap_bench PRIVATE mocap_data mocap_warnings benchmark::benchmark)
+# Benchmarks (Google Benchmark): each figure beside a baseline measured in the
+# same run (a plain read(), OpenCV's own routine, a memory pass). Not run by
+# ctest: timings do not belong in tests on a shared machine. Run:
+#   build/bin/mocap_bench            (or --benchmark_filter=C3d)
+file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+if(bench_sources)
+  add_executable(mocap_bench ${bench_sources})
+  target_compile_definitions(mocap_bench PRIVATE MOCAP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data/real")
+  target_link_libraries(mocap_bench PRIVATE mocap_data mocap_warnings benchmark::benchmark benchmark::benchmark_main)
+endif()

@@ -9,14 +9,17 @@ target_compile_definitions(mocap_test_support PRIVATE
   MOCAP_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}"
   MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MOCAP_BIN="$<TARGET_FILE:mocap>")
-target_link_libraries(mocap_test_support PUBLIC mocap_data GTest::gtest Eigen3::Eigen Ceres::ceres)
+target_link_libraries(mocap_test_support PUBLIC mocap_data GTest::gtest Eigen3::Eigen Ceres::ceres
+  nlohmann_json::nlohmann_json)
 
 foreach(module data capture solve retarget playback app)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
   if(sources)
     add_executable(${module}_tests ${sources})
-    target_link_libraries(${module}_tests PRIVATE mocap_test_support mocap_${module} mocap_warnings
-      GTest::gtest_main)
+    target_link_libraries(${module}_tests PRIVATE mocap_test_support mocap_warnings GTest::gtest_main)
+    if(TARGET mocap_${module})
+      target_link_libraries(${module}_tests PRIVATE mocap_${module})
+    endif()
     if(module STREQUAL "app")
       add_dependencies(${module}_tests mocap)
     endif()

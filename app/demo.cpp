@@ -1,0 +1,75 @@
+// `mocap demo [--out DIR]`: the built-in default job on the shipped clip.
+// Today the pipeline's stages that exist are the formats: the shipped CMU
+// walk is read, written as GLB and BVH, and summarised. Each later stage adds
+// itself here (studio -> calibrate -> track -> solve -> retarget -> play).
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "app/commands.h"
+#include "data/bvh.h"
+#include "data/formats.h"
+#include "data/io.h"
+#include "data/model_files.h"
+
+namespace mocap::app {
+
+namespace {
+
+Status RunDemo(const std::string& out_dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) return FileError(out_dir, "", "cannot create the output folder: " + ec.message());
+  const std::string clip_path = AssetPath("cmu_131_01_start_walk_stop.bvh");
+  BvhClip clip;
+  MOCAP_RETURN_IF_ERROR(ReadBvh(clip_path, &clip));
+  const Animation& a = clip.animation;
+  const std::string glb = out_dir + "/walk.glb", bvh = out_dir + "/walk.bvh";
+  MOCAP_RETURN_IF_ERROR(WriteAnimationFile(glb, a));
+  BvhWriteOptions bvh_options;
+  bvh_options.metres_per_unit = clip.metres_per_unit;  // keep the file's own units
+  bvh_options.channels = clip.channels;
+  MOCAP_RETURN_IF_ERROR(WriteBvh(bvh, a, bvh_options));
+
+  // Read both back: the demo checks its own output.
+  Animation from_glb, from_bvh;
+  MOCAP_RETURN_IF_ERROR(ReadAnimationFile(glb, &from_glb));
+  MOCAP_RETURN_IF_ERROR(ReadAnimationFile(bvh, &from_bvh, clip.metres_per_unit));
+
+  nlohmann::ordered_json report;
+  report["clip"] = clip_path;
+  report["joints"] = a.skeleton.num_joints();
+  report["frames"] = a.motion.num_frames;
+  report["rate_hz"] = a.motion.frame_rate;
+  report["duration_s"] = a.motion.duration();
+  report["units"] = clip.unit_name + (clip.unit_guessed ? " (guessed)" : "");
+  report["outputs"] = {glb, bvh};
+  report["stages"] = nlohmann::ordered_json::array({{{"stage", "formats"}, {"status", "ok"}}});
+  MOCAP_RETURN_IF_ERROR(WriteFileAtomic(out_dir + "/report.json", report.dump(2) + "\n"));
+
+  const Eigen::Vector3d start = a.motion.root_translation(0);
+  const Eigen::Vector3d end = a.motion.root_translation(a.motion.num_frames - 1);
+  std::cout << "demo: " << clip_path << "\n"
+            << "  " << a.skeleton.num_joints() << " joints, " << a.motion.num_frames << " frames at "
+            << a.motion.frame_rate << " Hz (" << a.motion.duration() << " s), units " << clip.unit_name
+            << (clip.unit_guessed ? " (guessed)" : "") << "\n"
+            << "  root travels " << (end - start).norm() << " m, pelvis height " << start.y() << " m at frame 0\n"
+            << "  wrote " << glb << " (" << from_glb.motion.num_frames << " frames read back)\n"
+            << "  wrote " << bvh << " (" << from_bvh.motion.num_frames << " frames read back)\n"
+            << "  wrote " << out_dir << "/report.json\n";
+  return Status::Ok();
+}
+
+}  // namespace
+
+void RegisterDemo(CLI::App& app, int* exit_code) {
+  auto* cmd = app.add_subcommand("demo", "The built-in default: runs every stage that exists on a shipped clip");
+  auto out = std::make_shared<std::string>("out/demo");
+  cmd->add_option("--out", *out, "Output folder")->capture_default_str();
+  cmd->callback([=]() {
+    const Status status = RunDemo(*out);
+    *exit_code = status.ok() ? 0 : ReportError(status.message());
+  });
+}
+
+}  // namespace mocap::app

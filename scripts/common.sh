@@ -1,0 +1,52 @@
+# Shared by scripts/demo and scripts/test: install what is missing, configure, build.
+# Idempotent and quiet when everything is already there.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BUILD="$ROOT/build"
+
+# Debian 12 packages the build needs. Adding a dependency: add it here and in
+# the top-level CMakeLists.txt.
+BUILD_PACKAGES=(
+  cmake ninja-build g++ pkg-config
+  libeigen3-dev libopencv-dev libceres-dev libtinygltf-dev nlohmann-json3-dev libstb-dev
+  libglm-dev libapriltag-dev libosmesa6-dev libcli11-dev libtomlplusplus-dev libpugixml-dev libtbb-dev
+  libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
+)
+TEST_PACKAGES=(nodejs npm)
+
+log() { printf 'mocap: %s\n' "$*" >&2; }
+
+ensure_packages() {
+  local missing=()
+  local p
+  for p in "$@"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  if [ "$(id -u)" -ne 0 ]; then
+    log "missing packages: ${missing[*]} (run as root, or: sudo apt-get install ${missing[*]})"
+    exit 2
+  fi
+  log "installing ${missing[*]}"
+  apt-get update -qq >/dev/null
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+# The Khronos glTF validator (npm) that the tests run on our GLB output.
+ensure_npm_tools() {
+  local dir="$ROOT/tests/tools"
+  [ -f "$dir/package.json" ] || return 0
+  if [ ! -d "$dir/node_modules" ] || [ "$dir/package-lock.json" -nt "$dir/node_modules" ]; then
+    log "installing test tools (npm ci in tests/tools)"
+    (cd "$dir" && npm ci --silent --no-audit --no-fund >/dev/null)
+    touch "$dir/node_modules"
+  fi
+}
+
+configure_and_build() {
+  if [ ! -f "$BUILD/build.ninja" ]; then
+    cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+  fi
+  # Two jobs: the machines this runs on have two cores and the test build is large.
+  ninja -C "$BUILD" --quiet -j "${MOCAP_JOBS:-2}"
+}
