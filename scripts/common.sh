@@ -12,7 +12,6 @@ BUILD_PACKAGES=(
   libglm-dev libapriltag-dev libosmesa6-dev libcli11-dev libtomlplusplus-dev libpugixml-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
 )
-TEST_PACKAGES=(nodejs npm)
 
 log() { printf 'mocap: %s\n' "$*" >&2; }
 
@@ -36,6 +35,10 @@ ensure_packages() {
 ensure_npm_tools() {
   local dir="$ROOT/tests/tools"
   [ -f "$dir/package.json" ] || return 0
+  # Node may come from Debian (nodejs + npm) or elsewhere (nodesource ships npm inside nodejs).
+  if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+    ensure_packages nodejs npm
+  fi
   if [ ! -d "$dir/node_modules" ] || [ "$dir/package-lock.json" -nt "$dir/node_modules" ]; then
     log "installing test tools (npm ci in tests/tools)"
     (cd "$dir" && npm ci --silent --no-audit --no-fund >/dev/null)
