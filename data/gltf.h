@@ -1,7 +1,43 @@
 // glTF 2.0 (.gltf / .glb) through tinygltf: skinned characters and their animations.
-// glTF is metres and Y up, as we are; nothing converts but the node hierarchy:
-// non-joint ancestors of the skin's root (e.g. a "Z_UP" node) are baked into
-// the root's rest transform (uniform scale baked into translations).
+// glTF is metres and Y up, as we are; nothing converts but the node hierarchy.
+//
+// Reading builds a rigid Skeleton from the node tree:
+// - With a skin (that of the first skinned mesh node, else skin 0): its joints,
+//   plus the nodes between a joint and its nearest joint ancestor (so world
+//   positions stay right; kFixed unless animated), rooted at the joints' lowest
+//   common ancestor, or higher where an ancestor is animated. Without a skin:
+//   the subtree under the lowest common ancestor of the animated nodes.
+// - Parents precede children; otherwise the skin's joint order is kept. Names
+//   are made unique ("name_<node>") and non-empty ("node_<index>").
+// - The root's non-joint ancestors (e.g. CesiumMan's "Z_UP" and "Armature"
+//   matrices) are baked into the root's rest transform and into every frame's
+//   root rotation and translation, so the root translation is in the world.
+// - Uniform scale (components within 1e-3 of each other) is baked into the
+//   translations below it and into the inverse bind matrices; joint positions
+//   are exact. Non-uniform scale, shear, mirroring, or a scale channel whose keys
+//   vary by more than 1e-3 (relative) is refused: a rigid skeleton cannot hold it.
+// Motion: frame 0 at the first key of the skeleton's channels (GltfInfo::start_time),
+// frame f at start + f / rate, clamped to the last key; rate = options.frame_rate,
+// or the spacing of the sampler with the most keys (snapped to a whole rate within
+// 1e-5), or 30 Hz with a single key. LINEAR (slerp for rotations), STEP and
+// CUBICSPLINE (Hermite, tangents times the key interval) samplers; rotations are
+// normalized after sampling and stored with w >= 0. Absent channels take the node's
+// rest TRS. No animation: one frame of the rest pose.
+// Meshes: the TRIANGLES primitives of nodes skinned with the chosen skin (or a
+// skin over the same joints), one SkinnedMesh each: POSITION, NORMAL, TEXCOORD_0 (float or normalized u8/u16),
+// JOINTS_0 (u8/u16, remapped to skeleton indices), WEIGHTS_0 (float or normalized
+// u8/u16; renormalized to sum 1), indices (u8/u16/u32, or none), the base colour
+// factor and texture bytes (bufferView, data URI or file beside the .gltf).
+// inverse_bind holds one matrix per skeleton joint (identity for joints not in
+// the skin). When every skin joint's rest world transform times its inverse bind
+// matrix is one transform C (the mesh bound in its node's space, as CesiumMan
+// below "Z_UP"), vertices are moved by C and inverse bind matrices by C^-1: the
+// skinned result of every pose is unchanged and at rest
+// world_from_joint * inverse_bind = identity. More than 4 influences (JOINTS_1)
+// and sparse accessors are refused.
+// Failure: a Status "PATH: PLACE: CAUSE" for a bad GLB container, JSON,
+// out-of-range index or byte range, non-finite or decreasing key, and the
+// unsupported cases above; nothing is written to *out then.
 #pragma once
 
 #include <string>
@@ -15,26 +51,33 @@ namespace mocap {
 struct GltfInfo {
   std::string generator;
   int num_nodes = 0, num_meshes = 0, num_skins = 0, num_animations = 0;
-  int num_channels = 0;         // of the animation read
-  int num_keys = 0;             // most keys of any sampler of that animation
+  int num_channels = 0;                     // of the animation read
+  int num_keys = 0;                         // most keys of any sampler of that animation
   std::vector<std::string> interpolations;  // distinct sampler modes seen ("LINEAR", "STEP", "CUBICSPLINE")
-  double start_time = 0.0, end_time = 0.0;  // seconds, of the animation read
+  double start_time = 0.0, end_time = 0.0;  // seconds, of the skeleton's channels in the animation read
 };
 
 struct GltfReadOptions {
-  int animation = 0;         // which animation to sample
-  double frame_rate = 0.0;   // > 0: resample at this rate; 0: the keys' own spacing (else 30 Hz)
+  int animation = 0;        // which animation to sample
+  double frame_rate = 0.0;  // > 0: resample at this rate; 0: the keys' own spacing (else 30 Hz)
 };
 
-Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info = nullptr,
-                const GltfReadOptions& options = {});
+Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info = nullptr, const GltfReadOptions& options = {});
 
 struct GltfWriteOptions {
-  bool binary = true;  // GLB; the writer picks by extension (.glb / .gltf)
+  // true: GLB; false: .gltf JSON with the buffer embedded as a data URI.
+  // (WriteAnimationFile in data/formats.h picks it by extension.)
+  bool binary = true;
 };
-// Writes the skeleton as a node hierarchy with a skin, the motion as one
-// animation (LINEAR, one key per frame), and the meshes skinned to it.
-Status WriteGltf(const std::string& path, const Animation& animation,
-                 const GltfWriteOptions& options = {});
+// Writes node j for joint j (rest TRS), one LINEAR animation with a key per
+// frame at t = frame / rate (rotation for every joint, translation for the root
+// and for joints whose translation leaves its rest value), and for each mesh a
+// top-level node with the mesh and a skin (all joints, skeleton root 0, its
+// inverse bind matrices; meshes bound alike share one) and a material with the base colour factor and, for
+// PNG/JPEG bytes, the texture. Accessors are float32 (JOINTS_0 u16, indices
+// u32); weights are renormalized in float32 and non-unit normals normalized. The
+// output passes the Khronos glTF validator. Fails on an Animation that does not
+// Validate(); the file is written atomically (WriteFileAtomic).
+Status WriteGltf(const std::string& path, const Animation& animation, const GltfWriteOptions& options = {});
 
 }  // namespace mocap
