@@ -1461,8 +1461,14 @@ Status WriteGltf(const std::string& path, const Animation& animation, const Gltf
         add_channel(j, "translation",
                     builder.AddAccessor(translations, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 0));
       }
-      add_channel(j, "rotation",
-                  builder.AddAccessor(rotations, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 0));
+      // A fixed joint (an end site) that never leaves its rest rotation gets no
+      // rotation channel, so that it reads back as fixed.
+      bool rotates = skeleton.joints[j].type != JointType::kFixed;
+      for (int f = 0; f < frames && !rotates; ++f)
+        rotates = !motion.rotation(f, j).isApprox(skeleton.joints[j].rest_rotation, 1e-12);
+      if (rotates)
+        add_channel(j, "rotation",
+                    builder.AddAccessor(rotations, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 0));
     }
     model.animations.push_back(anim);
   }

@@ -104,9 +104,13 @@ TEST(Cli, ConvertBvhToGlbAndBack) {
   MOCAP_SHARED_OR_SKIP(bvh, "bvh/bvhpython_test_mocapbank.bvh");
   const std::string dir = testing::TempDir();
   ASSERT_EQ(RunMocap({"convert", bvh, dir + "/a.glb"}).exit_code, 0);
-  ASSERT_EQ(RunMocap({"convert", dir + "/a.glb", dir + "/b.bvh", "--units", "m"}).exit_code, 0);
+  ASSERT_EQ(RunMocap({"convert", dir + "/a.glb", dir + "/b.bvh"}).exit_code, 0);
   const auto a = nlohmann::json::parse(RunMocap({"info", bvh, "--json"}).out);
-  const auto b = nlohmann::json::parse(RunMocap({"info", dir + "/b.bvh", "--json", "--units", "m"}).out);
+  // Our BVH is written in centimetres; reading it back guesses so, and --units cm agrees.
+  const auto b = nlohmann::json::parse(RunMocap({"info", dir + "/b.bvh", "--json"}).out);
+  EXPECT_EQ(b["units"], "cm (guessed; override with --units)");
+  const auto c = nlohmann::json::parse(RunMocap({"info", dir + "/b.bvh", "--json", "--units", "cm"}).out);
+  EXPECT_EQ(c["rest_height_m"], b["rest_height_m"]);
   EXPECT_EQ(a["joint_names"], b["joint_names"]);
   EXPECT_EQ(a["frames"], b["frames"]);
   EXPECT_NEAR(a["rest_height_m"].get<double>(), b["rest_height_m"].get<double>(), 1e-6);
