@@ -1,4 +1,20 @@
-# playback/: the OSMesa renderer and the torus scene (issues: studio, playback).
-# Depends on data/ only: never on capture/ or solve/.
-add_library(mocap_playback INTERFACE)
-target_link_libraries(mocap_playback INTERFACE mocap_data)
+# playback/: the offscreen OpenGL renderer (OSMesa backend) and, later, the torus scene.
+# Depends on data/ only: never on capture/ or solve/. GL and OSMesa types stay in
+# the .cpp files and the private gl_api.h; public headers expose none.
+add_library(mocap_playback
+  camera_view.cpp
+  gl_api.cpp
+  gl_context.cpp
+  gpu_mesh.cpp
+  procedural_body.cpp
+  render_target.cpp
+  renderer.cpp
+  shader.cpp
+  skinning.cpp
+)
+target_link_libraries(mocap_playback
+  PUBLIC mocap_data
+  # GL entry points are loaded through OSMesaGetProcAddress, so libOSMesa is the
+  # only GL library on the link line (glvnd's libGL/libOpenGL ahead of it would
+  # turn every call into a silent no-op).
+  PRIVATE mocap_warnings PkgConfig::OSMESA)
