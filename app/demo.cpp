@@ -38,7 +38,7 @@ Status RunDemo(const std::string& out_dir) {
 
   nlohmann::ordered_json report;
   report["clip"] = clip_path;
-  report["joints"] = a.skeleton.num_joints();
+  report["joints"] = a.skeleton.num_joints();  // end sites included
   report["frames"] = a.motion.num_frames;
   report["rate_hz"] = a.motion.frame_rate;
   report["duration_s"] = a.motion.duration();
@@ -47,10 +47,14 @@ Status RunDemo(const std::string& out_dir) {
   report["stages"] = nlohmann::ordered_json::array({{{"stage", "formats"}, {"status", "ok"}}});
   MOCAP_RETURN_IF_ERROR(WriteFileAtomic(out_dir + "/report.json", report.dump(2) + "\n"));
 
+  int end_sites = 0;
+  for (int j = 0; j < a.skeleton.num_joints(); ++j)
+    end_sites += a.skeleton.joints[j].type == JointType::kFixed && a.skeleton.Children(j).empty();
   const Eigen::Vector3d start = a.motion.root_translation(0);
   const Eigen::Vector3d end = a.motion.root_translation(a.motion.num_frames - 1);
   std::cout << "demo: " << clip_path << "\n"
-            << "  " << a.skeleton.num_joints() << " joints, " << a.motion.num_frames << " frames at "
+            << "  " << a.skeleton.num_joints() - end_sites << " joints + " << end_sites << " end sites, "
+            << a.motion.num_frames << " frames at "
             << a.motion.frame_rate << " Hz (" << a.motion.duration() << " s), units " << clip.unit_name
             << (clip.unit_guessed ? " (guessed)" : "") << "\n"
             << "  root travels " << (end - start).norm() << " m, pelvis height " << start.y() << " m at frame 0\n"
