@@ -9,26 +9,13 @@
 
 #include "playback/camera_view.h"
 #include "playback/gl_context.h"
+#include "tests/support/gl_test_context.h"
 #include "playback/shader.h"
 
 namespace mocap {
 namespace {
 
-// One context for the whole test process (llvmpipe reads LP_NUM_THREADS once anyway).
-// The static is initialised from Create's result, so it is destroyed before
-// Mesa's own exit handlers (registered inside Create) run.
-GlContext* Context() {
-  static std::unique_ptr<GlContext> context = [] {
-    std::unique_ptr<GlContext> c;
-    const Status status = GlContext::Create(16, 16, &c);
-    EXPECT_TRUE(status.ok()) << status.message();
-    return c;
-  }();
-  if (context) {
-    EXPECT_TRUE(context->MakeCurrent().ok());
-  }
-  return context.get();
-}
+GlContext* Context() { return testing::TestGlContext(); }
 
 TEST(GlContext, RefusesBadSizes) {
   std::unique_ptr<GlContext> context;
