@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   mocap::app::RegisterInfo(app, &exit_code);
   mocap::app::RegisterConvert(app, &exit_code);
   mocap::app::RegisterDemo(app, &exit_code);
+  mocap::app::RegisterStudio(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

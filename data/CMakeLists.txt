@@ -3,6 +3,7 @@
 # Third-party types (tinygltf, OpenCV, toml++, pugixml) stay in the .cpp files.
 add_library(mocap_data
   animation.cpp
+  board.cpp
   bvh.cpp
   c3d.cpp
   camera_files.cpp
@@ -10,6 +11,7 @@ add_library(mocap_data
   formats.cpp
   gltf.cpp
   io.cpp
+  joint_map.cpp
   kinematics.cpp
   marker_set.cpp
   marker_trajectories.cpp

@@ -11,6 +11,8 @@ add_library(mocap_playback
   renderer.cpp
   shader.cpp
   skinning.cpp
+  studio.cpp
+  studio_board.cpp
 )
 target_link_libraries(mocap_playback
   PUBLIC mocap_data
@@ -18,3 +20,5 @@ target_link_libraries(mocap_playback
   # only GL library on the link line (glvnd's libGL/libOpenGL ahead of it would
   # turn every call into a silent no-op).
   PRIVATE mocap_warnings PkgConfig::OSMESA)
+# studio_board.cpp: tag bit patterns from apriltag, video and PNG output through OpenCV.
+target_link_libraries(mocap_playback PRIVATE apriltag::apriltag ${OpenCV_LIBS})

@@ -27,3 +27,7 @@ foreach(module data capture solve retarget playback app)
       WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
   endif()
 endforeach()
+# The AprilTag detector and OpenCV check the studio's rendered boards and videos (studio_board_test.cpp).
+if(TARGET playback_tests)
+  target_link_libraries(playback_tests PRIVATE apriltag::apriltag apriltag::apriltag-utils ${OpenCV_LIBS})
+endif()
