@@ -599,6 +599,11 @@ Eigen::AlignedBox3d CaptureVolume(const MarkerTrajectories& t) {
   box.min() -= Eigen::Vector3d(0.25, 0, 0.25);
   box.max() += Eigen::Vector3d(0.25, 0.15, 0.25);
   box.min().y() = std::min(0.0, box.min().y());
+  // The calibration board lies on the floor at the world origin for the frames
+  // that define the world: every camera must see it there too.
+  const BoardLayout board = DefaultBoard();
+  box.extend(Eigen::Vector3d(-0.1, 0, -0.1));
+  box.extend(Eigen::Vector3d(board.width() + 0.1, 0, board.height() + 0.1));
   return box;
 }
 
