@@ -1,5 +1,4 @@
 # app/: the `mocap` executable, a thin argument parser over the modules.
-find_package(Ceres 2.1 QUIET)
 find_package(PkgConfig QUIET)
 if(PkgConfig_FOUND)
   pkg_check_modules(OSMESA_VERSION_PROBE QUIET osmesa)

@@ -48,7 +48,7 @@ ensure_npm_tools() {
 
 configure_and_build() {
   if [ ! -f "$BUILD/build.ninja" ]; then
-    cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+    cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_MESSAGE_LOG_LEVEL=WARNING >/dev/null
   fi
   # Two jobs: the machines this runs on have two cores and the test build is large.
   ninja -C "$BUILD" --quiet -j "${MOCAP_JOBS:-2}"
