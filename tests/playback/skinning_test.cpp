@@ -351,17 +351,9 @@ TEST(ProceduralBody, CapsulesFollowTheBonesAndRenderWhereCpuSkinningSays) {
   EXPECT_LT(r.mismatches, r.covered_cpu / 200);
 }
 
-// CesiumMan (glTF sample model, CC-BY 4.0): textured, 19 joints, skinned with up to 4 influences.
-TEST(Skinning, CesiumManSilhouetteMatchesCpuSkinning) {
-  ASSERT_NE(Context(), nullptr);
-  MOCAP_SHARED_OR_SKIP(path, "gltf/CesiumMan.glb");
-  Animation animation;
-  const Status read = ReadGltf(path, &animation);
-  if (!read.ok() && read.message().find("not implemented") != std::string::npos)
-    GTEST_SKIP() << "ReadGltf not available yet: " << read.message();
-  ASSERT_TRUE(read.ok()) << read.message();
-  ASSERT_FALSE(animation.meshes.empty());
-  ASSERT_GT(animation.motion.num_frames, 1);
+// A glTF character posed at a third of its clip: the GPU-skinned silhouette
+// matches the CPU-skinned triangles projected by Camera::Project. Returns the camera used.
+Camera ExpectGltfSilhouetteMatches(const Animation& animation, const char* name) {
   const SkinnedMesh& mesh = animation.meshes[0];
   std::vector<Rigid3d> world_from_joint;
   ForwardKinematics(animation.skeleton, animation.motion, animation.motion.num_frames / 3, &world_from_joint);
@@ -376,12 +368,30 @@ TEST(Skinning, CesiumManSilhouetteMatchesCpuSkinning) {
   const Camera cam = FrontCamera(256, 320, 360, centre + size * Eigen::Vector3d(0.6, 0.3, 1.8), centre);
   const std::vector<unsigned char> mask = RenderMask(cam, mesh, world_from_joint);
   const SilhouetteComparison r = CompareSilhouette(cam, mesh, skinned, mask);
-  std::printf("[ info     ] CesiumMan (%d vertices): %d px covered (CPU %d), %d disagree, %d off an edge (worst %.3f px)\n",
-              mesh.num_vertices(), r.covered_gpu, r.covered_cpu, r.mismatches, r.mismatches_off_edge,
+  std::printf("[ info     ] %s (%d vertices): %d px covered (CPU %d), %d disagree, %d off an edge (worst %.3f px)\n",
+              name, mesh.num_vertices(), r.covered_gpu, r.covered_cpu, r.mismatches, r.mismatches_off_edge,
               r.worst_off_edge);
-  EXPECT_GT(r.covered_cpu, 3000);
-  EXPECT_EQ(r.mismatches_off_edge, 0);
-  EXPECT_LT(r.mismatches, r.covered_cpu / 200);
+  EXPECT_GT(r.covered_cpu, 3000) << name;
+  EXPECT_EQ(r.mismatches_off_edge, 0) << name;
+  EXPECT_LT(r.mismatches, r.covered_cpu / 200) << name;
+  return cam;
+}
+
+// CesiumMan (glTF sample model, CC-BY 4.0): textured, 19 joints, skinned with up to 4 influences.
+TEST(Skinning, CesiumManSilhouetteMatchesCpuSkinning) {
+  ASSERT_NE(Context(), nullptr);
+  MOCAP_SHARED_OR_SKIP(path, "gltf/CesiumMan.glb");
+  Animation animation;
+  const Status read = ReadGltf(path, &animation);
+  if (!read.ok() && read.message().find("not implemented") != std::string::npos)
+    GTEST_SKIP() << "ReadGltf not available yet: " << read.message();
+  ASSERT_TRUE(read.ok()) << read.message();
+  ASSERT_FALSE(animation.meshes.empty());
+  ASSERT_GT(animation.motion.num_frames, 1);
+  const SkinnedMesh& mesh = animation.meshes[0];
+  const Camera cam = ExpectGltfSilhouetteMatches(animation, "CesiumMan");
+  std::vector<Rigid3d> world_from_joint;
+  ForwardKinematics(animation.skeleton, animation.motion, animation.motion.num_frames / 3, &world_from_joint);
 
   // The base-colour texture is decoded and sampled: flat-shaded with it, the
   // covered pixels take many colours; without it, one.
@@ -419,6 +429,19 @@ TEST(Skinning, CesiumManSilhouetteMatchesCpuSkinning) {
       EXPECT_EQ(colours.size(), 1u);
     }
   }
+}
+
+
+// RiggedFigure (Khronos sample, CC-BY 4.0; Blender re-export): 19 joints, STEP + LINEAR samplers, untextured.
+TEST(Skinning, RiggedFigureSilhouetteMatchesCpuSkinning) {
+  ASSERT_NE(Context(), nullptr);
+  MOCAP_SHARED_OR_SKIP(path, "gltf/RiggedFigure_blender_reexport.glb");
+  Animation animation;
+  const Status read = ReadGltf(path, &animation);
+  ASSERT_TRUE(read.ok()) << read.message();
+  ASSERT_FALSE(animation.meshes.empty());
+  ASSERT_GT(animation.motion.num_frames, 1);
+  ExpectGltfSilhouetteMatches(animation, "RiggedFigure");
 }
 
 }  // namespace
