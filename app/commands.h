@@ -11,6 +11,8 @@ void RegisterInfo(CLI::App& app, int* exit_code);
 void RegisterConvert(CLI::App& app, int* exit_code);
 void RegisterDemo(CLI::App& app, int* exit_code);
 void RegisterStudio(CLI::App& app, int* exit_code);
+void RegisterSolve(CLI::App& app, int* exit_code);
+void RegisterCalibrate(CLI::App& app, int* exit_code);
 
 // Prints a failed status as one line on stderr and returns 2.
 int ReportError(const std::string& message);

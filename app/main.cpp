@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "app/commands.h"
+#include "playback/gl_context.h"
 
 namespace mocap::app {
 
@@ -23,6 +24,8 @@ int main(int argc, char** argv) {
   mocap::app::RegisterConvert(app, &exit_code);
   mocap::app::RegisterDemo(app, &exit_code);
   mocap::app::RegisterStudio(app, &exit_code);
+  mocap::app::RegisterSolve(app, &exit_code);
+  mocap::app::RegisterCalibrate(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -38,9 +41,17 @@ int main(int argc, char** argv) {
     std::cout << "mocap " << MOCAP_VERSION << "\n"
               << "  OpenCV " << MOCAP_OPENCV_VERSION << "\n"
               << "  Ceres " << MOCAP_CERES_VERSION << "\n"
-              << "  Mesa (OSMesa) " << MOCAP_MESA_VERSION << "\n"
+              << "  OSMesa API " << MOCAP_MESA_VERSION << "\n"
               << "  Eigen " << EIGEN_WORLD_VERSION << "." << EIGEN_MAJOR_VERSION << "." << EIGEN_MINOR_VERSION
               << "\n";
+    {
+      // The Mesa that renders is the one loaded now: ask it.
+      std::unique_ptr<mocap::GlContext> context;
+      if (mocap::GlContext::Create(16, 16, &context).ok())
+        std::cout << "  OpenGL " << context->version_string() << " on " << context->renderer_string() << "\n";
+      else
+        std::cout << "  OpenGL: no offscreen context could be created\n";
+    }
     return 0;
   }
   if (app.get_subcommands().empty()) {

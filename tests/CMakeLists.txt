@@ -31,3 +31,7 @@ endforeach()
 if(TARGET playback_tests)
   target_link_libraries(playback_tests PRIVATE apriltag::apriltag apriltag::apriltag-utils ${OpenCV_LIBS})
 endif()
+# capture tests write videos and PNGs with OpenCV and render studio calibration footage (calibration_test.cpp).
+if(TARGET capture_tests)
+  target_link_libraries(capture_tests PRIVATE mocap_playback ${OpenCV_LIBS})
+endif()

@@ -1,0 +1,122 @@
+// `mocap calibrate TAKE [--board BOARD.json] [--out TAKE/cameras.yaml]`:
+// cameras from the AprilTag footage in TAKE/calibration/ (capture/calibration.h).
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "app/commands.h"
+#include "capture/calibration.h"
+#include "data/board.h"
+#include "data/camera_files.h"
+#include "data/io.h"
+
+namespace mocap::app {
+namespace {
+
+// Creates or replaces the "calibrate" key of TAKE/report.json, keeping the rest.
+Status UpdateReport(const std::string& path, const nlohmann::json& section) {
+  nlohmann::json report = nlohmann::json::object();
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec)) {
+    std::string text;
+    MOCAP_RETURN_IF_ERROR(ReadFileText(path, &text, uint64_t{64} << 20));
+    report = nlohmann::json::parse(text, nullptr, false);
+    if (!report.is_object()) return FileError(path, "", "not a JSON object; move it away to write a new report");
+  }
+  report["calibrate"] = section;
+  return WriteFileAtomic(path, report.dump(2) + "\n");
+}
+
+nlohmann::json ReportJson(const CameraCalibrationSummary& s, const std::string& board_path, const std::string& out,
+                          const CameraCalibrationOptions& o) {
+  nlohmann::json j;
+  j["ok"] = s.quality_error.empty();
+  if (!s.quality_error.empty()) j["error"] = s.quality_error;
+  j["board"] = board_path;
+  j["cameras_file"] = out;
+  j["frames"] = s.frames;
+  j["floor_frames"] = s.floor_frames;
+  j["rms_px"] = s.rms_px;
+  j["max_rms_px"] = o.max_rms_px;
+  j["tag_size_ratio"] = s.tag_size_ratio;
+  j["unknown_ids_ignored"] = s.unknown_ids_ignored;
+  j["iterations"] = s.iterations;
+  j["detect_seconds"] = s.detect_seconds;
+  j["solve_seconds"] = s.solve_seconds;
+  j["per_camera"] = nlohmann::json::array();
+  for (const CameraCalibrationReport& c : s.cameras)
+    j["per_camera"].push_back({{"name", c.name},
+                               {"views", c.views},
+                               {"corners", c.corners},
+                               {"rms_px", c.rms_px},
+                               {"initial_rms_px", c.initial_rms_px}});
+  return j;
+}
+
+}  // namespace
+
+void RegisterCalibrate(CLI::App& app, int* exit_code) {
+  auto* cmd = app.add_subcommand(
+      "calibrate", "Camera intrinsics + extrinsics + floor from the AprilTag board footage in TAKE/calibration/");
+  auto take = std::make_shared<std::string>();
+  auto board_path = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  auto o = std::make_shared<CameraCalibrationOptions>();
+  cmd->add_option("TAKE", *take, "Take folder (calibration/camNN.mkv or camNN/ PNG folders)")->required();
+  cmd->add_option("--board", *board_path, "Board layout JSON (default: TAKE/board.json, else the built-in board)");
+  cmd->add_option("--out", *out, "Cameras file to write (default: TAKE/cameras.yaml)");
+  cmd->add_option("--decimate", o->detector.decimate, "AprilTag quad decimation (default 1: full resolution)");
+  cmd->add_option("--max-rms", o->max_rms_px, "Quality gate: per-camera reprojection RMS in px (default 1)");
+  cmd->add_option("--threads", o->threads, "Worker threads (default 1)");
+  cmd->callback([=]() {
+    CameraCalibrationOptions options = *o;
+    options.detector.threads = options.threads;
+    const std::string out_path = out->empty() ? *take + "/cameras.yaml" : *out;
+    std::string board_file = *board_path;
+    std::error_code ec;
+    if (board_file.empty() && std::filesystem::exists(*take + "/board.json", ec)) board_file = *take + "/board.json";
+    BoardLayout board = DefaultBoard();
+    if (!board_file.empty()) {
+      const Status s = ReadBoardJson(board_file, &board);
+      if (!s.ok()) {
+        *exit_code = ReportError(s.message());
+        return;
+      }
+    }
+    options.board_name = board_file.empty() ? "the built-in board" : board_file;
+    if (::isatty(2))
+      options.progress = [](int done, int total) {
+        std::fprintf(stderr, "\rcalibrate: detecting tags %d/%d camera-frames   ", done, total);
+        if (done >= total) std::fprintf(stderr, "\n");
+      };
+    CameraRig rig;
+    CameraCalibrationSummary summary;
+    Status s = CalibrateTake(*take, board, options, &rig, &summary);
+    if (!s.ok()) {
+      *exit_code = ReportError(s.message());
+      return;
+    }
+    std::cout << summary.Report();
+    // A failed quality gate writes the report but no cameras file.
+    if (summary.quality_error.empty()) s = WriteCameraRig(out_path, rig);
+    if (s.ok())
+      s = UpdateReport(*take + "/report.json",
+                       ReportJson(summary, board_file.empty() ? "built-in" : board_file, out_path, options));
+    if (!s.ok()) {
+      *exit_code = ReportError(s.message());
+      return;
+    }
+    if (!summary.quality_error.empty()) {
+      std::cerr << "mocap: calibrate: " << summary.quality_error << "; no cameras file written\n";
+      *exit_code = 1;
+      return;
+    }
+    std::cout << "  wrote " << out_path << " and " << *take << "/report.json\n";
+    *exit_code = 0;
+  });
+}
+
+}  // namespace mocap::app

@@ -1,0 +1,174 @@
+// The motion solve's speed per frame (41 markers, the built-in humanoid, the
+// shipped CMU walk driven onto it, noise-free truth markers), beside:
+//  - a plain per-frame Ceres AutoDiff solve of the same problem written here
+//    (one functor, every marker, all 54 DOF in one block, rotation vectors
+//    relative to rest, warm-started from the previous frame), and
+//  - a plain FK evaluation of one frame plus its 41 markers: the floor.
+// Reports frames per second (items/s) on one core. OpenSim publishes ~2 ms per
+// frame for an unconstrained full-body model.
+#include <benchmark/benchmark.h>
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include "data/bvh.h"
+#include "data/joint_map.h"
+#include "data/kinematics.h"
+#include "data/model_files.h"
+#include "solve/solve.h"
+
+namespace {
+
+using namespace mocap;
+
+struct Fixture {
+  Subject subject;
+  Motion truth;
+  MarkerTrajectories markers;
+  bool ok = false;
+};
+
+const Fixture& Walk() {
+  static const Fixture fixture = [] {
+    Fixture f;
+    BvhClip clip;
+    JointMap map;
+    Motion driven;
+    if (!LoadBuiltinSkeleton(&f.subject.skeleton).ok() ||
+        !LoadBuiltinMarkerSet(f.subject.skeleton, &f.subject.markers).ok() ||
+        !ReadBvh(AssetPath("cmu_131_01_start_walk_stop.bvh"), &clip).ok() ||
+        !MapJointsByName(clip.animation.skeleton, f.subject.skeleton, &map).ok() ||
+        !DriveSkeleton(clip.animation.skeleton, clip.animation.motion, f.subject.skeleton, map, &driven).ok())
+      return f;
+    const int n = std::min(300, driven.num_frames);
+    f.truth.InitRest(f.subject.skeleton, n, driven.frame_rate);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < f.subject.skeleton.num_joints(); ++j) {
+        f.truth.rotation(i, j) = driven.rotation(i, j);
+        f.truth.translation(i, j) = driven.translation(i, j);
+      }
+    MarkerTrajectories& t = f.markers;
+    t.frame_rate = f.truth.frame_rate;
+    for (const MarkerDef& m : f.subject.markers.markers) t.labels.push_back(m.name);
+    t.Resize(n, t.num_markers());
+    std::vector<Rigid3d> world;
+    for (int i = 0; i < n; ++i) {
+      ForwardKinematics(f.subject.skeleton, f.truth, i, &world);
+      for (int m = 0; m < t.num_markers(); ++m) {
+        const MarkerDef& d = f.subject.markers.markers[m];
+        t.positions[t.Index(i, m)] = world[f.subject.skeleton.FindJoint(d.segment)] * d.offset;
+        t.states[t.Index(i, m)] = SampleState::kMeasured;
+      }
+    }
+    f.ok = true;
+    return f;
+  }();
+  return fixture;
+}
+
+void BM_SolveMotion(benchmark::State& state) {
+  const Fixture& f = Walk();
+  if (!f.ok) return state.SkipWithError("cannot build the walk fixture");
+  for (auto _ : state) {
+    Motion motion;
+    SolveSummary summary;
+    if (!SolveMotion(f.subject, f.markers, SolveOptions{}, &motion, &summary).ok())
+      return state.SkipWithError("solve failed");
+    state.counters["rms_mm"] = 1000 * summary.rms;
+  }
+  state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
+}
+BENCHMARK(BM_SolveMotion)->Unit(benchmark::kMillisecond);
+
+// The plain baseline: every marker in one AutoDiff functor over all DOF.
+struct PlainPose {
+  const Skeleton* skeleton;
+  const MarkerSet* markers;
+  std::vector<int> segment, block;
+  const MarkerTrajectories* t;
+  int frame = 0;
+  template <typename T>
+  bool operator()(const T* x, T* residual) const {
+    const int n = skeleton->num_joints();
+    std::vector<Eigen::Quaternion<T>> r(n);
+    std::vector<Eigen::Matrix<T, 3, 1>> tr(n);
+    for (int j = 0; j < n; ++j) {
+      const Joint& joint = skeleton->joints[j];
+      tr[j] = j == 0 ? Eigen::Matrix<T, 3, 1>(x[0], x[1], x[2]) : joint.rest_translation.cast<T>();
+      r[j] = joint.rest_rotation.cast<T>();
+      if (joint.type == JointType::kBall || joint.type == JointType::kFree) {
+        T q[4];
+        ceres::AngleAxisToQuaternion(x + block[j], q);
+        r[j] = r[j] * Eigen::Quaternion<T>(q[0], q[1], q[2], q[3]);
+      } else if (joint.type == JointType::kHinge) {
+        const Eigen::Vector3d a = joint.axis.normalized();
+        using std::cos;
+        using std::sin;
+        const T h = x[block[j]] * 0.5;
+        r[j] = r[j] * Eigen::Quaternion<T>(cos(h), sin(h) * a.x(), sin(h) * a.y(), sin(h) * a.z());
+      }
+    }
+    std::vector<Rigid3<T>> world(n);
+    ForwardKinematics<T>(*skeleton, r.data(), tr.data(), world.data());
+    for (size_t m = 0; m < markers->markers.size(); ++m) {
+      const Eigen::Matrix<T, 3, 1> p = world[segment[m]] * markers->markers[m].offset.cast<T>();
+      for (int k = 0; k < 3; ++k) residual[3 * m + k] = p[k] - T(t->position(frame, static_cast<int>(m))[k]);
+    }
+    return true;
+  }
+};
+
+void BM_PlainAutoDiffPerFrame(benchmark::State& state) {
+  const Fixture& f = Walk();
+  if (!f.ok) return state.SkipWithError("cannot build the walk fixture");
+  const Skeleton& sk = f.subject.skeleton;
+  constexpr int kDof = 54, kResiduals = 123;
+  auto* functor = new PlainPose{&sk, &f.subject.markers, {}, {}, &f.markers, 0};
+  int total = 3;
+  for (const Joint& j : sk.joints) {
+    const int size = (j.type == JointType::kBall || j.type == JointType::kFree) ? 3 : j.type == JointType::kHinge;
+    functor->block.push_back(total);
+    total += size;
+  }
+  for (const MarkerDef& m : f.subject.markers.markers) functor->segment.push_back(sk.FindJoint(m.segment));
+  if (total != kDof || f.markers.num_markers() * 3 != kResiduals) return state.SkipWithError("unexpected model size");
+  std::vector<double> x(kDof, 0.0);
+  ceres::Problem problem;
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PlainPose, kResiduals, kDof>(functor), nullptr, x.data());
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = 20;
+  options.logging_type = ceres::SILENT;
+  // Start from the truth at frame 0 (the baseline has no initialisation of its own).
+  const Eigen::Vector3d t0 = f.truth.translation(0, 0);
+  for (auto _ : state) {
+    std::fill(x.begin(), x.end(), 0.0);
+    for (int k = 0; k < 3; ++k) x[k] = t0[k];
+    for (int i = 0; i < f.markers.num_frames; ++i) {
+      functor->frame = i;
+      ceres::Solver::Summary summary;
+      ceres::Solve(options, &problem, &summary);
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
+}
+BENCHMARK(BM_PlainAutoDiffPerFrame)->Unit(benchmark::kMillisecond);
+
+void BM_ForwardKinematicsFloor(benchmark::State& state) {
+  const Fixture& f = Walk();
+  if (!f.ok) return state.SkipWithError("cannot build the walk fixture");
+  std::vector<Rigid3d> world;
+  std::vector<int> segment;
+  for (const MarkerDef& m : f.subject.markers.markers) segment.push_back(f.subject.skeleton.FindJoint(m.segment));
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (auto _ : state) {
+    for (int i = 0; i < f.truth.num_frames; ++i) {
+      ForwardKinematics(f.subject.skeleton, f.truth, i, &world);
+      for (size_t m = 0; m < segment.size(); ++m) sum += world[segment[m]] * f.subject.markers.markers[m].offset;
+    }
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetItemsProcessed(state.iterations() * f.truth.num_frames);
+}
+BENCHMARK(BM_ForwardKinematicsFloor)->Unit(benchmark::kMillisecond);
+
+}  // namespace

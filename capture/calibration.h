@@ -1,0 +1,146 @@
+// Camera calibration from AprilTag board footage (data/board.h): every
+// camera's intrinsics (fx fy cx cy, k1 k2 p1 p2 k3) and cam_from_world, with
+// the world frame taken from the board lying on the floor.
+//
+// Pipeline (CalibrateFromDetections):
+//  1. Tags: the apriltag detector per frame (TagDetector); corners moved to
+//     OpenCV's pixel convention (apriltag's minus 0.5 px), refined by an
+//     edge-integral line fit (cv::cornerSubPix made them worse: see .cpp). Each id maps to its 4 board corners
+//     (TagCorners).
+//  2. Intrinsics per camera: cv::calibrateCamera over the frames where the
+//     camera sees >= min_tags_per_view tags (k3 held at 0 for this start only).
+//  3. cam_from_board per (camera, frame): cv::solvePnP on all seen corners.
+//  4. The floor: the trailing run of frames in which the board does not move
+//     (every camera that sees the board in consecutive frames sees the same
+//     tags within static_px, mean corner motion) is one board pose, the world:
+//     world_from_board = identity, so the world origin is the board's
+//     reference corner, Y up, the floor y = 0 (see board.h). The footage must
+//     end with the board lying on the floor (the studio's, and the documented
+//     capture procedure); one frame suffices.
+//  5. Chain: cameras that see the floor pose get cam_from_world from it; the
+//     rest through the frame they share with a placed camera with the most
+//     corners (breadth first). Every other frame's board pose starts from its
+//     best placed camera.
+//  6. One Ceres bundle adjustment over all intrinsics, all cam_from_world and
+//     all carried board poses (the floor pose held at identity), residuals the
+//     corner reprojection errors in pixels with a Huber loss (huber_px).
+//
+// The board must match board.json: an id outside the layout (decoded with no
+// bit errors), a tag size that disagrees with the tag spacing (the measured
+// tag-edge / tag-pitch ratio, a projective invariant of each view, off by more
+// than max_size_ratio_error), or a camera that never sees the board fails
+// with one line naming the camera or board. A uniformly scaled board (every
+// length wrong by one factor) is not observable: it scales the world.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "data/board.h"
+#include "data/camera_rig.h"
+#include "data/status.h"
+
+namespace mocap {
+
+struct TagDetection {
+  int id = 0;
+  int hamming = 0;                         // bit errors corrected by the decoder
+  std::array<Eigen::Vector2d, 4> corners;  // pixels, OpenCV convention, detector order (board.h)
+};
+
+struct TagDetectorOptions {
+  double decimate = 1;         // apriltag quad_decimate: 1 = full resolution (accurate), 2 = faster
+  bool refine_corners = true;  // edge-integral line fit (RefineTagCorners) on the detector's corners
+  int threads = 1;             // apriltag worker threads
+  // apriltag's min_white_black_diff, grey levels: a threshold tile with less
+  // contrast is skipped. Its default 5 lets sensor noise on a dark background
+  // through, which makes detection ~10x slower (120 vs 12 ms at 1280x1024).
+  int min_contrast = 20;
+  bool IsValid(std::string* error) const;
+};
+
+// The apriltag detector for one family; reuse it across frames. Not thread-safe.
+class TagDetector {
+ public:
+  TagDetector();
+  ~TagDetector();
+  TagDetector(const TagDetector&) = delete;
+  TagDetector& operator=(const TagDetector&) = delete;
+  // family: tag36h11, tag25h9 or tag16h5 (data/board.h's families).
+  Status Create(const std::string& family, const TagDetectorOptions& options);
+  // grey: width * height bytes, row-major. Replaces *detections.
+  void Detect(const unsigned char* grey, int width, int height, std::vector<TagDetection>* detections);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Moves the 4 corners of a detected tag onto lines fitted to its black
+// square's edges (see calibration.cpp); `cells` is the family's
+// width_at_border. Leaves the corners as they are when the tag is too small
+// (bit cells under 1.5 px), touches the image border, or the fit is implausible.
+void RefineTagCorners(const unsigned char* grey, int width, int height, int cells, TagDetection* tag);
+
+// One camera's tag detections, one entry per frame (all cameras frame-synchronised).
+struct CameraDetections {
+  std::string name;
+  std::string source;  // the footage path, for messages
+  int width = 0, height = 0;
+  std::vector<std::vector<TagDetection>> frames;
+};
+
+struct CameraCalibrationOptions {
+  TagDetectorOptions detector;
+  int min_tags_per_view = 4;              // a (camera, frame) with fewer known tags is not used
+  double static_px = 0.5;                 // floor detection: mean corner motion between frames, px
+  double huber_px = 1.0;                  // robust loss scale, px
+  int max_iterations = 200;               // bundle adjustment
+  double max_size_ratio_error = 0.02;     // tag size vs spacing disagreement that names a wrong board
+  double max_rms_px = 1.0;                // quality gate: a camera's RMS above this fails (exit 1 in the CLI)
+  std::string board_name = "board.json";  // names the board in messages (its path)
+  int threads = 1;                        // Ceres threads, and cameras detected in parallel by CalibrateTake
+  // Called after each camera-frame is detected (done, total), from the
+  // detection threads one at a time; may be empty.
+  std::function<void(int done, int total)> progress;
+  bool IsValid(std::string* error) const;
+};
+
+struct CameraCalibrationReport {
+  std::string name;
+  int views = 0;              // frames in which the camera's board view was used
+  int corners = 0;            // corner observations in the bundle adjustment
+  double rms_px = 0;          // reprojection RMS after the bundle adjustment
+  double initial_rms_px = 0;  // cv::calibrateCamera's own RMS (its per-camera start)
+};
+
+struct CameraCalibrationSummary {
+  int frames = 0;                 // per camera
+  std::vector<int> floor_frames;  // the frames taken as the board on the floor (world)
+  std::vector<CameraCalibrationReport> cameras;
+  double rms_px = 0;            // over every corner
+  double tag_size_ratio = 0;    // measured (tag edge / pitch) / board.json's, median over views
+  int unknown_ids_ignored = 0;  // unknown ids decoded with bit errors (treated as false detections)
+  int iterations = 0;
+  double detect_seconds = 0, solve_seconds = 0;
+  std::string quality_error;   // non-empty when a camera fails max_rms_px (the rig is still returned)
+  std::string Report() const;  // several lines, for stdout
+};
+
+// Steps 2-6 above on detections already made. On success *rig holds one camera
+// per entry of `detections`, in order, with their names and sizes.
+Status CalibrateFromDetections(const BoardLayout& board, const std::vector<CameraDetections>& detections,
+                               const CameraCalibrationOptions& options, CameraRig* rig,
+                               CameraCalibrationSummary* summary);
+
+// The whole stage on a take folder: every camera's footage in TAKE/calibration/
+// (frame_source.h), checked against the cameras of TAKE/videos/ when that
+// exists (a camera with marker footage but no calibration footage fails).
+Status CalibrateTake(const std::string& take_dir, const BoardLayout& board, const CameraCalibrationOptions& options,
+                     CameraRig* rig, CameraCalibrationSummary* summary);
+
+}  // namespace mocap

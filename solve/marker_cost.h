@@ -1,0 +1,216 @@
+// Internal to solve/ (includes Ceres): the per-frame residuals of the motion
+// solve. Not for other modules; tests include it for gradient checks.
+#pragma once
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <vector>
+
+#include "data/skeleton.h"
+
+namespace mocap::solve_internal {
+
+// Right Jacobian of the SO(3) exponential: R Exp(d + e) ~= R Exp(d) Exp(Jr(d) e).
+inline Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& d) {
+  const double theta2 = d.squaredNorm();
+  Eigen::Matrix3d k;
+  k << 0, -d.z(), d.y(), d.z(), 0, -d.x(), -d.y(), d.x(), 0;
+  if (theta2 < 1e-12) return Eigen::Matrix3d::Identity() - 0.5 * k + k * k / 6.0;
+  const double theta = std::sqrt(theta2);
+  return Eigen::Matrix3d::Identity() - (1.0 - std::cos(theta)) / theta2 * k +
+         (theta - std::sin(theta)) / (theta2 * theta) * k * k;
+}
+
+inline Eigen::Quaterniond ExpQ(const double* d) {
+  const Eigen::Vector3d v(d[0], d[1], d[2]);
+  const double angle = v.norm();
+  if (angle < 1e-12) return Eigen::Quaterniond(1, 0.5 * v.x(), 0.5 * v.y(), 0.5 * v.z()).normalized();
+  return Eigen::Quaterniond(Eigen::AngleAxisd(angle, v / angle));
+}
+
+// The pose of one frame as the solver sees it: per joint, the reference local
+// rotation R_ref (previous frame's solution) and the parameter block (3 for a
+// kFree/kBall joint's delta, 1 for a hinge angle, none for kFixed), plus the
+// root translation. Blocks live in `params` at `offset[j]`; root translation at 0.
+struct PoseState {
+  std::vector<Eigen::Quaterniond> ref;  // local rotation reference, per joint
+  std::vector<double> params;           // [root translation (3), then per-joint blocks]
+  std::vector<int> offset;              // per joint: start of its block in params, -1 for kFixed
+  std::vector<int> size;                // per joint: 3, 1 or 0
+};
+
+// Local rotation of joint j from its block (and reference).
+inline Eigen::Quaterniond LocalRotation(const Joint& joint, const Eigen::Quaterniond& ref, const double* block) {
+  switch (joint.type) {
+    case JointType::kFree:
+    case JointType::kBall:
+      return ref * ExpQ(block);
+    case JointType::kHinge:
+      return joint.rest_rotation * Eigen::Quaterniond(Eigen::AngleAxisd(block[0], joint.axis.normalized()));
+    case JointType::kFixed:
+      break;
+  }
+  return joint.rest_rotation;
+}
+
+// One marker's residual sqrt(w) * c * (world_from_segment * offset - measured), metres,
+// with analytic Jacobians. Parameter blocks: root translation (3), then one per
+// joint of `chain` (root .. segment) that has one, in chain order. The measured
+// position and scale are read through pointers so a problem built once serves
+// every frame; scale 0 switches the marker off (missing this frame).
+class MarkerCost : public ceres::CostFunction {
+ public:
+  MarkerCost(const Skeleton* skeleton, std::vector<int> chain, const PoseState* state, Eigen::Vector3d offset,
+             const Eigen::Vector3d* measured, const double* scale)
+      : skeleton_(skeleton),
+        chain_(std::move(chain)),
+        state_(state),
+        offset_(offset),
+        measured_(measured),
+        scale_(scale) {
+    set_num_residuals(3);
+    mutable_parameter_block_sizes()->push_back(3);
+    for (int j : chain_)
+      if (state_->size[j] > 0) mutable_parameter_block_sizes()->push_back(state_->size[j]);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    // Forward along the chain, remembering each joint's world origin and rotation.
+    constexpr int kMaxChain = 32;
+    const int n = static_cast<int>(chain_.size());
+    if (n > kMaxChain) return false;
+    Eigen::Vector3d origin[kMaxChain];
+    Eigen::Quaterniond world_rot[kMaxChain];
+    const double* blocks[kMaxChain];
+    Eigen::Quaterniond r = Eigen::Quaterniond::Identity();
+    Eigen::Vector3d t(parameters[0][0], parameters[0][1], parameters[0][2]);
+    int b = 1;
+    for (int k = 0; k < n; ++k) {
+      const int j = chain_[k];
+      const Joint& joint = skeleton_->joints[j];
+      if (k > 0) t = r * joint.rest_translation + t;
+      blocks[k] = state_->size[j] > 0 ? parameters[b++] : nullptr;
+      r = r * LocalRotation(joint, state_->ref[j], blocks[k]);
+      origin[k] = t;
+      world_rot[k] = r;
+    }
+    const Eigen::Vector3d p = r * offset_ + t;
+    const double s = *scale_;
+    Eigen::Map<Eigen::Vector3d> res(residuals);
+    res = s * (p - *measured_);
+    if (jacobians == nullptr) return true;
+    if (jacobians[0]) {
+      Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> j0(jacobians[0]);
+      j0 = s * Eigen::Matrix3d::Identity();
+    }
+    b = 1;
+    for (int k = 0; k < n; ++k) {
+      const int j = chain_[k];
+      if (!blocks[k]) continue;
+      double* jac = jacobians[b++];
+      if (!jac) continue;
+      const Joint& joint = skeleton_->joints[j];
+      const Eigen::Vector3d lever = p - origin[k];
+      if (joint.type == JointType::kHinge) {
+        Eigen::Map<Eigen::Vector3d> jh(jac);
+        jh = s * (world_rot[k] * joint.axis.normalized()).cross(lever);
+      } else {
+        // d p / d delta = -[lever]x * R_world * Jr(delta).
+        Eigen::Matrix3d skew;
+        skew << 0, -lever.z(), lever.y(), lever.z(), 0, -lever.x(), -lever.y(), lever.x(), 0;
+        const Eigen::Vector3d d(blocks[k][0], blocks[k][1], blocks[k][2]);
+        Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> jb(jac);
+        jb = -s * skew * world_rot[k].toRotationMatrix() * RightJacobian(d);
+      }
+    }
+    return true;
+  }
+
+ private:
+  const Skeleton* skeleton_;
+  std::vector<int> chain_;
+  const PoseState* state_;
+  Eigen::Vector3d offset_;
+  const Eigen::Vector3d* measured_;
+  const double* scale_;
+};
+
+// XYZ Euler angles (R = Rx(a) Ry(b) Rz(c)) of a rotation matrix, templated for Jets.
+template <typename T>
+Eigen::Matrix<T, 3, 1> EulerXyz(const Eigen::Matrix<T, 3, 3>& m) {
+  using std::asin;
+  using std::atan2;
+  T s = m(0, 2);
+  if (s > T(1.0 - 1e-12)) s = T(1.0 - 1e-12);
+  if (s < T(-1.0 + 1e-12)) s = T(-1.0 + 1e-12);
+  return Eigen::Matrix<T, 3, 1>(atan2(-m(1, 2), m(2, 2)), asin(s), atan2(-m(0, 1), m(0, 0)));
+}
+
+// One-sided penalty: weight * (amount past [lo, hi]); 0 inside.
+template <typename T>
+T PastLimit(const T& v, double lo, double hi, double weight) {
+  if (v > T(hi)) return T(weight) * (v - T(hi));
+  if (v < T(lo)) return T(weight) * (v - T(lo));
+  return T(0.0);
+}
+
+// Ball joint limit: the XYZ Euler angles of rest^-1 * R_ref * Exp(delta) kept in
+// [limit_min, limit_max]. Residual 3, block: delta (3).
+struct BallLimitCost {
+  BallLimitCost(const Joint* joint, const Eigen::Quaterniond* ref, const double* weight)
+      : joint_(joint), ref_(ref), weight_(weight) {}
+  template <typename T>
+  bool operator()(const T* delta, T* residual) const {
+    Eigen::Matrix<T, 3, 3, Eigen::ColMajor> exp_delta;
+    ceres::AngleAxisToRotationMatrix(delta, ceres::ColumnMajorAdapter3x3(exp_delta.data()));
+    const Eigen::Matrix3d base = (joint_->rest_rotation.conjugate() * *ref_).toRotationMatrix();
+    const Eigen::Matrix<T, 3, 3> rel = base.cast<T>() * exp_delta;
+    const Eigen::Matrix<T, 3, 1> e = EulerXyz<T>(rel);
+    for (int i = 0; i < 3; ++i) residual[i] = PastLimit(e[i], joint_->limit_min[i], joint_->limit_max[i], *weight_);
+    return true;
+  }
+  static ceres::CostFunction* Create(const Joint* joint, const Eigen::Quaterniond* ref, const double* weight) {
+    return new ceres::AutoDiffCostFunction<BallLimitCost, 3, 3>(new BallLimitCost(joint, ref, weight));
+  }
+  const Joint* joint_;
+  const Eigen::Quaterniond* ref_;
+  const double* weight_;
+};
+
+// Hinge limit on the angle itself; the weight is read through a pointer (it may change per frame). Residual 1, block:
+// angle (1).
+struct HingeLimitCost {
+  HingeLimitCost(double lo, double hi, const double* weight) : lo_(lo), hi_(hi), weight_(weight) {}
+  template <typename T>
+  bool operator()(const T* angle, T* residual) const {
+    residual[0] = PastLimit(angle[0], lo_, hi_, *weight_);
+    return true;
+  }
+  static ceres::CostFunction* Create(double lo, double hi, const double* weight) {
+    return new ceres::AutoDiffCostFunction<HingeLimitCost, 1, 1>(new HingeLimitCost(lo, hi, weight));
+  }
+  double lo_, hi_;
+  const double* weight_;
+};
+
+// weight * (x - predicted), the constant-velocity prior, for a block of N values;
+// `predicted` is read through a pointer (updated per frame).
+template <int N>
+struct SmoothnessCost {
+  SmoothnessCost(const double* predicted, const double* weight) : predicted_(predicted), weight_(weight) {}
+  template <typename T>
+  bool operator()(const T* x, T* residual) const {
+    for (int i = 0; i < N; ++i) residual[i] = T(*weight_) * (x[i] - T(predicted_[i]));
+    return true;
+  }
+  static ceres::CostFunction* Create(const double* predicted, const double* weight) {
+    return new ceres::AutoDiffCostFunction<SmoothnessCost, N, N>(new SmoothnessCost(predicted, weight));
+  }
+  const double* predicted_;
+  const double* weight_;
+};
+
+}  // namespace mocap::solve_internal

@@ -1,0 +1,375 @@
+#include "solve/solve.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "data/kinematics.h"
+#include "data/rotation.h"
+#include "solve/marker_cost.h"
+
+namespace mocap {
+
+using solve_internal::PoseState;
+
+Status Subject::Validate() const {
+  MOCAP_RETURN_IF_ERROR(skeleton.Validate());
+  MOCAP_RETURN_IF_ERROR(markers.Validate(skeleton));
+  if (markers.markers.empty()) return Status::Error("subject: the marker set has no markers");
+  return Status::Ok();
+}
+
+bool SolveOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* what) {
+    if (error) *error = what;
+    return false;
+  };
+  if (!(robust_scale > 0) || !std::isfinite(robust_scale)) return fail("robust_scale must be > 0");
+  if (!(limit_weight >= 0) || !std::isfinite(limit_weight)) return fail("limit_weight must be >= 0");
+  if (!(tracking_limit_weight >= 0) || !std::isfinite(tracking_limit_weight))
+    return fail("tracking_limit_weight must be >= 0");
+  if (!(smoothness_weight >= 0) || !std::isfinite(smoothness_weight)) return fail("smoothness_weight must be >= 0");
+  if (!(reference_sigma > 0) || !std::isfinite(reference_sigma)) return fail("reference_sigma must be > 0");
+  if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (!(struggle_threshold > 0)) return fail("struggle_threshold must be > 0");
+  if (min_markers < 1) return fail("min_markers must be >= 1");
+  return true;
+}
+
+std::string SolveSummary::BriefReport() const {
+  char line[256];
+  std::snprintf(
+      line, sizeof(line),
+      "solve: %d frames, %d labels matched, marker RMS %.2f mm, max %.2f mm, %zu frames struggled, %.3f ms/frame",
+      frames, matched_labels, 1000 * rms, 1000 * max, struggled_frames.size(), ms_per_frame());
+  return line;
+}
+
+std::vector<double> BoneLengths(const Skeleton& skeleton) {
+  std::vector<double> lengths(skeleton.num_joints(), 0.0);
+  for (int j = 1; j < skeleton.num_joints(); ++j) lengths[j] = skeleton.joints[j].rest_translation.norm();
+  return lengths;
+}
+
+namespace {
+
+// Chain root .. joint, root first.
+std::vector<int> ChainTo(const Skeleton& skeleton, int joint) {
+  std::vector<int> chain;
+  for (int j = joint; j >= 0; j = skeleton.joints[j].parent) chain.push_back(j);
+  std::reverse(chain.begin(), chain.end());
+  return chain;
+}
+
+// Hinge angle (about the axis, relative to rest) of a local rotation: the twist.
+double HingeAngle(const Joint& joint, const Eigen::Quaterniond& local) {
+  const Eigen::Quaterniond rel = joint.rest_rotation.conjugate() * local;
+  double angle = 2.0 * std::atan2(rel.vec().dot(joint.axis.normalized()), rel.w());
+  if (angle > M_PI) angle -= 2 * M_PI;
+  if (angle < -M_PI) angle += 2 * M_PI;
+  return angle;
+}
+
+// Kabsch: the rotation R and translation t minimising sum |R a_i + t - b_i|^2.
+bool RigidFit(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b, Eigen::Quaterniond* r,
+              Eigen::Vector3d* t) {
+  const size_t n = a.size();
+  if (n < 3) return false;
+  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < n; ++i) ca += a[i], cb += b[i];
+  ca /= n;
+  cb /= n;
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < n; ++i) h += (a[i] - ca) * (b[i] - cb).transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) d(2, 2) = -1;
+  const Eigen::Matrix3d rot = svd.matrixV() * d * svd.matrixU().transpose();
+  *r = Eigen::Quaterniond(rot).normalized();
+  *t = cb - rot * ca;
+  return true;
+}
+
+// The per-frame solver: a Ceres problem built once over a PoseState, whose
+// measured positions, scales, predictions and references change per frame.
+class Tracker {
+ public:
+  Tracker(const Subject& subject, const SolveOptions& options) : subject_(subject), options_(options) {
+    const Skeleton& sk = subject.skeleton;
+    const int nj = sk.num_joints();
+    const int nm = static_cast<int>(subject.markers.markers.size());
+    state_.ref.resize(nj);
+    state_.offset.assign(nj, -1);
+    state_.size.assign(nj, 0);
+    int total = 3;
+    for (int j = 0; j < nj; ++j) {
+      const JointType type = sk.joints[j].type;
+      state_.size[j] = (type == JointType::kFree || type == JointType::kBall) ? 3 : type == JointType::kHinge ? 1 : 0;
+      if (state_.size[j] > 0) state_.offset[j] = total;
+      total += state_.size[j];
+      state_.ref[j] = sk.joints[j].rest_rotation;
+    }
+    state_.params.assign(total, 0.0);
+    predicted_.assign(total, 0.0);
+    measured_.assign(nm, Eigen::Vector3d::Zero());
+    scale_.assign(nm, 0.0);
+    segment_.resize(nm);
+    loss_ = std::make_unique<ceres::CauchyLoss>(options.robust_scale);
+
+    ceres::Problem::Options po;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.enable_fast_removal = false;
+    problem_ = std::make_unique<ceres::Problem>(po);
+    double* root_t = state_.params.data();
+    problem_->AddParameterBlock(root_t, 3);
+    for (int j = 0; j < nj; ++j)
+      if (state_.size[j] > 0) problem_->AddParameterBlock(block(j), state_.size[j]);
+    for (int m = 0; m < nm; ++m) {
+      const MarkerDef& def = subject.markers.markers[m];
+      segment_[m] = sk.FindJoint(def.segment);
+      const std::vector<int> chain = ChainTo(sk, segment_[m]);
+      std::vector<double*> blocks{root_t};
+      for (int j : chain)
+        if (state_.size[j] > 0) blocks.push_back(block(j));
+      problem_->AddResidualBlock(
+          new solve_internal::MarkerCost(&sk, chain, &state_, def.offset, &measured_[m], &scale_[m]), loss_.get(),
+          blocks);
+    }
+    for (int j = 0; j < nj; ++j) {
+      const Joint& joint = sk.joints[j];
+      if ((options.limit_weight > 0 || options.tracking_limit_weight > 0) && joint.has_limits) {
+        const bool gimbal_free = joint.limit_min.y() > -80 * M_PI / 180 && joint.limit_max.y() < 80 * M_PI / 180;
+        if (joint.type == JointType::kBall && gimbal_free)
+          problem_->AddResidualBlock(solve_internal::BallLimitCost::Create(&joint, &state_.ref[j], &limit_), nullptr,
+                                     block(j));
+        if (joint.type == JointType::kHinge)
+          problem_->AddResidualBlock(
+              solve_internal::HingeLimitCost::Create(joint.limit_min.x(), joint.limit_max.x(), &limit_), nullptr,
+              block(j));
+      }
+      if (options.smoothness_weight > 0 && state_.size[j] == 3)
+        problem_->AddResidualBlock(solve_internal::SmoothnessCost<3>::Create(&predicted_[state_.offset[j]], &smooth_),
+                                   nullptr, block(j));
+      if (options.smoothness_weight > 0 && state_.size[j] == 1)
+        problem_->AddResidualBlock(solve_internal::SmoothnessCost<1>::Create(&predicted_[state_.offset[j]], &smooth_),
+                                   nullptr, block(j));
+    }
+    if (options.smoothness_weight > 0)
+      problem_->AddResidualBlock(solve_internal::SmoothnessCost<3>::Create(&predicted_[0], &smooth_), nullptr, root_t);
+
+    // 54 unknowns, ~130 residuals: dense. QR, not normal Cholesky: a DOF no marker
+    // sees this frame (a toe) leaves the normal equations singular.
+    solver_.linear_solver_type = ceres::DENSE_QR;
+    solver_.minimizer_type = ceres::TRUST_REGION;
+    solver_.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    solver_.max_num_iterations = options.max_iterations;
+    // Tolerances near the solve's resolution (sub-micrometre), not machine precision.
+    solver_.function_tolerance = 1e-9;
+    solver_.gradient_tolerance = 1e-12;
+    solver_.parameter_tolerance = 1e-9;
+    solver_.num_threads = 1;
+    solver_.logging_type = ceres::SILENT;
+    solver_.minimizer_progress_to_stdout = false;
+  }
+
+  // Index of the subject marker each file marker feeds, -1 when none.
+  void SetLabels(const std::vector<int>& file_to_subject) { file_to_subject_ = file_to_subject; }
+
+  // Solves frame f of `t` and writes the pose into `motion`. Returns the iterations.
+  int SolveFrame(const MarkerTrajectories& t, int f, Motion* motion) {
+    const Skeleton& sk = subject_.skeleton;
+    std::fill(scale_.begin(), scale_.end(), 0.0);
+    int present = 0;
+    for (int i = 0; i < t.num_markers(); ++i) {
+      const int m = file_to_subject_[i];
+      if (m < 0 || !t.valid(f, i)) continue;
+      measured_[m] = t.position(f, i);
+      double c = 1.0;
+      if (!t.uncertainty.empty()) {
+        const double sigma = t.uncertainty[t.Index(f, i)];
+        if (std::isfinite(sigma) && sigma > options_.reference_sigma) c = options_.reference_sigma / sigma;
+      }
+      scale_[m] = std::sqrt(subject_.markers.markers[m].weight) * c;
+      ++present;
+    }
+    int iterations = 0;
+    if (present >= options_.min_markers) {
+      if (frames_done_ == 0) InitialiseFirstFrame();
+      limit_ = frames_done_ == 0 ? options_.limit_weight : options_.tracking_limit_weight;
+      smooth_ = frames_done_ >= 2 ? options_.smoothness_weight : 0.0;
+      solver_.max_num_iterations = frames_done_ == 0 ? 5 * options_.max_iterations : options_.max_iterations;
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver_, problem_.get(), &summary);
+      iterations = static_cast<int>(summary.iterations.size());
+      ++frames_done_;
+    }
+    // Write the pose, then re-centre: R_ref <- R_ref * Exp(delta), delta <- prediction.
+    for (int j = 0; j < sk.num_joints(); ++j) {
+      const Joint& joint = sk.joints[j];
+      const Eigen::Quaterniond local =
+          Canonical(solve_internal::LocalRotation(joint, state_.ref[j], block(j)).normalized());
+      motion->rotation(f, j) = local;
+      motion->translation(f, j) =
+          j == 0 ? Eigen::Vector3d(state_.params[0], state_.params[1], state_.params[2]) : joint.rest_translation;
+    }
+    Recentre(motion, f);
+    return iterations;
+  }
+
+ private:
+  double* block(int j) { return state_.offset[j] < 0 ? nullptr : state_.params.data() + state_.offset[j]; }
+
+  // Root pose from a rigid fit of the root segment's markers (all markers when
+  // the root has fewer than 3 present) in the rest pose; every joint at rest.
+  void InitialiseFirstFrame() {
+    const Skeleton& sk = subject_.skeleton;
+    std::vector<Rigid3d> rest;
+    RestPose(sk, &rest);
+    std::vector<Eigen::Vector3d> a_root, b_root, a_all, b_all;
+    for (size_t m = 0; m < scale_.size(); ++m) {
+      if (scale_[m] <= 0) continue;
+      const Eigen::Vector3d at_rest = rest[segment_[m]] * subject_.markers.markers[m].offset;
+      a_all.push_back(at_rest);
+      b_all.push_back(measured_[m]);
+      if (segment_[m] == 0) a_root.push_back(at_rest), b_root.push_back(measured_[m]);
+    }
+    Eigen::Quaterniond r = Eigen::Quaterniond::Identity();
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    if (!RigidFit(a_root, b_root, &r, &t) && !RigidFit(a_all, b_all, &r, &t)) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero(), c0 = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < a_all.size(); ++i) c += b_all[i], c0 += a_all[i];
+      if (!a_all.empty()) t = (c - c0) / static_cast<double>(a_all.size());
+    }
+    std::fill(state_.params.begin(), state_.params.end(), 0.0);
+    const Eigen::Vector3d root_t = r * rest[0].translation + t;
+    for (int i = 0; i < 3; ++i) state_.params[i] = root_t[i];
+    for (int j = 0; j < sk.num_joints(); ++j) state_.ref[j] = sk.joints[j].rest_rotation;
+    state_.ref[0] = (r * sk.joints[0].rest_rotation).normalized();
+    for (int j = 0; j < sk.num_joints(); ++j)
+      if (sk.joints[j].type == JointType::kHinge) {
+        // Start hinges inside their range (a knee at exactly 0 sits on its limit).
+        const Joint& joint = sk.joints[j];
+        block(j)[0] = joint.has_limits ? std::clamp(0.1, joint.limit_min.x(), joint.limit_max.x()) : 0.0;
+      }
+  }
+
+  // After frame f: references become frame f's rotations; the warm start and
+  // the smoothness target become the constant-velocity prediction from f-1, f.
+  void Recentre(const Motion* motion, int f) {
+    const Skeleton& sk = subject_.skeleton;
+    const bool have_previous = f > 0 && frames_done_ >= 2;
+    for (int j = 0; j < sk.num_joints(); ++j) {
+      const Joint& joint = sk.joints[j];
+      const Eigen::Quaterniond now = motion->rotation(f, j);
+      double* b = block(j);
+      if (state_.size[j] == 3) {
+        state_.ref[j] = now;
+        Eigen::Vector3d step = Eigen::Vector3d::Zero();
+        if (have_previous) step = LogMap(motion->rotation(f - 1, j).conjugate() * now);
+        for (int i = 0; i < 3; ++i) b[i] = predicted_[state_.offset[j] + i] = step[i];
+      } else if (state_.size[j] == 1) {
+        const double angle = b[0];
+        const double step = have_previous ? angle - HingeAngle(joint, motion->rotation(f - 1, j)) : 0.0;
+        b[0] = predicted_[state_.offset[j]] = angle + step;
+      }
+    }
+    const Eigen::Vector3d now = motion->translation(f, 0);
+    const Eigen::Vector3d step =
+        have_previous ? Eigen::Vector3d(now - motion->translation(f - 1, 0)) : Eigen::Vector3d::Zero();
+    for (int i = 0; i < 3; ++i) state_.params[i] = predicted_[i] = now[i] + step[i];
+  }
+
+  const Subject& subject_;
+  SolveOptions options_;
+  PoseState state_;
+  std::vector<double> predicted_;
+  std::vector<Eigen::Vector3d> measured_;
+  std::vector<double> scale_;
+  std::vector<int> segment_;
+  std::vector<int> file_to_subject_;
+  double smooth_ = 0.0;
+  double limit_ = 0.0;
+  int frames_done_ = 0;
+  std::unique_ptr<ceres::LossFunction> loss_;
+  std::unique_ptr<ceres::Problem> problem_;
+  ceres::Solver::Options solver_;
+};
+
+}  // namespace
+
+Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, const SolveOptions& options,
+                   Motion* motion, SolveSummary* summary) {
+  std::string why;
+  if (!options.IsValid(&why)) return Status::Error("solve options: " + why);
+  MOCAP_RETURN_IF_ERROR(subject.Validate());
+  MOCAP_RETURN_IF_ERROR(markers.Validate());
+  if (markers.num_frames < 1) return Status::Error("solve: the marker trajectories have no frames");
+  const int nm = static_cast<int>(subject.markers.markers.size());
+  SolveSummary s;
+  std::vector<int> file_to_subject(markers.num_markers(), -1);
+  std::vector<bool> taken(nm, false);
+  for (int i = 0; i < markers.num_markers(); ++i) {
+    const int m = subject.markers.Find(markers.labels[i]);
+    if (m >= 0 && !taken[m]) {
+      file_to_subject[i] = m;
+      taken[m] = true;
+      ++s.matched_labels;
+    } else {
+      s.unmatched_labels.push_back(markers.labels[i]);
+    }
+  }
+  if (s.matched_labels == 0)
+    return Status::Error("solve: no marker label matches the marker set '" + subject.markers.name + "'");
+
+  motion->InitRest(subject.skeleton, markers.num_frames, markers.frame_rate);
+  Tracker tracker(subject, options);
+  tracker.SetLabels(file_to_subject);
+  s.frames = markers.num_frames;
+  s.frame_fits.resize(markers.num_frames);
+  const auto start = std::chrono::steady_clock::now();
+  for (int f = 0; f < markers.num_frames; ++f) s.frame_fits[f].iterations = tracker.SolveFrame(markers, f, motion);
+  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  // Errors of the final poses, by plain FK.
+  s.markers.resize(nm);
+  std::vector<double> sum2(nm, 0.0);
+  std::vector<int> segment(nm);
+  for (int m = 0; m < nm; ++m) {
+    s.markers[m].name = subject.markers.markers[m].name;
+    segment[m] = subject.skeleton.FindJoint(subject.markers.markers[m].segment);
+  }
+  double total2 = 0.0;
+  long total_n = 0;
+  std::vector<Rigid3d> world;
+  for (int f = 0; f < markers.num_frames; ++f) {
+    ForwardKinematics(subject.skeleton, *motion, f, &world);
+    FrameFit& ff = s.frame_fits[f];
+    double frame2 = 0.0;
+    for (int i = 0; i < markers.num_markers(); ++i) {
+      const int m = file_to_subject[i];
+      if (m < 0 || !markers.valid(f, i)) continue;
+      const double e = (world[segment[m]] * subject.markers.markers[m].offset - markers.position(f, i)).norm();
+      ++ff.markers;
+      frame2 += e * e;
+      if (e > ff.worst_error || ff.worst_marker < 0) ff.worst_error = e, ff.worst_marker = m;
+      MarkerFit& mf = s.markers[m];
+      ++mf.samples;
+      sum2[m] += e * e;
+      mf.max = std::max(mf.max, e);
+    }
+    if (ff.markers > 0) ff.rms = std::sqrt(frame2 / ff.markers);
+    total2 += frame2;
+    total_n += ff.markers;
+    s.max = std::max(s.max, ff.worst_error);
+    if (ff.worst_error > options.struggle_threshold) s.struggled_frames.push_back(f);
+  }
+  for (int m = 0; m < nm; ++m)
+    if (s.markers[m].samples > 0) s.markers[m].rms = std::sqrt(sum2[m] / s.markers[m].samples);
+  s.rms = total_n > 0 ? std::sqrt(total2 / total_n) : 0.0;
+  if (summary) *summary = std::move(s);
+  return Status::Ok();
+}
+
+}  // namespace mocap

@@ -1,0 +1,148 @@
+// The solve: fits a skeleton to labelled 3D markers (the motion) and estimates
+// the subject's bone lengths and marker offsets (the calibration). Ceres stays
+// inside solve/*.cpp; this header speaks data/ types only.
+//
+// Model. A Subject is a Skeleton plus a MarkerSet on it. Marker m lives on
+// segment s(m) at offset o_m (marker_in_segment, metres); its predicted world
+// position at a pose is world_from_joint[s(m)] * o_m (data/kinematics.h). A
+// label in the marker file is matched to the set with MarkerSet::Find (the
+// contract's label rule); labels the set does not know are ignored.
+//
+// Motion solve (SolveMotion): per frame, Levenberg–Marquardt over the pose:
+//   root translation (3), a rotation per kFree/kBall joint (3), an angle per
+//   kHinge joint (1, about its axis relative to rest); kFixed joints keep rest.
+// Each rotation is a rotation vector delta around a reference R_ref (local =
+// R_ref * Exp(delta)); R_ref is the previous frame's solution and is re-centred
+// after every frame, so the parameterisation never meets an Euler singularity
+// and cannot flip by 180 degrees. Warm start: the constant-velocity prediction.
+// Cost (all in metres):
+//   sum_m rho( |sqrt(w_m) * c_m * (p_m(pose) - x_m)|^2 )     markers present this frame
+//   + sum_j |limit_weight * excess_j|^2                        joint-limit penalties
+//   + sum_j |smoothness_weight * (q_j - q_j,predicted)|^2      constant-velocity prior
+// where rho is a Cauchy loss of scale robust_scale, w_m the marker set's weight
+// and c_m = min(1, reference_sigma / sigma_m) when the trajectories carry
+// per-sample uncertainty sigma_m (else 1). Missing samples contribute nothing.
+// Joint limits (XYZ Euler from rest, data/skeleton.h) are smooth one-sided
+// quadratic penalties; ball joints whose Y range reaches +-80 degrees (the
+// shoulders) get none, since their Euler angles would pass gimbal lock.
+//
+// Calibration (CalibrateSubject): one Ceres problem over `frames` frames spread
+// across the take: per-frame poses + shared per-segment scales (each segment's
+// child offsets rest_translation = s_g * initial rest_translation; a left/right
+// pair shares g by default) + each marker's offset. Priors:
+// (o_m - o_m,initial) / offset_prior_sigma and (s_g - 1) / scale_prior_sigma,
+// so offsets and scales the frames do not observe stay near the initial
+// subject (e.g. bones with no marker of their own, such as the neck).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "data/marker_set.h"
+#include "data/marker_trajectories.h"
+#include "data/motion.h"
+#include "data/skeleton.h"
+#include "data/status.h"
+
+namespace mocap {
+
+// A skeleton with the markers placed on it; the calibration's output and the
+// motion solve's input. Reusable for the subject's other takes.
+struct Subject {
+  Skeleton skeleton;
+  MarkerSet markers;
+  Status Validate() const;  // skeleton, marker set against it, at least one marker
+};
+
+struct SolveOptions {
+  double robust_scale = 0.015;  // Cauchy scale, m (an error well above this barely pulls)
+  // m per radian past a joint limit: on the first frame (the solve from the
+  // rest pose, where limits keep the arms out of wrong minima) and on the
+  // frames after it (warm-started, already in the right basin). Tracking
+  // limits are off by default: the built-in humanoid's limits are tighter than
+  // real motion (the CMU walk's ankles reach -56 degrees about Y, limit -30).
+  double limit_weight = 0.1;
+  double tracking_limit_weight = 0.0;
+  double smoothness_weight = 0.001;  // m per radian (or per m of root travel) off the prediction
+  double reference_sigma = 0.002;    // m; samples with uncertainty above this weigh less
+  int max_iterations = 20;           // LM iterations per frame (the first frame gets 5x)
+  double struggle_threshold = 0.03;  // m; a frame whose worst marker is above this "struggled"
+  int min_markers = 3;               // frames with fewer matched markers keep the prediction
+  bool IsValid(std::string* error) const;
+};
+
+struct MarkerFit {
+  std::string name;  // marker set name
+  int samples = 0;   // frames where it was present
+  double rms = 0.0;  // m, over those frames
+  double max = 0.0;  // m
+};
+
+struct FrameFit {
+  int markers = 0;           // present this frame
+  int worst_marker = -1;     // index into SolveSummary::markers, -1 if none present
+  double worst_error = 0.0;  // m
+  double rms = 0.0;          // m
+  int iterations = 0;
+};
+
+struct SolveSummary {
+  int frames = 0;
+  int matched_labels = 0;  // file labels that found a marker in the set
+  std::vector<std::string> unmatched_labels;
+  double rms = 0.0;                   // m, over every present sample
+  double max = 0.0;                   // m
+  std::vector<MarkerFit> markers;     // one per subject marker
+  std::vector<FrameFit> frame_fits;   // one per frame
+  std::vector<int> struggled_frames;  // worst marker above SolveOptions::struggle_threshold
+  double seconds = 0.0;               // wall time of the per-frame solves
+  double ms_per_frame() const { return frames > 0 ? 1000.0 * seconds / frames : 0.0; }
+  std::string BriefReport() const;  // one line
+};
+
+// Solves every frame of `markers` on `subject`. The output motion has the
+// trajectories' rate and frame count, on subject.skeleton. Fails (one line)
+// when the options or subject are invalid, the trajectories are invalid or
+// empty, or no label matches the marker set.
+Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, const SolveOptions& options,
+                   Motion* motion, SolveSummary* summary);
+
+struct SubjectCalibrationOptions {
+  int frames = 30;                    // spread evenly over the usable frames of the take
+  double min_present_fraction = 0.8;  // a usable frame has this fraction of the matched markers
+  bool symmetric = true;              // left/right segments share one scale
+  double offset_prior_sigma = 0.02;   // m
+  double scale_prior_sigma = 0.1;     // relative
+  double marker_sigma = 0.002;        // m, the data term's unit
+  double robust_scale = 0.02;         // m, Cauchy
+  int max_iterations = 100;
+  SolveOptions pose;  // the initial per-frame solve
+  bool IsValid(std::string* error) const;
+};
+
+struct SubjectCalibrationSummary {
+  std::vector<int> frames_used;  // frame indices of the take
+  double rms_before = 0.0;       // m, marker RMS over those frames with the initial subject
+  double rms_after = 0.0;        // m, with the calibrated subject
+  std::vector<std::string> scale_groups;
+  std::vector<double> scales;  // one per group, relative to the initial subject
+  int iterations = 0;
+  double seconds = 0.0;
+  std::string BriefReport() const;  // one line
+};
+
+// Calibrates `initial` to the take: see the header comment. `initial` is also
+// the prior. Fails when the options or subject are invalid or the take has
+// fewer usable frames than 1.
+Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& markers,
+                        const SubjectCalibrationOptions& options, Subject* calibrated,
+                        SubjectCalibrationSummary* summary);
+
+// Distance of each joint from its parent (0 for the root), m: the bone lengths.
+std::vector<double> BoneLengths(const Skeleton& skeleton);
+
+// The scale group of a segment: its name with a trailing _l / _r (or a leading
+// left / right) dropped when `symmetric`, else the name itself.
+std::string ScaleGroupOf(const std::string& segment, bool symmetric);
+
+}  // namespace mocap

@@ -1,0 +1,366 @@
+#include "solve/solve.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <random>
+
+#include "data/bvh.h"
+#include "data/formats.h"
+#include "data/joint_map.h"
+#include "data/kinematics.h"
+#include "data/model_files.h"
+#include "data/rotation.h"
+#include "solve/marker_cost.h"
+#include "tests/support/test_paths.h"
+
+namespace mocap {
+namespace {
+
+Subject BuiltinSubject() {
+  Subject s;
+  EXPECT_TRUE(LoadBuiltinSkeleton(&s.skeleton).ok());
+  EXPECT_TRUE(LoadBuiltinMarkerSet(s.skeleton, &s.markers).ok());
+  return s;
+}
+
+// The shipped CMU walk driving the humanoid: every `stride`-th frame, at most `frames`.
+Motion TruthWalk(const Skeleton& humanoid, int frames, int stride) {
+  BvhClip clip;
+  EXPECT_TRUE(ReadBvh(AssetPath("cmu_131_01_start_walk_stop.bvh"), &clip).ok());
+  JointMap map;
+  EXPECT_TRUE(MapJointsByName(clip.animation.skeleton, humanoid, &map).ok());
+  Motion driven;
+  EXPECT_TRUE(DriveSkeleton(clip.animation.skeleton, clip.animation.motion, humanoid, map, &driven).ok());
+  const int n = std::min(frames, driven.num_frames / stride);
+  Motion out;
+  out.InitRest(humanoid, n, driven.frame_rate / stride);
+  for (int f = 0; f < n; ++f)
+    for (int j = 0; j < humanoid.num_joints(); ++j) {
+      out.rotation(f, j) = driven.rotation(f * stride, j);
+      out.translation(f, j) = driven.translation(f * stride, j);
+    }
+  return out;
+}
+
+// Noise-free markers by FK + offsets, as the studio makes its truth/markers.c3d.
+MarkerTrajectories TruthMarkers(const Subject& s, const Motion& motion) {
+  MarkerTrajectories t;
+  t.frame_rate = motion.frame_rate;
+  for (const MarkerDef& m : s.markers.markers) t.labels.push_back("Male:" + m.name);
+  t.Resize(motion.num_frames, t.num_markers());
+  std::vector<Rigid3d> world;
+  for (int f = 0; f < motion.num_frames; ++f) {
+    ForwardKinematics(s.skeleton, motion, f, &world);
+    for (int m = 0; m < t.num_markers(); ++m) {
+      const MarkerDef& d = s.markers.markers[m];
+      t.positions[t.Index(f, m)] = world[s.skeleton.FindJoint(d.segment)] * d.offset;
+      t.states[t.Index(f, m)] = SampleState::kMeasured;
+    }
+  }
+  return t;
+}
+
+// RMS and max over frames of the angle between the world rotations of the
+// segments the marker set observes, degrees. Not compared: the wrists (one
+// marker: twist unobservable), the toes (no marker), and how a twist splits
+// between spine and chest or neck and head (no marker on spine or neck):
+// their world rotations, chest and head, are compared instead.
+void RotationError(const Skeleton& sk, const Motion& a, const Motion& b, double* rms, double* max, int skip_from = -1,
+                   int skip_to = -1) {
+  double sum2 = 0;
+  int n = 0;
+  *max = 0;
+  std::vector<Rigid3d> wa, wb;
+  for (int f = 0; f < a.num_frames; ++f) {
+    if (f >= skip_from && f < skip_to) continue;
+    ForwardKinematics(sk, a, f, &wa);
+    ForwardKinematics(sk, b, f, &wb);
+    for (int j = 0; j < sk.num_joints(); ++j) {
+      const std::string& name = sk.joints[j].name;
+      if (name.rfind("wrist", 0) == 0 || name.rfind("toe", 0) == 0 || name == "spine" || name == "neck") continue;
+      const double e = AngleBetween(wa[j].rotation, wb[j].rotation) * 180 / M_PI;
+      sum2 += e * e;
+      *max = std::max(*max, e);
+      ++n;
+    }
+  }
+  *rms = std::sqrt(sum2 / n);
+}
+
+TEST(Solve, RefusesInvalidInput) {
+  std::string why;
+  SolveOptions o;
+  EXPECT_TRUE(o.IsValid(&why));
+  o.robust_scale = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("robust_scale"), std::string::npos);
+  o = {};
+  o.max_iterations = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  SubjectCalibrationOptions c;
+  EXPECT_TRUE(c.IsValid(&why));
+  c.offset_prior_sigma = -1;
+  EXPECT_FALSE(c.IsValid(&why));
+
+  const Subject s = BuiltinSubject();
+  MarkerTrajectories t;
+  t.frame_rate = 100;
+  t.labels = {"nobody", "knows"};
+  t.Resize(3, 2);
+  Motion m;
+  SolveSummary summary;
+  Status st = SolveMotion(s, t, SolveOptions{}, &m, &summary);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("no marker label matches"), std::string::npos) << st.message();
+  Subject broken = s;
+  broken.markers.markers[0].segment = "tail";
+  EXPECT_FALSE(SolveMotion(broken, TruthMarkers(s, TruthWalk(s.skeleton, 2, 1)), SolveOptions{}, &m, &summary).ok());
+  SolveOptions bad;
+  bad.min_markers = 0;
+  EXPECT_FALSE(SolveMotion(s, t, bad, &m, &summary).ok());
+}
+
+// The analytic Jacobians of the marker residual against central differences,
+// at random poses around random references.
+TEST(Solve, MarkerCostJacobiansMatchFiniteDifferences) {
+  const Subject s = BuiltinSubject();
+  const Skeleton& sk = s.skeleton;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  solve_internal::PoseState state;
+  int total = 3;
+  for (const Joint& j : sk.joints) {
+    const int size = (j.type == JointType::kBall || j.type == JointType::kFree) ? 3 : j.type == JointType::kHinge;
+    state.size.push_back(size);
+    state.offset.push_back(size ? total : -1);
+    total += size;
+    state.ref.push_back(ExpMap(Eigen::Vector3d(u(rng), u(rng), u(rng))));
+  }
+  for (int trial = 0; trial < 5; ++trial) {
+    state.params.resize(total);
+    for (double& p : state.params) p = u(rng);
+    for (const char* name : {"LFIN", "RTOE", "LFWT", "RFHD"}) {
+      const MarkerDef& d = s.markers.markers[s.markers.Find(name)];
+      std::vector<int> chain;
+      for (int j = sk.FindJoint(d.segment); j >= 0; j = sk.joints[j].parent) chain.insert(chain.begin(), j);
+      const Eigen::Vector3d measured(0.1, 0.2, 0.3);
+      const double scale = 1.7;
+      solve_internal::MarkerCost cost(&sk, chain, &state, d.offset, &measured, &scale);
+      std::vector<double*> blocks{state.params.data()};
+      for (int j : chain)
+        if (state.size[j]) blocks.push_back(state.params.data() + state.offset[j]);
+      const auto& sizes = cost.parameter_block_sizes();
+      ASSERT_EQ(sizes.size(), blocks.size());
+      std::vector<std::vector<double>> jac(blocks.size());
+      std::vector<double*> jac_ptr;
+      for (size_t b = 0; b < blocks.size(); ++b) jac[b].resize(3 * sizes[b]), jac_ptr.push_back(jac[b].data());
+      double r[3];
+      ASSERT_TRUE(cost.Evaluate(blocks.data(), r, jac_ptr.data()));
+      for (size_t b = 0; b < blocks.size(); ++b)
+        for (int i = 0; i < sizes[b]; ++i) {
+          const double h = 1e-6, keep = blocks[b][i];
+          double rp[3], rm[3];
+          blocks[b][i] = keep + h;
+          cost.Evaluate(blocks.data(), rp, nullptr);
+          blocks[b][i] = keep - h;
+          cost.Evaluate(blocks.data(), rm, nullptr);
+          blocks[b][i] = keep;
+          for (int k = 0; k < 3; ++k)
+            EXPECT_NEAR(jac[b][k * sizes[b] + i], (rp[k] - rm[k]) / (2 * h), 1e-6) << name << " block " << b;
+        }
+    }
+  }
+}
+
+TEST(Solve, KnownSubjectRecoversTheTruthMotion) {
+  const Subject s = BuiltinSubject();
+  const Motion truth = TruthWalk(s.skeleton, 250, 2);
+  const MarkerTrajectories t = TruthMarkers(s, truth);
+  Motion solved;
+  SolveSummary summary;
+  ASSERT_TRUE(SolveMotion(s, t, SolveOptions{}, &solved, &summary).ok());
+  EXPECT_EQ(summary.matched_labels, 41);
+  double rms = 0, max = 0;
+  RotationError(s.skeleton, truth, solved, &rms, &max);
+  std::printf("known subject: %s; joint rotation RMS %.4f deg, max %.3f deg\n", summary.BriefReport().c_str(), rms,
+              max);
+  EXPECT_LT(rms, 0.5);
+  EXPECT_LE(summary.rms, 0.0005);
+  EXPECT_TRUE(summary.struggled_frames.empty());
+  ASSERT_TRUE(solved.Validate(s.skeleton).ok());
+}
+
+// 20% of samples dropped at random: the present markers still fit, and the
+// dropped ones, predicted from the solved pose, land near where they were:
+// those on segments that carry other markers (a lone marker's segment, a wrist
+// or a clavicle, is undetermined while it is missing). (Joint angles are not compared: a segment that loses its markers
+// on a frame, e.g. a clavicle with its one marker, is then genuinely undetermined.)
+TEST(Solve, MissingMarkersStillSolve) {
+  const Subject s = BuiltinSubject();
+  const Motion truth = TruthWalk(s.skeleton, 150, 2);
+  const MarkerTrajectories full = TruthMarkers(s, truth);
+  MarkerTrajectories t = full;
+  std::mt19937 rng(3);
+  std::bernoulli_distribution drop(0.2);
+  for (size_t i = 0; i < t.positions.size(); ++i)
+    if (drop(rng)) t.states[i] = SampleState::kMissing, t.positions[i] = Eigen::Vector3d::Constant(std::nan(""));
+  Motion solved;
+  SolveSummary summary;
+  ASSERT_TRUE(SolveMotion(s, t, SolveOptions{}, &solved, &summary).ok());
+  double sum2 = 0, worst = 0;
+  int n = 0;
+  std::vector<Rigid3d> world;
+  for (int f = 0; f < t.num_frames; ++f) {
+    ForwardKinematics(s.skeleton, solved, f, &world);
+    for (int m = 0; m < t.num_markers(); ++m) {
+      if (t.valid(f, m)) continue;
+      const MarkerDef& d = s.markers.markers[m];
+      int on_segment = 0;
+      for (const MarkerDef& other : s.markers.markers) on_segment += other.segment == d.segment;
+      if (on_segment < 2) continue;
+      const double e = (world[s.skeleton.FindJoint(d.segment)] * d.offset - full.position(f, m)).norm();
+      sum2 += e * e, worst = std::max(worst, e), ++n;
+    }
+  }
+  std::printf("20%% missing: %s; dropped markers predicted within RMS %.2f mm, max %.2f mm\n",
+              summary.BriefReport().c_str(), 1000 * std::sqrt(sum2 / n), 1000 * worst);
+  EXPECT_LE(summary.rms, 0.0005);
+  EXPECT_LT(std::sqrt(sum2 / n), 0.005);
+}
+
+TEST(Solve, SwappedMarkersDoNotDragThePose) {
+  const Subject s = BuiltinSubject();
+  const Motion truth = TruthWalk(s.skeleton, 150, 2);
+  MarkerTrajectories t = TruthMarkers(s, truth);
+  const int a = t.Find("LKNE"), b = t.Find("RKNE");
+  for (int f = 60; f < 80; ++f) std::swap(t.positions[t.Index(f, a)], t.positions[t.Index(f, b)]);
+  Motion solved;
+  SolveSummary summary;
+  ASSERT_TRUE(SolveMotion(s, t, SolveOptions{}, &solved, &summary).ok());
+  // The other markers' fitted positions stay on their truth within a few mm.
+  double worst_other = 0;
+  std::vector<Rigid3d> world;
+  for (int f = 60; f < 80; ++f) {
+    ForwardKinematics(s.skeleton, solved, f, &world);
+    for (int m = 0; m < t.num_markers(); ++m) {
+      if (m == a || m == b) continue;
+      const MarkerDef& d = s.markers.markers[m];
+      worst_other =
+          std::max(worst_other, (world[s.skeleton.FindJoint(d.segment)] * d.offset - t.position(f, m)).norm());
+    }
+  }
+  double rms = 0, max = 0;
+  RotationError(s.skeleton, truth, solved, &rms, &max, 60, 82);
+  std::printf("swap: other markers within %.2f mm during the swap; outside it joints within %.3f deg\n",
+              1000 * worst_other, max);
+  EXPECT_LT(worst_other, 0.005);
+  EXPECT_LT(max, 2.0);
+}
+
+TEST(Solve, FullTurnHasNoFlips) {
+  const Subject s = BuiltinSubject();
+  Motion truth = TruthWalk(s.skeleton, 200, 2);
+  // Yaw the whole body about the vertical through 1.2 turns over the clip.
+  for (int f = 0; f < truth.num_frames; ++f) {
+    const Eigen::Quaterniond yaw(Eigen::AngleAxisd(2.4 * M_PI * f / (truth.num_frames - 1), Eigen::Vector3d::UnitY()));
+    truth.rotation(f, 0) = Canonical(yaw * truth.rotation(f, 0));
+    truth.translation(f, 0) = yaw * truth.translation(f, 0);
+  }
+  Motion solved;
+  SolveSummary summary;
+  ASSERT_TRUE(SolveMotion(s, truth.num_frames ? TruthMarkers(s, truth) : MarkerTrajectories{}, SolveOptions{}, &solved,
+                          &summary)
+                  .ok());
+  double rms = 0, max = 0;
+  RotationError(s.skeleton, truth, solved, &rms, &max);
+  std::printf("full turn: %s; joint rotation RMS %.4f deg, max %.3f deg\n", summary.BriefReport().c_str(), rms, max);
+  EXPECT_LT(max, 5.0);
+  EXPECT_LE(summary.rms, 0.0005);
+}
+
+}  // namespace
+}  // namespace mocap
+namespace mocap {
+namespace {
+
+// Calibration from a subject whose scales are off by up to 5% and offsets by up
+// to 1 cm: the limb and pelvis bones come back within 1 mm of the truth.
+TEST(Calibrate, RecoversBoneLengthsFromPerturbedSubject) {
+  const Subject truth_subject = BuiltinSubject();
+  const Motion truth = TruthWalk(truth_subject.skeleton, 300, 2);
+  const MarkerTrajectories t = TruthMarkers(truth_subject, truth);
+  Subject start = truth_subject;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::map<std::string, double> group_scale;
+  for (int j = 1; j < start.skeleton.num_joints(); ++j) {
+    const std::string g = ScaleGroupOf(start.skeleton.joints[start.skeleton.joints[j].parent].name, true);
+    if (!group_scale.count(g)) group_scale[g] = 1.0 + 0.05 * u(rng);
+    start.skeleton.joints[j].rest_translation *= group_scale[g];
+  }
+  for (MarkerDef& m : start.markers.markers) m.offset += 0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+  Subject calibrated;
+  SubjectCalibrationSummary cs;
+  ASSERT_TRUE(CalibrateSubject(start, t, SubjectCalibrationOptions{}, &calibrated, &cs).ok());
+  std::printf("%s\n", cs.BriefReport().c_str());
+  const std::vector<double> want = BoneLengths(truth_subject.skeleton), got = BoneLengths(calibrated.skeleton),
+                            before = BoneLengths(start.skeleton);
+  for (const char* name : {"knee_l", "ankle_l", "knee_r", "ankle_r", "elbow_l", "elbow_r", "hip_l", "hip_r"}) {
+    const int j = truth_subject.skeleton.FindJoint(name);
+    std::printf("  %s: truth %.4f start %.4f calibrated %.4f m\n", name, want[j], before[j], got[j]);
+    EXPECT_NEAR(got[j], want[j], 0.001) << name;
+  }
+  Motion solved;
+  SolveSummary summary;
+  ASSERT_TRUE(SolveMotion(calibrated, t, SolveOptions{}, &solved, &summary).ok());
+  std::printf("after calibration: %s\n", summary.BriefReport().c_str());
+  EXPECT_LE(summary.rms, 0.0005);
+}
+
+}  // namespace
+}  // namespace mocap
+namespace mocap {
+namespace {
+
+// Real capture (CMU 85_02, jumps and crouches; labels Male:XXX): calibrate on
+// the first 400 frames, then solve them. The gate: RMS <= 10 mm, no
+// frame's worst marker above 30 mm.
+TEST(SolveReal, Cmu85_02) {
+  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MarkerTrajectories all;
+  ASSERT_TRUE(ReadMarkerFile(path, &all).ok());
+  MarkerTrajectories t = all;
+  t.num_frames = std::min(400, all.num_frames);
+  const size_t n = static_cast<size_t>(t.num_frames) * t.num_markers();
+  t.positions.resize(n);
+  t.states.resize(n);
+  if (!t.uncertainty.empty()) t.uncertainty.resize(n);
+  // The wrist-bar markers (WRA, WRB) ride the forearm's pronation, which the
+  // humanoid's hinge elbow cannot turn; on the wrist segment (a ball joint)
+  // the wrist's twist carries it. Same rest positions, new segment frame.
+  Subject s = BuiltinSubject();
+  for (MarkerDef& m : s.markers.markers)
+    if (m.name.find("WR") == 1) {
+      const std::string wrist = m.segment == "elbow_l" ? "wrist_l" : "wrist_r";
+      m.offset -= s.skeleton.joints[s.skeleton.FindJoint(wrist)].rest_translation;
+      m.segment = wrist;
+    }
+  Subject calibrated;
+  SubjectCalibrationSummary cs;
+  ASSERT_TRUE(CalibrateSubject(s, t, SubjectCalibrationOptions{}, &calibrated, &cs).ok());
+  Motion solved;
+  SolveSummary summary;
+  ASSERT_TRUE(SolveMotion(calibrated, t, SolveOptions{}, &solved, &summary).ok());
+  std::printf("%s\n%s\n", cs.BriefReport().c_str(), summary.BriefReport().c_str());
+  for (int f : summary.struggled_frames)
+    std::printf("  struggled frame %d: %s %.1f mm (%d markers)\n", f,
+                summary.markers[summary.frame_fits[f].worst_marker].name.c_str(),
+                1000 * summary.frame_fits[f].worst_error, summary.frame_fits[f].markers);
+  EXPECT_GE(summary.matched_labels, 40);
+  EXPECT_LE(summary.rms, 0.010);
+  EXPECT_LE(summary.max, 0.030);
+}
+
+}  // namespace
+}  // namespace mocap
