@@ -13,6 +13,7 @@ void RegisterDemo(CLI::App& app, int* exit_code);
 void RegisterStudio(CLI::App& app, int* exit_code);
 void RegisterSolve(CLI::App& app, int* exit_code);
 void RegisterCalibrate(CLI::App& app, int* exit_code);
+void RegisterTriangulate(CLI::App& app, int* exit_code);
 
 // Prints a failed status as one line on stderr and returns 2.
 int ReportError(const std::string& message);

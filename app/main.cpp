@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   mocap::app::RegisterStudio(app, &exit_code);
   mocap::app::RegisterSolve(app, &exit_code);
   mocap::app::RegisterCalibrate(app, &exit_code);
+  mocap::app::RegisterTriangulate(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -18,6 +18,35 @@ bool Camera::Project(const Eigen::Vector3d& point_in_world, Eigen::Vector2d* pix
   return true;
 }
 
+bool Camera::Undistort(const Eigen::Vector2d& pixel, Eigen::Vector2d* normalized,
+                       const Eigen::Vector2d* initial) const {
+  const double fx = K(0, 0), fy = K(1, 1), skew = K(0, 1), cx = K(0, 2), cy = K(1, 2);
+  const double yd = (pixel.y() - cy) / fy, xd = (pixel.x() - cx - skew * yd) / fx;
+  const auto& d = distortion;  // k1 k2 p1 p2 k3
+  double x = initial ? initial->x() : xd, y = initial ? initial->y() : yd;
+  for (int iter = 0; iter < 40; ++iter) {
+    const double r2 = x * x + y * y;
+    const double radial = 1 + r2 * (d[0] + r2 * (d[1] + r2 * d[4]));
+    const double dradial = d[0] + r2 * (2 * d[1] + 3 * r2 * d[4]);  // d radial / d r2
+    const double ex = x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x) - xd;
+    const double ey = y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y - yd;
+    const double jxx = radial + 2 * x * x * dradial + 2 * d[2] * y + 6 * d[3] * x;
+    const double jxy = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
+    const double jyy = radial + 2 * y * y * dradial + 6 * d[2] * y + 2 * d[3] * x;
+    const double det = jxx * jyy - jxy * jxy;  // the Jacobian is symmetric
+    if (!(det > 0) || !std::isfinite(det)) return false;
+    const double dx = (jyy * ex - jxy * ey) / det, dy = (jxx * ey - jxy * ex) / det;
+    x -= dx;
+    y -= dy;
+    if (std::abs(dx) + std::abs(dy) < 1e-14) {
+      if (!std::isfinite(x) || !std::isfinite(y)) return false;
+      *normalized = Eigen::Vector2d(x, y);
+      return true;
+    }
+  }
+  return false;
+}
+
 int CameraRig::Find(const std::string& name) const {
   for (int i = 0; i < static_cast<int>(cameras.size()); ++i)
     if (cameras[i].name == name) return i;

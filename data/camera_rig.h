@@ -22,6 +22,12 @@ struct Camera {
   Eigen::Vector3d center_in_world() const { return cam_from_world.Inverse().translation; }
   // Pixel of a world point (with distortion); false when behind the camera.
   bool Project(const Eigen::Vector3d& point_in_world, Eigen::Vector2d* pixel) const;
+  // The inverse of Project's lens model: the normalized ray (x/z, y/z) of a
+  // distorted pixel, by Newton's method from `initial` (default: the pixel
+  // without distortion). False when it does not converge or lands where the
+  // model folds over (Jacobian determinant <= 0).
+  bool Undistort(const Eigen::Vector2d& pixel, Eigen::Vector2d* normalized,
+                 const Eigen::Vector2d* initial = nullptr) const;
 };
 
 struct CameraRig {

@@ -169,30 +169,7 @@ Status PlaceStudioCameras(const Eigen::AlignedBox3d& volume, int num_cameras, in
 }
 
 bool UndistortPixel(const Camera& camera, const Eigen::Vector2d& pixel, Eigen::Vector2d* normalized) {
-  const auto& d = camera.distortion;
-  const double fx = camera.K(0, 0), fy = camera.K(1, 1), s = camera.K(0, 1), cx = camera.K(0, 2), cy = camera.K(1, 2);
-  const double yd = (pixel.y() - cy) / fy, xd = (pixel.x() - cx - s * yd) / fx;
-  double x = xd, y = yd;
-  for (int it = 0; it < 30; ++it) {
-    const double r2 = x * x + y * y;
-    const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
-    const double dradial = d[0] + 2 * d[1] * r2 + 3 * d[4] * r2 * r2;  // d radial / d r2
-    const double ex = x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x) - xd;
-    const double ey = y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y - yd;
-    const double jxx = radial + 2 * x * x * dradial + 2 * d[2] * y + 6 * d[3] * x;
-    const double jxy = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
-    const double jyx = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
-    const double jyy = radial + 2 * y * y * dradial + 6 * d[2] * y + 2 * d[3] * x;
-    const double det = jxx * jyy - jxy * jyx;
-    if (!(std::abs(det) > 1e-12)) return false;
-    const double dx = (jyy * ex - jxy * ey) / det, dy = (-jyx * ex + jxx * ey) / det;
-    x -= dx;
-    y -= dy;
-    if (std::abs(dx) + std::abs(dy) < 1e-15) break;
-  }
-  if (!std::isfinite(x) || !std::isfinite(y)) return false;
-  *normalized = Eigen::Vector2d(x, y);
-  return true;
+  return camera.Undistort(pixel, normalized);
 }
 
 // ---------------------------------------------------------------- resampling

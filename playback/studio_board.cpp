@@ -49,31 +49,8 @@ uint64_t Mix(uint64_t a, uint64_t b) { return SplitMix64(a ^ (b * 0xD6E8FEB86659
 // initial guess. False when it does not converge or lands where the model
 // folds over (Jacobian determinant <= 0).
 bool Undistort(const Camera& cam, double u, double v, Eigen::Vector2d* xy) {
-  const double fx = cam.K(0, 0), fy = cam.K(1, 1), skew = cam.K(0, 1), cx = cam.K(0, 2), cy = cam.K(1, 2);
-  const double yd = (v - cy) / fy, xd = (u - cx - skew * yd) / fx;
-  const auto& d = cam.distortion;  // k1 k2 p1 p2 k3
-  double x = (*xy)[0], y = (*xy)[1];
-  for (int iter = 0; iter < 40; ++iter) {
-    const double r2 = x * x + y * y;
-    const double radial = 1 + r2 * (d[0] + r2 * (d[1] + r2 * d[4]));
-    const double dradial = d[0] + r2 * (2 * d[1] + 3 * r2 * d[4]);  // d radial / d r2
-    const double ex = x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x) - xd;
-    const double ey = y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y - yd;
-    const double jxx = radial + 2 * x * x * dradial + 2 * d[2] * y + 6 * d[3] * x;
-    const double jxy = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
-    const double jyx = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
-    const double jyy = radial + 2 * y * y * dradial + 6 * d[2] * y + 2 * d[3] * x;
-    const double det = jxx * jyy - jxy * jyx;
-    if (!(det > 0) || !std::isfinite(det)) return false;
-    const double dx = (jyy * ex - jxy * ey) / det, dy = (jxx * ey - jyx * ex) / det;
-    x -= dx;
-    y -= dy;
-    if (std::abs(dx) + std::abs(dy) < 1e-14) {
-      *xy = Eigen::Vector2d(x, y);
-      return std::isfinite(x) && std::isfinite(y);
-    }
-  }
-  return false;
+  const Eigen::Vector2d initial = *xy;
+  return cam.Undistort(Eigen::Vector2d(u, v), xy, &initial);
 }
 
 // Largest undistorted r^2 = (x/z)^2 + (y/z)^2 inside the image: points beyond

@@ -34,4 +34,5 @@ endif()
 # capture tests write videos and PNGs with OpenCV and render studio calibration footage (calibration_test.cpp).
 if(TARGET capture_tests)
   target_link_libraries(capture_tests PRIVATE mocap_playback ${OpenCV_LIBS})
+  add_dependencies(capture_tests mocap)  # the triangulate command tests run the binary
 endif()

@@ -35,7 +35,7 @@ TEST(Cli, VersionNamesTheLibraries) {
 }
 
 TEST(Cli, EverySubcommandHasHelp) {
-  for (const char* sub : {"info", "convert", "demo", "studio", "calibrate", "solve"}) {
+  for (const char* sub : {"info", "convert", "demo", "studio", "calibrate", "solve", "triangulate"}) {
     const auto r = RunMocap({sub, "--help"});
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub << ": " << r.out;

@@ -39,6 +39,27 @@ TEST(Camera, ProjectsHandWorkedPoints) {
   EXPECT_TRUE(c.center_in_world().isApprox(Eigen::Vector3d(0, 0, 5), 1e-12));
 }
 
+TEST(Camera, UndistortInvertsProject) {
+  Camera c = TestCamera();
+  c.distortion = {-0.12, 0.03, 2e-4, -1e-4, 0.002};
+  c.K(0, 1) = 0.5;  // a little skew, which Project honours
+  for (double x = -0.55; x <= 0.55; x += 0.05) {
+    for (double y = -0.45; y <= 0.45; y += 0.05) {
+      Eigen::Vector2d px, n;
+      ASSERT_TRUE(c.Project(Eigen::Vector3d(x, y, 1.0), &px));
+      ASSERT_TRUE(c.Undistort(px, &n)) << x << " " << y;
+      EXPECT_LT((n - Eigen::Vector2d(x, y)).norm(), 1e-12) << x << " " << y;
+    }
+  }
+  // With k1 = -0.3 alone the distorted radius r (1 - 0.3 r^2) never exceeds 0.70:
+  // a pixel at distorted radius 1.0 has no preimage, and is refused, not answered with garbage.
+  Camera fold = TestCamera();
+  fold.distortion = {-0.3, 0, 0, 0, 0};
+  Eigen::Vector2d n;
+  EXPECT_FALSE(fold.Undistort(Eigen::Vector2d(640 + 1000, 512), &n));
+  EXPECT_TRUE(fold.Undistort(Eigen::Vector2d(640 + 500, 512), &n));
+}
+
 TEST(CameraRig, RefusesInvalidRigs) {
   CameraRig rig;
   EXPECT_FALSE(rig.Validate().ok());
