@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "data/rotation.h"
+#include "solve/marker_cost.h"
 #include "solve/solve.h"
 
 namespace mocap {
@@ -103,14 +104,6 @@ struct PriorCost {
   }
 };
 
-double HingeAngleOf(const Joint& joint, const Eigen::Quaterniond& local) {
-  const Eigen::Quaterniond rel = joint.rest_rotation.conjugate() * local;
-  double angle = 2.0 * std::atan2(rel.vec().dot(joint.axis.normalized()), rel.w());
-  if (angle > M_PI) angle -= 2 * M_PI;
-  if (angle < -M_PI) angle += 2 * M_PI;
-  return angle;
-}
-
 }  // namespace
 
 Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& markers,
@@ -183,7 +176,7 @@ Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& marker
     for (int j = 0; j < nj; ++j) {
       refs[static_cast<size_t>(i) * nj + j] = motion.rotation(f, j);
       if (sk.joints[j].type == JointType::kHinge)
-        base[block_start[j]] = HingeAngleOf(sk.joints[j], motion.rotation(f, j));
+        base[block_start[j]] = solve_internal::HingeAngle(sk.joints[j], motion.rotation(f, j));
     }
   }
 

@@ -13,6 +13,15 @@
 
 namespace mocap::solve_internal {
 
+// Hinge angle (about the axis, relative to rest) of a local rotation: its twist, in (-pi, pi].
+inline double HingeAngle(const Joint& joint, const Eigen::Quaterniond& local) {
+  const Eigen::Quaterniond rel = joint.rest_rotation.conjugate() * local;
+  double angle = 2.0 * std::atan2(rel.vec().dot(joint.axis.normalized()), rel.w());
+  if (angle > M_PI) angle -= 2 * M_PI;
+  if (angle < -M_PI) angle += 2 * M_PI;
+  return angle;
+}
+
 // Right Jacobian of the SO(3) exponential: R Exp(d + e) ~= R Exp(d) Exp(Jr(d) e).
 inline Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& d) {
   const double theta2 = d.squaredNorm();

@@ -63,15 +63,6 @@ std::vector<int> ChainTo(const Skeleton& skeleton, int joint) {
   return chain;
 }
 
-// Hinge angle (about the axis, relative to rest) of a local rotation: the twist.
-double HingeAngle(const Joint& joint, const Eigen::Quaterniond& local) {
-  const Eigen::Quaterniond rel = joint.rest_rotation.conjugate() * local;
-  double angle = 2.0 * std::atan2(rel.vec().dot(joint.axis.normalized()), rel.w());
-  if (angle > M_PI) angle -= 2 * M_PI;
-  if (angle < -M_PI) angle += 2 * M_PI;
-  return angle;
-}
-
 // Kabsch: the rotation R and translation t minimising sum |R a_i + t - b_i|^2.
 bool RigidFit(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b, Eigen::Quaterniond* r,
               Eigen::Vector3d* t) {
@@ -271,7 +262,7 @@ class Tracker {
         for (int i = 0; i < 3; ++i) b[i] = predicted_[state_.offset[j] + i] = step[i];
       } else if (state_.size[j] == 1) {
         const double angle = b[0];
-        const double step = have_previous ? angle - HingeAngle(joint, motion->rotation(f - 1, j)) : 0.0;
+        const double step = have_previous ? angle - solve_internal::HingeAngle(joint, motion->rotation(f - 1, j)) : 0.0;
         b[0] = predicted_[state_.offset[j]] = angle + step;
       }
     }
