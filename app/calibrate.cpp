@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/report.h"
 #include "capture/calibration.h"
 #include "data/board.h"
 #include "data/camera_files.h"
@@ -16,23 +17,12 @@
 namespace mocap::app {
 namespace {
 
-// Creates or replaces the "calibrate" key of TAKE/report.json, keeping the rest.
-Status UpdateReport(const std::string& path, const nlohmann::json& section) {
-  nlohmann::json report = nlohmann::json::object();
-  std::error_code ec;
-  if (std::filesystem::exists(path, ec)) {
-    std::string text;
-    MOCAP_RETURN_IF_ERROR(ReadFileText(path, &text, uint64_t{64} << 20));
-    report = nlohmann::json::parse(text, nullptr, false);
-    if (!report.is_object()) return FileError(path, "", "not a JSON object; move it away to write a new report");
-  }
-  report["calibrate"] = section;
-  return WriteFileAtomic(path, report.dump(2) + "\n");
-}
 
 nlohmann::json ReportJson(const CameraCalibrationSummary& s, const std::string& board_path, const std::string& out,
                           const CameraCalibrationOptions& o) {
   nlohmann::json j;
+  j["stage"] = "calibrate";
+  j["status"] = s.quality_error.empty() ? "ok" : "failed gate";
   j["ok"] = s.quality_error.empty();
   if (!s.quality_error.empty()) j["error"] = s.quality_error;
   j["board"] = board_path;
@@ -103,8 +93,8 @@ void RegisterCalibrate(CLI::App& app, int* exit_code) {
     // A failed quality gate writes the report but no cameras file.
     if (summary.quality_error.empty()) s = WriteCameraRig(out_path, rig);
     if (s.ok())
-      s = UpdateReport(*take + "/report.json",
-                       ReportJson(summary, board_file.empty() ? "built-in" : board_file, out_path, options));
+      s = UpdateReportStage(*take + "/report.json",
+                            ReportJson(summary, board_file.empty() ? "built-in" : board_file, out_path, options));
     if (!s.ok()) {
       *exit_code = ReportError(s.message());
       return;

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/report.h"
 #include "data/formats.h"
 #include "data/io.h"
 #include "data/model_files.h"
@@ -106,27 +107,6 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
   return r;
 }
 
-// Adds (or replaces) the solve's entry in a TAKE-style report.json: {"stages": [...]}.
-Status WriteReport(const std::string& path, const Json& entry) {
-  Json report = Json::object();
-  std::string text;
-  if (std::filesystem::exists(path) && ReadFileText(path, &text, uint64_t{256} << 20).ok()) {
-    try {
-      report = Json::parse(text);
-    } catch (const std::exception&) {
-      report = Json::object();
-    }
-    if (!report.is_object()) report = Json::object();
-  }
-  if (!report.contains("stages") || !report["stages"].is_array()) report["stages"] = Json::array();
-  Json stages = Json::array();
-  for (const Json& s : report["stages"])
-    if (!(s.is_object() && s.value("stage", "") == "solve")) stages.push_back(s);
-  stages.push_back(entry);
-  report["stages"] = stages;
-  return WriteFileAtomic(path, report.dump(2) + "\n");
-}
-
 int RunSolve(const SolveCommand& c) {
   const bool tty = ::isatty(2);
   MarkerTrajectories markers;
@@ -200,7 +180,7 @@ int RunSolve(const SolveCommand& c) {
   if (calibrate) entry["subject_file"] = subject_out;
   const bool pass = 1000 * summary.rms <= c.gate_rms_mm && 1000 * summary.max <= c.gate_max_mm;
   entry["status"] = pass ? "ok" : "failed gate";
-  st = WriteReport(report, entry);
+  st = UpdateReportStage(report, entry);
   if (!st.ok()) return ReportError(st.message());
   if (!pass) {
     std::fprintf(stderr,
