@@ -11,7 +11,8 @@ set(mocap_mesa_version "${OSMESA_VERSION_PROBE_VERSION}")
 if(NOT mocap_mesa_version)
   set(mocap_mesa_version "not found")
 endif()
-add_executable(mocap main.cpp info.cpp convert.cpp demo.cpp studio.cpp units.cpp report.cpp calibrate.cpp solve.cpp triangulate.cpp)
+file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(mocap ${app_sources})
 target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}"
   MOCAP_OPENCV_VERSION="${OpenCV_VERSION}" MOCAP_CERES_VERSION="${mocap_ceres_version}"
   MOCAP_MESA_VERSION="${mocap_mesa_version}")

@@ -17,7 +17,7 @@
 #include "data/formats.h"
 #include "data/io.h"
 #include "data/model_files.h"
-#include "playback/procedural_body.h"
+#include "data/procedural_body.h"
 
 namespace mocap::app {
 

@@ -6,5 +6,5 @@ file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cp
 if(bench_sources)
   add_executable(mocap_bench ${bench_sources})
   target_compile_definitions(mocap_bench PRIVATE MOCAP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data/real")
-  target_link_libraries(mocap_bench PRIVATE mocap_data mocap_capture mocap_solve mocap_playback mocap_warnings ${OpenCV_LIBS} benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(mocap_bench PRIVATE mocap_data mocap_capture mocap_solve mocap_retarget mocap_playback mocap_warnings ${OpenCV_LIBS} benchmark::benchmark benchmark::benchmark_main)
 endif()

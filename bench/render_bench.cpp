@@ -14,7 +14,7 @@
 #include "data/model_files.h"
 #include "playback/camera_view.h"
 #include "playback/gl_context.h"
-#include "playback/procedural_body.h"
+#include "data/procedural_body.h"
 #include "playback/render_target.h"
 #include "playback/renderer.h"
 #include "playback/skinning.h"

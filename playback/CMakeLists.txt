@@ -1,19 +1,8 @@
 # playback/: the offscreen OpenGL renderer (OSMesa backend) and, later, the torus scene.
 # Depends on data/ only: never on capture/ or solve/. GL and OSMesa types stay in
 # the .cpp files and the private gl_api.h; public headers expose none.
-add_library(mocap_playback
-  camera_view.cpp
-  gl_api.cpp
-  gl_context.cpp
-  gpu_mesh.cpp
-  procedural_body.cpp
-  render_target.cpp
-  renderer.cpp
-  shader.cpp
-  skinning.cpp
-  studio.cpp
-  studio_board.cpp
-)
+file(GLOB playback_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(mocap_playback ${playback_sources})
 target_link_libraries(mocap_playback
   PUBLIC mocap_data
   # GL entry points are loaded through OSMesaGetProcAddress, so libOSMesa is the

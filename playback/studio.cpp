@@ -28,7 +28,7 @@
 #include "data/model_files.h"
 #include "data/rotation.h"
 #include "playback/camera_view.h"
-#include "playback/procedural_body.h"
+#include "data/procedural_body.h"
 #include "playback/studio_board.h"
 
 namespace mocap {

@@ -16,7 +16,7 @@
 #include "playback/camera_view.h"
 #include "playback/gl_context.h"
 #include "tests/support/gl_test_context.h"
-#include "playback/procedural_body.h"
+#include "data/procedural_body.h"
 #include "playback/render_target.h"
 #include "playback/renderer.h"
 #include "playback/skinning.h"

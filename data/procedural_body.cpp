@@ -1,4 +1,4 @@
-#include "playback/procedural_body.h"
+#include "data/procedural_body.h"
 
 #include <algorithm>
 #include <cmath>

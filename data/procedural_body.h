@@ -6,8 +6,8 @@
 // at the near end), so capsules meeting at a joint bend together.
 //
 // Bind space = world at rest (RestPose); inverse_bind = inverse rest world_from_joint.
-// Works for any Skeleton; a candidate to move to data/ beside SkinnedMesh so
-// retarget's rig presets can share it.
+// Works for any Skeleton; in data/ so the studio, the playback and retarget's
+// rig presets share one body.
 #pragma once
 
 #include <array>
