@@ -111,6 +111,7 @@ Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& marker
                         SubjectCalibrationSummary* summary) {
   std::string why;
   if (!options.IsValid(&why)) return Status::Error("calibration options: " + why);
+  solve_internal::QuietCeresLogging(options.pose.verbose);
   const auto start = std::chrono::steady_clock::now();
   // Initial poses: the per-frame solve with the initial subject.
   Motion motion;

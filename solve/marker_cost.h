@@ -5,6 +5,8 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <glog/logging.h>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <vector>
@@ -12,6 +14,14 @@
 #include "data/skeleton.h"
 
 namespace mocap::solve_internal {
+
+// Ceres logs through glog to stderr (e.g. "Linear solver failure ... not
+// positive definite" when a DOF is unobserved, which LM recovers from): the
+// solve prints nothing unless asked. Sets glog's process-wide minimum level.
+inline void QuietCeresLogging(bool verbose) {
+  FLAGS_minloglevel = verbose ? google::GLOG_INFO : google::GLOG_FATAL;
+  FLAGS_logtostderr = true;  // never log files in /tmp
+}
 
 // Hinge angle (about the axis, relative to rest) of a local rotation: its twist, in (-pi, pi].
 inline double HingeAngle(const Joint& joint, const Eigen::Quaterniond& local) {

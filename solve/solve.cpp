@@ -9,6 +9,7 @@
 #include "data/kinematics.h"
 #include "data/rotation.h"
 #include "solve/marker_cost.h"
+#include "solve/smoother.h"
 
 namespace mocap {
 
@@ -34,6 +35,9 @@ bool SolveOptions::IsValid(std::string* error) const {
   if (!(reference_sigma > 0) || !std::isfinite(reference_sigma)) return fail("reference_sigma must be > 0");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
   if (!(struggle_threshold > 0)) return fail("struggle_threshold must be > 0");
+  if (!(smoother_weight >= 0) || !std::isfinite(smoother_weight)) return fail("smoother_weight must be >= 0");
+  if (smoother_iterations < 1) return fail("smoother_iterations must be >= 1");
+  if (!(reinit_threshold >= 0) || !std::isfinite(reinit_threshold)) return fail("reinit_threshold must be >= 0");
   if (min_markers < 1) return fail("min_markers must be >= 1");
   return true;
 }
@@ -51,6 +55,21 @@ std::vector<double> BoneLengths(const Skeleton& skeleton) {
   std::vector<double> lengths(skeleton.num_joints(), 0.0);
   for (int j = 1; j < skeleton.num_joints(); ++j) lengths[j] = skeleton.joints[j].rest_translation.norm();
   return lengths;
+}
+
+double PigLegLength(const Subject& subject, bool left) {
+  const Skeleton& sk = subject.skeleton;
+  const int asis = subject.markers.Find(left ? "LFWT" : "RFWT");
+  const int knee = sk.FindJoint(left ? "knee_l" : "knee_r");
+  const int ankle = sk.FindJoint(left ? "ankle_l" : "ankle_r");
+  if (asis < 0 || knee < 0 || ankle < 0) return 0.0;
+  const MarkerDef& m = subject.markers.markers[asis];
+  const int segment = sk.FindJoint(m.segment);
+  if (segment < 0) return 0.0;
+  std::vector<Rigid3d> rest;
+  RestPose(sk, &rest);
+  const Eigen::Vector3d asis_at = rest[segment] * m.offset;
+  return (asis_at - rest[knee].translation).norm() + (rest[knee].translation - rest[ankle].translation).norm();
 }
 
 namespace {
@@ -107,6 +126,7 @@ class Tracker {
     measured_.assign(nm, Eigen::Vector3d::Zero());
     scale_.assign(nm, 0.0);
     segment_.resize(nm);
+    previous_hinge_.assign(nj, 0.0);
     loss_ = std::make_unique<ceres::CauchyLoss>(options.robust_scale);
 
     ceres::Problem::Options po;
@@ -194,6 +214,8 @@ class Tracker {
       ceres::Solver::Summary summary;
       ceres::Solve(solver_, problem_.get(), &summary);
       iterations = static_cast<int>(summary.iterations.size());
+      if (frames_done_ > 0 && options_.reinit_threshold > 0 && WorstError() > options_.reinit_threshold)
+        iterations += Reinitialise();
       ++frames_done_;
     }
     // Write the pose, then re-centre: R_ref <- R_ref * Exp(delta), delta <- prediction.
@@ -211,6 +233,76 @@ class Tracker {
 
  private:
   double* block(int j) { return state_.offset[j] < 0 ? nullptr : state_.params.data() + state_.offset[j]; }
+
+  // Worst present marker's error at the current parameters, m (the marker
+  // residual blocks come first, 3 residuals each, scaled by scale_).
+  double WorstError() {
+    std::vector<double> residuals;
+    double cost = 0.0;
+    problem_->Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr, nullptr);
+    double worst = 0.0;
+    for (size_t m = 0; m < scale_.size(); ++m)
+      if (scale_[m] > 0)
+        worst = std::max(worst, Eigen::Map<const Eigen::Vector3d>(&residuals[3 * m]).norm() / scale_[m]);
+    return worst;
+  }
+
+  // The tracking cost (marker terms under the robust loss, tracking limits,
+  // smoothness) at the current parameters.
+  double TrackingCost() {
+    const double keep_limit = limit_;
+    limit_ = options_.tracking_limit_weight;
+    double cost = 0.0;
+    problem_->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+    limit_ = keep_limit;
+    return cost;
+  }
+
+  // A warm start can leave a frame in a wrong basin after a fast motion: the
+  // frame is solved again from the previous pose with no velocity and from a
+  // fresh rigid-fit start (as the first frame), and the lowest tracking cost wins.
+  int Reinitialise() {
+    const Skeleton& sk = subject_.skeleton;
+    struct Candidate {
+      std::vector<double> params;
+      std::vector<Eigen::Quaterniond> ref;
+      double cost;
+    };
+    Candidate best{state_.params, state_.ref, TrackingCost()};
+    const std::vector<double> warm = state_.params;
+    const std::vector<Eigen::Quaterniond> warm_ref = state_.ref;
+    int iterations = 0;
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      state_.ref = warm_ref;
+      if (attempt == 0) {
+        // The previous pose itself: deltas 0, hinges at their previous angle, root where it was.
+        state_.params = warm;
+        for (int j = 0; j < sk.num_joints(); ++j) {
+          double* b = block(j);
+          if (state_.size[j] == 3) std::fill(b, b + 3, 0.0);
+          if (state_.size[j] == 1) b[0] = previous_hinge_[j];
+        }
+        for (int i = 0; i < 3; ++i) state_.params[i] = previous_root_[i];
+        limit_ = options_.tracking_limit_weight;
+      } else {
+        InitialiseFirstFrame();
+        limit_ = options_.limit_weight;
+      }
+      const int keep_iterations = solver_.max_num_iterations;
+      solver_.max_num_iterations = attempt == 0 ? 2 * options_.max_iterations : 5 * options_.max_iterations;
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver_, problem_.get(), &summary);
+      solver_.max_num_iterations = keep_iterations;
+      iterations += static_cast<int>(summary.iterations.size());
+      // Re-express the candidate around the warm references so costs compare like for like.
+      const double cost = TrackingCost();
+      if (cost < best.cost) best = Candidate{state_.params, state_.ref, cost};
+    }
+    state_.params = best.params;
+    state_.ref = best.ref;
+    limit_ = options_.tracking_limit_weight;
+    return iterations;
+  }
 
   // Root pose from a rigid fit of the root segment's markers (all markers when
   // the root has fewer than 3 present) in the rest pose; every joint at rest.
@@ -262,11 +354,13 @@ class Tracker {
         for (int i = 0; i < 3; ++i) b[i] = predicted_[state_.offset[j] + i] = step[i];
       } else if (state_.size[j] == 1) {
         const double angle = b[0];
+        previous_hinge_[j] = angle;
         const double step = have_previous ? angle - solve_internal::HingeAngle(joint, motion->rotation(f - 1, j)) : 0.0;
         b[0] = predicted_[state_.offset[j]] = angle + step;
       }
     }
     const Eigen::Vector3d now = motion->translation(f, 0);
+    previous_root_ = now;
     const Eigen::Vector3d step =
         have_previous ? Eigen::Vector3d(now - motion->translation(f - 1, 0)) : Eigen::Vector3d::Zero();
     for (int i = 0; i < 3; ++i) state_.params[i] = predicted_[i] = now[i] + step[i];
@@ -280,6 +374,8 @@ class Tracker {
   std::vector<double> scale_;
   std::vector<int> segment_;
   std::vector<int> file_to_subject_;
+  std::vector<double> previous_hinge_;  // per joint: the last solved hinge angle
+  Eigen::Vector3d previous_root_ = Eigen::Vector3d::Zero();
   double smooth_ = 0.0;
   double limit_ = 0.0;
   int frames_done_ = 0;
@@ -294,6 +390,7 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
                    Motion* motion, SolveSummary* summary) {
   std::string why;
   if (!options.IsValid(&why)) return Status::Error("solve options: " + why);
+  solve_internal::QuietCeresLogging(options.verbose);
   MOCAP_RETURN_IF_ERROR(subject.Validate());
   MOCAP_RETURN_IF_ERROR(markers.Validate());
   if (markers.num_frames < 1) return Status::Error("solve: the marker trajectories have no frames");
@@ -321,6 +418,8 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
   s.frame_fits.resize(markers.num_frames);
   const auto start = std::chrono::steady_clock::now();
   for (int f = 0; f < markers.num_frames; ++f) s.frame_fits[f].iterations = tracker.SolveFrame(markers, f, motion);
+  if (options.smoother_weight > 0)
+    s.smoother_iterations = solve_internal::SmoothMotion(subject, markers, file_to_subject, options, motion);
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   // Errors of the final poses, by plain FK.

@@ -15,6 +15,10 @@
 // R_ref * Exp(delta)); R_ref is the previous frame's solution and is re-centred
 // after every frame, so the parameterisation never meets an Euler singularity
 // and cannot flip by 180 degrees. Warm start: the constant-velocity prediction.
+// A warm-started frame whose worst marker exceeds reinit_threshold is solved
+// again from the previous pose and from a fresh rigid-fit start; the lowest
+// cost wins. Then (smoother_weight > 0) the whole clip is refined in one sparse
+// problem with a joint-acceleration penalty (solve/smoother.h).
 // Cost (all in metres):
 //   sum_m rho( |sqrt(w_m) * c_m * (p_m(pose) - x_m)|^2 )     markers present this frame
 //   + sum_j |limit_weight * excess_j|^2                        joint-limit penalties
@@ -66,8 +70,18 @@ struct SolveOptions {
   double smoothness_weight = 0.001;  // m per radian (or per m of root travel) off the prediction
   double reference_sigma = 0.002;    // m; samples with uncertainty above this weigh less
   int max_iterations = 20;           // LM iterations per frame (the first frame gets 5x)
+  // Whole-clip smoother after the per-frame solve (solve/smoother.h): one sparse
+  // problem over every frame, the same robust marker terms plus
+  // |smoother_weight * joint acceleration|^2, acceleration in rad/s^2 (root:
+  // m/s^2), so the weight is m per rad/s^2. 0 = per-frame solve only.
+  double smoother_weight = 2e-6;
+  int smoother_iterations = 20;
+  // m; a warm-started frame whose worst marker is above this is solved again
+  // from the previous pose and from a fresh start (the lower cost wins); 0 = never.
+  double reinit_threshold = 0.05;
   double struggle_threshold = 0.03;  // m; a frame whose worst marker is above this "struggled"
   int min_markers = 3;               // frames with fewer matched markers keep the prediction
+  bool verbose = false;              // let Ceres log (glog) to stderr; off: the solve prints nothing
   bool IsValid(std::string* error) const;
 };
 
@@ -95,7 +109,8 @@ struct SolveSummary {
   std::vector<MarkerFit> markers;     // one per subject marker
   std::vector<FrameFit> frame_fits;   // one per frame
   std::vector<int> struggled_frames;  // worst marker above SolveOptions::struggle_threshold
-  double seconds = 0.0;               // wall time of the per-frame solves
+  int smoother_iterations = 0;        // LM iterations of the whole-clip smoother (0: off)
+  double seconds = 0.0;               // wall time of the per-frame solves and the smoother
   double ms_per_frame() const { return frames > 0 ? 1000.0 * seconds / frames : 0.0; }
   std::string BriefReport() const;  // one line
 };
@@ -140,6 +155,16 @@ Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& marker
 
 // Distance of each joint from its parent (0 for the root), m: the bone lengths.
 std::vector<double> BoneLengths(const Skeleton& skeleton);
+
+// Plug-in Gait's leg length (the .vsk's LeftLegLength / RightLegLength, a tape
+// measurement from the ASIS to the medial malleolus, passing over the knee) on
+// a subject at its rest pose, m: |ASIS marker - knee joint centre| + |knee
+// joint centre - ankle joint centre|. The ankle joint centre stands in for the
+// medial malleolus (same height; half an ankle width, ~35 mm, to the side,
+// which lengthens a 410 mm shank by ~1.5 mm). `left` picks the side; the ASIS
+// marker is LFWT/LASI (RFWT/RASI) and the joints knee_l/ankle_l (_r). Returns
+// 0 when the marker or joints are missing.
+double PigLegLength(const Subject& subject, bool left);
 
 // The scale group of a segment: its name with a trailing _l / _r (or a leading
 // left / right) dropped when `symmetric`, else the name itself.

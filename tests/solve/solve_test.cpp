@@ -323,10 +323,11 @@ TEST(Calibrate, RecoversBoneLengthsFromPerturbedSubject) {
 namespace mocap {
 namespace {
 
-// Real capture (CMU 85_02, jumps and crouches; labels Male:XXX): calibrate on
-// the first 400 frames, then solve them. The gate: RMS <= 10 mm, no
-// frame's worst marker above 30 mm.
-TEST(SolveReal, Cmu85_02) {
+// Real capture (CMU 85_02, jumps and crouches, 810 frames; labels Male:XXX).
+// The first 400 frames (walking, the first jumps): calibrate on them, solve
+// them with the smoother, the gate (RMS <= 10 mm, no frame's worst
+// marker above 30 mm), and nothing printed by Ceres (glog) on the way.
+TEST(SolveReal, Cmu85_02First400Frames) {
   MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories all;
   ASSERT_TRUE(ReadMarkerFile(path, &all).ok());
@@ -336,28 +337,62 @@ TEST(SolveReal, Cmu85_02) {
   t.positions.resize(n);
   t.states.resize(n);
   if (!t.uncertainty.empty()) t.uncertainty.resize(n);
-  // The wrist-bar markers (WRA, WRB) ride the forearm's pronation, which the
-  // humanoid's hinge elbow cannot turn; on the wrist segment (a ball joint)
-  // the wrist's twist carries it. Same rest positions, new segment frame.
-  Subject s = BuiltinSubject();
-  for (MarkerDef& m : s.markers.markers)
-    if (m.name.find("WR") == 1) {
-      const std::string wrist = m.segment == "elbow_l" ? "wrist_l" : "wrist_r";
-      m.offset -= s.skeleton.joints[s.skeleton.FindJoint(wrist)].rest_translation;
-      m.segment = wrist;
-    }
+  const Subject s = BuiltinSubject();
   Subject calibrated;
   SubjectCalibrationSummary cs;
-  ASSERT_TRUE(CalibrateSubject(s, t, SubjectCalibrationOptions{}, &calibrated, &cs).ok());
   Motion solved;
   SolveSummary summary;
-  ASSERT_TRUE(SolveMotion(calibrated, t, SolveOptions{}, &solved, &summary).ok());
+  ::testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStdout();
+  const Status cal = CalibrateSubject(s, t, SubjectCalibrationOptions{}, &calibrated, &cs);
+  const Status st = cal.ok() ? SolveMotion(calibrated, t, SolveOptions{}, &solved, &summary) : cal;
+  const std::string err = ::testing::internal::GetCapturedStderr(), out = ::testing::internal::GetCapturedStdout();
+  ASSERT_TRUE(st.ok()) << st.message();
+  EXPECT_EQ(err, "");
+  EXPECT_EQ(out, "");
   std::printf("%s\n%s\n", cs.BriefReport().c_str(), summary.BriefReport().c_str());
-  for (int f : summary.struggled_frames)
-    std::printf("  struggled frame %d: %s %.1f mm (%d markers)\n", f,
-                summary.markers[summary.frame_fits[f].worst_marker].name.c_str(),
-                1000 * summary.frame_fits[f].worst_error, summary.frame_fits[f].markers);
-  EXPECT_GE(summary.matched_labels, 40);
+  EXPECT_GE(summary.matched_labels, 41);
+  EXPECT_GT(summary.smoother_iterations, 0);
+  EXPECT_LE(summary.rms, 0.010);
+  EXPECT_LE(summary.max, 0.030);
+}
+
+// The whole clip: FAILS the max gate today (worst 89 mm, RFWT at frame 580;
+// T10 / RBAC 38-56 mm in frames 440-620, the crouches) and takes ~90 s, so it
+// is disabled; run it with --gtest_also_run_disabled_tests for the per-frame
+// worst-marker table. The cause is in the data, not a local minimum
+// (re-initialising those frames finds nothing better): the markers of one
+// rigid segment do not keep their distances there (RFWT-LBWT 263 -> 222 mm,
+// RBAC-C7 183 -> 131 mm, T10-C7 233 -> 196 mm), so a rigid-segment model must
+// leave one of them far off.
+TEST(SolveReal, DISABLED_Cmu85_02WholeClip) {
+  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MarkerTrajectories t;
+  ASSERT_TRUE(ReadMarkerFile(path, &t).ok());
+  const Subject s = BuiltinSubject();
+  Subject calibrated;
+  SubjectCalibrationSummary cs;
+  Motion solved;
+  SolveSummary summary;
+  ::testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStdout();
+  const Status cal = CalibrateSubject(s, t, SubjectCalibrationOptions{}, &calibrated, &cs);
+  const Status st = cal.ok() ? SolveMotion(calibrated, t, SolveOptions{}, &solved, &summary) : cal;
+  const std::string err = ::testing::internal::GetCapturedStderr(), out = ::testing::internal::GetCapturedStdout();
+  ASSERT_TRUE(st.ok()) << st.message();
+  EXPECT_EQ(err, "");
+  EXPECT_EQ(out, "");
+  std::printf("%s\n%s\n", cs.BriefReport().c_str(), summary.BriefReport().c_str());
+  // The per-frame worst-marker table, every 30th frame and every struggling one.
+  for (int f = 0; f < summary.frames; ++f) {
+    const FrameFit& ff = summary.frame_fits[f];
+    if (f % 30 == 0 || ff.worst_error > 0.02)
+      std::printf("  frame %3d: worst %s %.1f mm, RMS %.1f mm\n", f,
+                  ff.worst_marker >= 0 ? summary.markers[ff.worst_marker].name.c_str() : "-", 1000 * ff.worst_error,
+                  1000 * ff.rms);
+  }
+  EXPECT_EQ(summary.frames, 810);
+  EXPECT_GE(summary.matched_labels, 41);
   EXPECT_LE(summary.rms, 0.010);
   EXPECT_LE(summary.max, 0.030);
 }

@@ -1,0 +1,188 @@
+#include "solve/smoother.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "data/rotation.h"
+#include "solve/marker_cost.h"
+
+namespace mocap::solve_internal {
+
+namespace {
+
+// Rotation acceleration of a ball/free joint at frame f from the deltas of
+// f-1, f, f+1 around their references: weight * (Log(q0^-1 q1) - Log(q_-1^-1 q0)) / dt^2.
+struct RotationAccelerationCost {
+  Eigen::Quaterniond ref[3];
+  double scale;  // weight / dt^2
+  template <typename T>
+  bool operator()(const T* d0, const T* d1, const T* d2, T* residual) const {
+    const T* d[3] = {d0, d1, d2};
+    Eigen::Quaternion<T> q[3];
+    for (int k = 0; k < 3; ++k) {
+      T e[4];
+      ceres::AngleAxisToQuaternion(d[k], e);
+      q[k] = ref[k].cast<T>() * Eigen::Quaternion<T>(e[0], e[1], e[2], e[3]);
+    }
+    T w[2][3];
+    for (int k = 0; k < 2; ++k) {
+      Eigen::Quaternion<T> rel = q[k].conjugate() * q[k + 1];
+      if (rel.w() < T(0)) rel.coeffs() = -rel.coeffs();
+      const T r[4] = {rel.w(), rel.x(), rel.y(), rel.z()};
+      ceres::QuaternionToAngleAxis(r, w[k]);
+    }
+    for (int i = 0; i < 3; ++i) residual[i] = T(scale) * (w[1][i] - w[0][i]);
+    return true;
+  }
+};
+
+// Second difference of a block of N plain values (hinge angle, root translation) over dt^2, weighted.
+template <int N>
+struct LinearAccelerationCost {
+  double scale;
+  template <typename T>
+  bool operator()(const T* a, const T* b, const T* c, T* residual) const {
+    for (int i = 0; i < N; ++i) residual[i] = T(scale) * (a[i] - T(2.0) * b[i] + c[i]);
+    return true;
+  }
+};
+
+// weight * (x - prior), N values.
+template <int N>
+struct NearCost {
+  double prior[N];
+  double weight;
+  template <typename T>
+  bool operator()(const T* x, T* residual) const {
+    for (int i = 0; i < N; ++i) residual[i] = T(weight) * (x[i] - T(prior[i]));
+    return true;
+  }
+};
+
+}  // namespace
+
+int SmoothMotion(const Subject& subject, const MarkerTrajectories& markers, const std::vector<int>& file_to_subject,
+                 const SolveOptions& options, Motion* motion) {
+  const Skeleton& sk = subject.skeleton;
+  const int nj = sk.num_joints();
+  const int nm = static_cast<int>(subject.markers.markers.size());
+  const int nf = motion->num_frames;
+  if (nf < 3 || !(options.smoother_weight > 0)) return 0;
+
+  // Per frame: a PoseState around that frame's per-frame solution.
+  std::vector<PoseState> states(nf);
+  int total = 3;
+  std::vector<int> size(nj, 0), offset(nj, -1);
+  for (int j = 0; j < nj; ++j) {
+    const JointType type = sk.joints[j].type;
+    size[j] = (type == JointType::kFree || type == JointType::kBall) ? 3 : type == JointType::kHinge ? 1 : 0;
+    if (size[j] > 0) offset[j] = total;
+    total += size[j];
+  }
+  for (int f = 0; f < nf; ++f) {
+    PoseState& s = states[f];
+    s.size = size;
+    s.offset = offset;
+    s.ref.resize(nj);
+    s.params.assign(total, 0.0);
+    for (int i = 0; i < 3; ++i) s.params[i] = motion->translation(f, 0)[i];
+    for (int j = 0; j < nj; ++j) {
+      s.ref[j] = motion->rotation(f, j);
+      if (size[j] == 1) s.params[offset[j]] = HingeAngle(sk.joints[j], motion->rotation(f, j));
+    }
+  }
+  std::vector<Eigen::Vector3d> measured(static_cast<size_t>(nf) * nm);
+  std::vector<double> scale(static_cast<size_t>(nf) * nm, 0.0);
+  std::vector<int> segment(nm);
+  std::vector<std::vector<int>> chain(nm);
+  for (int m = 0; m < nm; ++m) {
+    segment[m] = sk.FindJoint(subject.markers.markers[m].segment);
+    for (int j = segment[m]; j >= 0; j = sk.joints[j].parent) chain[m].insert(chain[m].begin(), j);
+  }
+
+  ceres::Problem::Options po;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  ceres::CauchyLoss loss(options.robust_scale);
+  for (int f = 0; f < nf; ++f) {
+    PoseState& s = states[f];
+    for (int i = 0; i < markers.num_markers(); ++i) {
+      const int m = file_to_subject[i];
+      if (m < 0 || !markers.valid(f, i)) continue;
+      const size_t k = static_cast<size_t>(f) * nm + m;
+      measured[k] = markers.position(f, i);
+      double c = 1.0;
+      if (!markers.uncertainty.empty()) {
+        const double sigma = markers.uncertainty[markers.Index(f, i)];
+        if (std::isfinite(sigma) && sigma > options.reference_sigma) c = options.reference_sigma / sigma;
+      }
+      scale[k] = std::sqrt(subject.markers.markers[m].weight) * c;
+      std::vector<double*> blocks{s.params.data()};
+      for (int j : chain[m])
+        if (size[j] > 0) blocks.push_back(s.params.data() + offset[j]);
+      problem.AddResidualBlock(
+          new MarkerCost(&sk, chain[m], &s, subject.markers.markers[m].offset, &measured[k], &scale[k]), &loss,
+          blocks);
+    }
+  }
+  const double dt = 1.0 / motion->frame_rate;
+  const double accel_scale = options.smoother_weight / (dt * dt);
+  constexpr double kNear = 1e-6;
+  for (int f = 0; f < nf; ++f) {
+    double* p = states[f].params.data();
+    for (int j = 0; j < nj; ++j) {
+      if (size[j] == 3) {
+        auto* near = new NearCost<3>{{0, 0, 0}, kNear};
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<NearCost<3>, 3, 3>(near), nullptr, p + offset[j]);
+      } else if (size[j] == 1) {
+        auto* near = new NearCost<1>{{p[offset[j]]}, kNear};
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<NearCost<1>, 1, 1>(near), nullptr, p + offset[j]);
+      }
+    }
+    if (f == 0 || f == nf - 1) continue;
+    double* a = states[f - 1].params.data();
+    double* c = states[f + 1].params.data();
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LinearAccelerationCost<3>, 3, 3, 3, 3>(
+                                 new LinearAccelerationCost<3>{accel_scale}),
+                             nullptr, a, p, c);
+    for (int j = 0; j < nj; ++j) {
+      if (size[j] == 3) {
+        auto* cost = new RotationAccelerationCost{
+            {states[f - 1].ref[j], states[f].ref[j], states[f + 1].ref[j]}, accel_scale};
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RotationAccelerationCost, 3, 3, 3, 3>(cost), nullptr,
+                                 a + offset[j], p + offset[j], c + offset[j]);
+      } else if (size[j] == 1) {
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LinearAccelerationCost<1>, 1, 1, 1, 1>(
+                                     new LinearAccelerationCost<1>{accel_scale}),
+                                 nullptr, a + offset[j], p + offset[j], c + offset[j]);
+      }
+    }
+  }
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(so.sparse_linear_algebra_library_type))
+    so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = options.smoother_iterations;
+  so.function_tolerance = 1e-9;
+  so.gradient_tolerance = 1e-12;
+  so.parameter_tolerance = 1e-9;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  if (!summary.IsSolutionUsable()) return 0;  // keep the per-frame solution
+
+  for (int f = 0; f < nf; ++f) {
+    const PoseState& s = states[f];
+    for (int j = 0; j < nj; ++j) {
+      const double* b = size[j] > 0 ? s.params.data() + offset[j] : nullptr;
+      motion->rotation(f, j) = Canonical(LocalRotation(sk.joints[j], s.ref[j], b).normalized());
+    }
+    motion->translation(f, 0) = Eigen::Vector3d(s.params[0], s.params[1], s.params[2]);
+  }
+  return static_cast<int>(summary.iterations.size());
+}
+
+}  // namespace mocap::solve_internal

@@ -1,0 +1,204 @@
+#include "solve/opensim_ik.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "data/mot.h"
+#include "data/osim.h"
+#include "data/trc.h"
+#include "tests/support/test_paths.h"
+
+namespace mocap {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+struct Shared {
+  OsimModel model;
+  OsimIkSetup setup;
+  MarkerTrajectories markers;
+  TrcInfo info;
+  MotTable reference, alternative;
+};
+
+// Loads the shared gait2354 case; false (test skipped) when absent.
+bool LoadShared(Shared* s) {
+  const std::string dir = ::mocap::testing::SharedFile("opensim_gait2354_subject01");
+  if (dir.empty()) return false;
+  EXPECT_TRUE(ReadOsimModel(dir + "/subject01_simbody.osim", &s->model).ok());
+  EXPECT_TRUE(ReadOsimIkSetup(dir + "/subject01_Setup_IK.xml", &s->setup).ok());
+  EXPECT_TRUE(ReadTrc(dir + "/subject01_walk1.trc", &s->markers, &s->info).ok());
+  EXPECT_TRUE(ReadMot(dir + "/expected/subject01_walk1_ik.mot", &s->reference).ok());
+  EXPECT_TRUE(ReadMot(dir + "/expected/alt_subject01_walk1_ik_tutorialcopy.mot", &s->alternative).ok());
+  return true;
+}
+
+std::vector<double> ReferenceQ(const OsimModel& model, const MotTable& mot, int row) {
+  std::vector<double> q(model.coordinates.size());
+  for (size_t c = 0; c < q.size(); ++c) {
+    const int col = mot.Find(model.coordinates[c].name);
+    q[c] = mot.at(row, col) * (model.coordinates[c].rotational ? kDeg : 1.0);
+  }
+  return q;
+}
+
+// OpenSim's IK objective: sum w_m |e_m|^2 + sum w_c (q_c - ref)^2.
+double Objective(const OsimModel& model, const OpenSimIkTasks& tasks, const MarkerTrajectories& markers, int frame,
+                 const std::vector<double>& q) {
+  const auto p = OsimMarkerPositions(model, q);
+  double cost = 0;
+  for (const auto& t : tasks.markers)
+    if (markers.valid(frame, t.data_marker))
+      cost += t.weight * (p[t.model_marker] - markers.position(frame, t.data_marker)).squaredNorm();
+  for (const auto& t : tasks.coordinates) cost += t.weight * std::pow(q[t.coordinate] - t.value, 2);
+  return cost;
+}
+
+TEST(OpenSimIk, RefusesInvalidOptionsAndInputs) {
+  OpenSimIkOptions o;
+  std::string why;
+  EXPECT_TRUE(o.IsValid(&why));
+  o.max_iterations = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  o = OpenSimIkOptions();
+  o.function_tolerance = -1;
+  EXPECT_FALSE(o.IsValid(&why));
+  Shared s;
+  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  OpenSimIkTasks tasks;
+  OsimIkSetup bad = s.setup;
+  bad.coordinate_tasks.push_back({"no_such_coordinate", true, 1.0, "default_value", 0.0});
+  EXPECT_FALSE(ResolveOpenSimIkTasks(s.model, bad, s.markers, &tasks).ok());
+  bad = s.setup;
+  for (auto& t : bad.marker_tasks) t.apply = false;
+  EXPECT_FALSE(ResolveOpenSimIkTasks(s.model, bad, s.markers, &tasks).ok());
+  ASSERT_TRUE(ResolveOpenSimIkTasks(s.model, s.setup, s.markers, &tasks).ok());
+  std::vector<OpenSimIkFrame> frames;
+  EXPECT_FALSE(SolveOpenSimIk(s.model, tasks, s.markers, 5, 4, OpenSimIkOptions(), &frames).ok());
+  EXPECT_FALSE(SolveOpenSimIk(s.model, tasks, s.markers, 0, s.markers.num_frames, OpenSimIkOptions(), &frames).ok());
+}
+
+TEST(OpenSimIk, AnalyticJacobianMatchesFiniteDifferences) {
+  Shared s;
+  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  const std::vector<double> q = ReferenceQ(s.model, s.reference, 10);
+  std::vector<Eigen::Vector3d> pos;
+  Eigen::MatrixXd jac;
+  OsimMarkerJacobian(s.model, q, &pos, &jac);
+  const auto fk = OsimMarkerPositions(s.model, q);
+  for (size_t m = 0; m < fk.size(); ++m) EXPECT_LT((fk[m] - pos[m]).norm(), 1e-12);
+  double worst = 0, largest = 0;
+  for (size_t c = 0; c < q.size(); ++c) {
+    const double h = 1e-6;
+    std::vector<double> a = q, b = q;
+    a[c] += h;
+    b[c] -= h;
+    const auto pa = OsimMarkerPositions(s.model, a), pb = OsimMarkerPositions(s.model, b);
+    for (size_t m = 0; m < pa.size(); ++m) {
+      const Eigen::Vector3d num = (pa[m] - pb[m]) / (2 * h);
+      worst = std::max(worst, (num - jac.block<3, 1>(3 * m, c)).norm());
+      largest = std::max(largest, num.norm());
+    }
+  }
+  EXPECT_GT(largest, 0.5);
+  EXPECT_LT(worst, 1e-7);
+}
+
+// Markers made by our FK at OpenSim's solution: IK must give that pose back.
+TEST(OpenSimIk, RecoversSyntheticPoses) {
+  Shared s;
+  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  OsimIkSetup setup = s.setup;
+  setup.coordinate_tasks.clear();
+  MarkerTrajectories synth;
+  synth.frame_rate = 60;
+  const int rows = 12;
+  synth.Resize(rows, static_cast<int>(s.model.markers.size()));
+  for (size_t m = 0; m < s.model.markers.size(); ++m) synth.labels[m] = s.model.markers[m].name;
+  synth.Resize(rows, static_cast<int>(s.model.markers.size()));
+  for (int r = 0; r < rows; ++r) {
+    const auto p = OsimMarkerPositions(s.model, ReferenceQ(s.model, s.reference, r * 6));
+    for (size_t m = 0; m < p.size(); ++m) {
+      synth.positions[synth.Index(r, static_cast<int>(m))] = p[m];
+      synth.states[synth.Index(r, static_cast<int>(m))] = SampleState::kMeasured;
+    }
+  }
+  OpenSimIkTasks tasks;
+  ASSERT_TRUE(ResolveOpenSimIkTasks(s.model, setup, synth, &tasks).ok());
+  std::vector<OpenSimIkFrame> frames;
+  OpenSimIkSummary summary;
+  ASSERT_TRUE(SolveOpenSimIk(s.model, tasks, synth, 0, rows - 1, OpenSimIkOptions(), &frames, &summary).ok());
+  double worst = 0;
+  for (int r = 0; r < rows; ++r) {
+    const auto truth = ReferenceQ(s.model, s.reference, r * 6);
+    for (size_t c = 0; c < truth.size(); ++c) worst = std::max(worst, std::abs(frames[r].q[c] - truth[c]));
+  }
+  std::printf("synthetic: %s; worst coordinate error %.3g\n", summary.OneLine().c_str(), worst);
+  EXPECT_LT(summary.worst_rms, 1e-6);
+  EXPECT_LT(worst, 1e-4);
+}
+
+// The acceptance case: OpenSim's own result for subject01 walk1.
+TEST(OpenSimIk, ReproducesOpenSimGait2354Walk) {
+  Shared s;
+  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  OpenSimIkTasks tasks;
+  ASSERT_TRUE(ResolveOpenSimIkTasks(s.model, s.setup, s.markers, &tasks).ok());
+  int first = 0, last = 0;
+  ASSERT_TRUE(OpenSimFrameRange(s.markers, s.info.first_time, s.setup.time_start, s.setup.time_end, &first, &last));
+  ASSERT_EQ(last - first + 1, s.reference.num_rows());
+  std::vector<OpenSimIkFrame> frames;
+  OpenSimIkSummary summary;
+  ASSERT_TRUE(SolveOpenSimIk(s.model, tasks, s.markers, first, last, OpenSimIkOptions(), &frames, &summary).ok());
+  std::printf("ours: %s\n", summary.OneLine().c_str());
+  // Tolerance per coordinate: the spread between the two OpenSim solutions
+  // (MANIFEST), at most 1.5 deg for sagittal hip/knee/ankle and 3 mm for the
+  // pelvis translations; 0.01 deg where the two agree exactly (mtp).
+  auto tolerance = [](const OsimCoordinate& c, double spread) {
+    const std::string& n = c.name;
+    double t = std::max(spread, c.rotational ? 0.01 : 1e-5);
+    if (n.rfind("hip_flexion", 0) == 0 || n.rfind("knee_angle", 0) == 0 || n.rfind("ankle_angle", 0) == 0)
+      t = std::min(t, 1.5);
+    if (n == "pelvis_tx" || n == "pelvis_ty" || n == "pelvis_tz") t = 0.003;
+    return t;
+  };
+  double ours_sum = 0, theirs_sum = 0, worst_rms_excess = -1, ours_cost_sum = 0, theirs_cost_sum = 0;
+  for (size_t c = 0; c < s.model.coordinates.size(); ++c) {
+    const OsimCoordinate& coord = s.model.coordinates[c];
+    const double unit = coord.rotational ? 1.0 / kDeg : 1.0;
+    double worst = 0, spread = 0;
+    for (int r = 0; r < s.reference.num_rows(); ++r) {
+      worst = std::max(worst, std::abs(frames[r].q[c] * unit - s.reference.at(r, static_cast<int>(c))));
+      spread = std::max(spread, std::abs(s.alternative.at(r, static_cast<int>(c)) - s.reference.at(r, static_cast<int>(c))));
+    }
+    std::printf("  %-18s max |ours - OpenSim| %8.4f %s (OpenSim vs OpenSim %8.4f)\n", coord.name.c_str(), worst,
+                coord.rotational ? "deg" : "m  ", spread);
+    EXPECT_LE(worst, tolerance(coord, spread)) << coord.name;
+  }
+  for (int r = 0; r < s.reference.num_rows(); ++r) {
+    OpenSimIkFrame theirs;
+    OpenSimMarkerErrors(s.model, tasks, s.markers, frames[r].frame, ReferenceQ(s.model, s.reference, r), &theirs);
+    // We minimise OpenSim's weighted objective: ours must not be above its own.
+    const double ours_cost = Objective(s.model, tasks, s.markers, frames[r].frame, frames[r].q);
+    const double theirs_cost = Objective(s.model, tasks, s.markers, frames[r].frame, ReferenceQ(s.model, s.reference, r));
+    EXPECT_LE(ours_cost, theirs_cost * (1 + 1e-9)) << "row " << r;
+    // Unweighted RMS (what OpenSim reports): the same to 0.01 mm.
+    EXPECT_LE(frames[r].marker_rms, theirs.marker_rms + 1e-5) << "row " << r;
+    worst_rms_excess = std::max(worst_rms_excess, frames[r].marker_rms - theirs.marker_rms);
+    ours_cost_sum += ours_cost;
+    theirs_cost_sum += theirs_cost;
+    ours_sum += frames[r].marker_rms;
+    theirs_sum += theirs.marker_rms;
+  }
+  std::printf("marker RMS mean: ours %.2f mm, OpenSim's (our FK of its coordinates) %.2f mm\n",
+              1e3 * ours_sum / frames.size(), 1e3 * theirs_sum / frames.size());
+  std::printf("worst per-frame RMS excess over OpenSim's %.4f mm; weighted objective sum ours %.6g, OpenSim's %.6g\n",
+              1e3 * worst_rms_excess, ours_cost_sum, theirs_cost_sum);
+}
+
+}  // namespace
+}  // namespace mocap
