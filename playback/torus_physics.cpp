@@ -1,0 +1,294 @@
+#include "playback/torus_physics.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "data/kinematics.h"
+#include "data/rotation.h"
+
+namespace mocap {
+namespace {
+
+const Eigen::Vector3d kGravityVector(0, -BouncingLight::kGravity, 0);
+
+Eigen::Vector3d Outward(double u) { return Eigen::Vector3d(-std::cos(u), 0, std::sin(u)); }
+Eigen::Vector3d OutwardDu(double u) { return Eigen::Vector3d(std::sin(u), 0, std::cos(u)); }
+
+}  // namespace
+
+Eigen::Vector3d TorusFrame::Centre(double u) const {
+  return Eigen::Vector3d(-major * std::cos(u), minor, major * std::sin(u));
+}
+
+Eigen::Vector3d TorusFrame::TubeDirection(double u, double v) const {
+  return std::cos(v) * Eigen::Vector3d(0, -1, 0) + std::sin(v) * Outward(u);
+}
+
+Eigen::Vector3d TorusFrame::Surface(double u, double v) const { return Centre(u) + minor * TubeDirection(u, v); }
+
+Rigid3d TorusFrame::RingFrame(double u) const {
+  return Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(u, Eigen::Vector3d::UnitY())),
+                 Eigen::Vector3d(-major * std::cos(u), 0, major * std::sin(u)));
+}
+
+// ---------------------------------------------------------------- BouncingLight
+
+BouncingLight::BouncingLight(const TorusFrame& torus, const Eigen::Vector3d& position,
+                             const Eigen::Vector3d& velocity, double restitution, double radius)
+    : torus_(torus), ground_(torus.Ground()), position_(position), velocity_(velocity),
+      restitution_(restitution), radius_(radius) {}
+
+double BouncingLight::Clearance(const Eigen::Vector3d& p) const { return ground_.HeightAbove(p) - radius_; }
+
+double BouncingLight::Energy() const { return 0.5 * velocity_.squaredNorm() + kGravity * position_.y(); }
+
+void BouncingLight::Animate(double, double dt) {
+  double remaining = dt;
+  Eigen::Vector3d p0 = position_, v0 = velocity_;
+  const auto at = [&](double tau) { return Eigen::Vector3d(p0 + v0 * tau + 0.5 * kGravityVector * tau * tau); };
+  for (int hit = 0; hit < 64 && remaining > 0; ++hit) {
+    const double length = v0.norm() * remaining + 0.5 * kGravity * remaining * remaining;
+    const int n = std::clamp(static_cast<int>(std::ceil(length / (torus_.minor / 8.0))), 1, 1 << 20);
+    double lo = 0, hi = -1;
+    for (int i = 1; i <= n; ++i) {
+      const double tau = remaining * i / n;
+      if (Clearance(at(tau)) < 0) {
+        lo = remaining * (i - 1) / n;
+        hi = tau;
+        break;
+      }
+    }
+    if (hi < 0) {  // no contact in this step
+      p0 = at(remaining);
+      v0 += kGravityVector * remaining;
+      remaining = 0;
+      break;
+    }
+    for (int it = 0; it < 200 && hi - lo > 1e-12 * dt; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (Clearance(at(mid)) < 0 ? hi : lo) = mid;
+    }
+    const Eigen::Vector3d p = at(lo);
+    Eigen::Vector3d v = v0 + kGravityVector * lo;
+    const Eigen::Vector3d n_in = ground_.Up(p);
+    const double vn = v.dot(n_in);
+    if (vn < 0) v -= (1.0 + restitution_) * vn * n_in;
+    ++bounces_;
+    remaining -= lo;
+    p0 = p;
+    v0 = v;
+    if (lo == 0 && vn >= 0) break;  // degenerate: touching while leaving; let the next step go on
+  }
+  position_ = p0;
+  velocity_ = v0;
+}
+
+// ---------------------------------------------------------------- RollingBall
+
+bool RollingBallOptions::IsValid(const TorusFrame& torus, std::string* error) const {
+  std::string e;
+  if (!(radius > 0 && radius < 0.5 * torus.minor)) e = "radius must be in (0, minor / 2)";
+  else if (!std::isfinite(u0) || !std::isfinite(u_rate)) e = "u0 and u_rate must be finite";
+  else if (v_keys.size() != v_key_times.size() || v_keys.size() < 2) e = "needs >= 2 (time, v) keys";
+  else
+    for (double v : v_keys)
+      if (!(std::abs(v) < 1.4)) e = "v keys must be within +-1.4 rad of the tube bottom";
+  if (error) *error = e;
+  return e.empty();
+}
+
+Status RollingBall::Create(const TorusFrame& torus, const RollingBallOptions& options) {
+  std::string why;
+  if (!options.IsValid(torus, &why)) return Status::Error("RollingBall: options: " + why);
+  torus_ = torus;
+  options_ = options;
+  std::vector<Eigen::VectorXd> keys;
+  for (double v : options.v_keys) keys.push_back(Eigen::VectorXd::Constant(1, v));
+  MOCAP_RETURN_IF_ERROR(v_path_.Fit(options.v_key_times, keys));
+  Eigen::Vector3d vel, n;
+  PathAt(0, &centre_, &vel, &n);
+  orientation_ = Eigen::Quaterniond::Identity();
+  return Status::Ok();
+}
+
+void RollingBall::PathAt(double t, Eigen::Vector3d* centre, Eigen::Vector3d* velocity, Eigen::Vector3d* normal) const {
+  const double u = options_.u0 + options_.u_rate * t;
+  const double v = v_path_.Evaluate(t)[0], v_dot = v_path_.Derivative(t)[0];
+  const double rho = torus_.minor - options_.radius;  // the centre rides a tube of radius rho
+  const Eigen::Vector3d d = torus_.TubeDirection(u, v);
+  *centre = torus_.Centre(u) + rho * d;
+  const Eigen::Vector3d dC_du = torus_.major * OutwardDu(u);
+  const Eigen::Vector3d dd_du = std::sin(v) * OutwardDu(u);
+  const Eigen::Vector3d dd_dv = -std::sin(v) * Eigen::Vector3d(0, -1, 0) + std::cos(v) * Outward(u);
+  *velocity = (dC_du + rho * dd_du) * options_.u_rate + rho * dd_dv * v_dot;
+  *normal = -d;
+}
+
+Eigen::Vector3d RollingBall::AngularVelocityAt(double t) const {
+  Eigen::Vector3d c, v, n;
+  PathAt(t, &c, &v, &n);
+  return n.cross(v) / options_.radius;
+}
+
+void RollingBall::Animate(double t, double dt) {
+  orientation_ = (ExpMap(AngularVelocityAt(t + 0.5 * dt) * dt) * orientation_).normalized();
+  Eigen::Vector3d v, n;
+  PathAt(t + dt, &centre_, &v, &n);
+}
+
+// ---------------------------------------------------------------- wrapping
+
+Status WrapMotionOntoRing(const TorusFrame& torus, double u0, Motion* motion, double lane) {
+  if (motion->num_frames < 1 || motion->num_joints < 1) return Status::Error("WrapMotionOntoRing: empty motion");
+  if (!(std::abs(lane) < 0.5 * torus.minor)) return Status::Error("WrapMotionOntoRing: |lane| must be < minor / 2");
+  const Eigen::Vector3d first = motion->root_translation(0);
+  const Eigen::Vector3d travel = motion->root_translation(motion->num_frames - 1) - first;
+  Eigen::Quaterniond heading = Eigen::Quaterniond::Identity();
+  if (std::hypot(travel.x(), travel.z()) > 0.05) {
+    // Turn about Y so the travel points along +z.
+    heading = Eigen::AngleAxisd(-std::atan2(travel.x(), travel.z()), Eigen::Vector3d::UnitY());
+  }
+  for (int f = 0; f < motion->num_frames; ++f) {
+    const Eigen::Vector3d local = heading * (motion->root_translation(f) - first);
+    const Eigen::Vector3d clip(local.x() + lane, motion->root_translation(f).y(), local.z());
+    const Rigid3d ring = torus.RingFrame(u0 + clip.z() / torus.major);
+    motion->translation(f, 0) = ring * Eigen::Vector3d(clip.x(), clip.y(), 0);
+    motion->rotation(f, 0) = (ring.rotation * heading * motion->rotation(f, 0)).normalized();
+  }
+  return Status::Ok();
+}
+
+// ---------------------------------------------------------------- character
+
+bool TorusJumpOptions::IsValid(std::string* error) const {
+  std::string e;
+  if (!(trigger_distance >= 0 && trigger_distance < 100)) e = "trigger_distance must be in [0, 100) m";
+  else if (!(flight_seconds > 0.05 && flight_seconds < 10)) e = "flight_seconds must be in (0.05, 10)";
+  else if (!(jump_distance >= 0 && jump_distance < 10)) e = "jump_distance must be in [0, 10) m";
+  else if (!std::isfinite(spin) || std::abs(spin) > 100) e = "spin must be within +-100 rad/s";
+  else if (!(settle_seconds > 0 && settle_seconds < 60)) e = "settle_seconds must be in (0, 60)";
+  else if (!(cooldown_seconds >= settle_seconds && cooldown_seconds < 600)) e = "cooldown_seconds must be >= settle_seconds";
+  else if (!(mass > 0 && mass < 1e4)) e = "mass must be in (0, 1e4) kg";
+  else if (!(body_extents.minCoeff() > 0 && body_extents.allFinite())) e = "body_extents must be positive";
+  else if (!scripted_direction.allFinite()) e = "scripted_direction must be finite";
+  if (error) *error = e;
+  return e.empty();
+}
+
+Status TorusCharacter::Create(const Skeleton& skeleton, const Motion& motion, const TorusJumpOptions& options,
+                              const RollingBall* ball) {
+  std::string why;
+  if (!options.IsValid(&why)) return Status::Error("TorusCharacter: options: " + why);
+  MOCAP_RETURN_IF_ERROR(motion.Validate(skeleton));
+  if (motion.num_frames < 1) return Status::Error("TorusCharacter: the motion has no frames");
+  skeleton_ = skeleton;
+  motion_ = motion;
+  options_ = options;
+  ball_ = ball;
+  body_ = RigidBody();
+  body_.mass = options.mass;
+  body_.inertia_body = BoxInertia(options.mass, options.body_extents);
+  in_flight_ = want_jump_ = false;
+  jumps_ = 0;
+  time_ = 0;
+  land_time_ = -1e9;
+  return Status::Ok();
+}
+
+void TorusCharacter::ClipLocal(double t, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p) const {
+  const int n = motion_.num_joints;
+  r->resize(n);
+  p->resize(n);
+  const double length = motion_.duration();
+  int loop = 0;
+  double tt = std::max(t, 0.0);
+  if (length > 0 && tt > length) {
+    loop = static_cast<int>(std::floor(tt / length));
+    tt -= loop * length;
+  }
+  const double f = length > 0 ? tt * motion_.frame_rate : 0.0;
+  const int i = std::clamp(static_cast<int>(std::floor(f)), 0, motion_.num_frames - 1);
+  const int k = std::min(i + 1, motion_.num_frames - 1);
+  const double a = std::clamp(f - i, 0.0, 1.0);
+  for (int j = 0; j < n; ++j) {
+    (*r)[j] = motion_.rotation(i, j).slerp(a, motion_.rotation(k, j));
+    (*p)[j] = (1 - a) * motion_.translation(i, j) + a * motion_.translation(k, j);
+  }
+  if (loop > 0) {  // each loop continues around the ring by the clip's own turn about Y
+    const Eigen::Vector3d s = motion_.root_translation(0), e = motion_.root_translation(motion_.num_frames - 1);
+    double turn = std::atan2(e.x(), e.z()) - std::atan2(s.x(), s.z());
+    turn = std::remainder(turn, 2 * M_PI);
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(loop * turn, Eigen::Vector3d::UnitY()));
+    (*p)[0] = q * (*p)[0];
+    (*r)[0] = q * (*r)[0];
+  }
+}
+
+Rigid3d TorusCharacter::ClipRoot(double t) const {
+  std::vector<Eigen::Quaterniond> r;
+  std::vector<Eigen::Vector3d> p;
+  ClipLocal(t, &r, &p);
+  return Rigid3d(r[0], p[0]);
+}
+
+void TorusCharacter::Control(double t, double) {
+  want_jump_ = false;
+  if (!options_.enabled || ball_ == nullptr || in_flight_) return;
+  if (t - land_time_ < options_.cooldown_seconds) return;
+  const Eigen::Vector3d root = ClipRoot(t).translation;
+  const Eigen::Vector3d to_root = root - ball_->centre();
+  if (to_root.norm() >= options_.trigger_distance) return;
+  Eigen::Vector3d dir = options_.scripted_direction;
+  if (dir.norm() < 1e-9) dir = to_root;  // away from the ball
+  dir.y() = 0;                           // within the floor's tangent plane at the bottom line (up = +Y)
+  if (dir.norm() < 1e-9) dir = Eigen::Vector3d::UnitX();
+  jump_direction_ = dir.normalized();
+  want_jump_ = true;
+}
+
+void TorusCharacter::Animate(double t, double dt) {
+  time_ = t + dt;
+  if (want_jump_ && !in_flight_) {
+    const double T = options_.flight_seconds;
+    const Rigid3d start = ClipRoot(t);
+    const Eigen::Vector3d land = ClipRoot(t + T).translation + options_.jump_distance * jump_direction_;
+    // p(T) = p0 + v0 T + g T^2 / 2 = land.
+    const Eigen::Vector3d v0 = (land - start.translation) / T - 0.5 * kGravityVector * T;
+    body_.position = start.translation;
+    body_.orientation = start.rotation;
+    body_.SetVelocity(v0);
+    body_.SetAngularVelocity(options_.spin * Eigen::Vector3d::UnitY());
+    launch_rotation_ = start.rotation;
+    launch_time_ = t;
+    in_flight_ = true;
+    want_jump_ = false;
+    ++jumps_;
+  }
+  if (in_flight_) {
+    body_.Step(dt, body_.mass * kGravityVector);
+    if (time_ >= launch_time_ + options_.flight_seconds - 1e-9) {
+      in_flight_ = false;
+      land_time_ = time_;
+      landed_offset_ = body_.position - ClipRoot(time_).translation;
+      landed_turn_ = (body_.orientation * launch_rotation_.conjugate()).normalized();
+    }
+  }
+}
+
+void TorusCharacter::Pose(std::vector<Rigid3d>* world_from_joint) const {
+  std::vector<Eigen::Quaterniond> r;
+  std::vector<Eigen::Vector3d> p;
+  ClipLocal(time_, &r, &p);
+  if (in_flight_) {
+    p[0] = body_.position;
+    r[0] = (body_.orientation * launch_rotation_.conjugate() * r[0]).normalized();
+  } else if (time_ - land_time_ < options_.settle_seconds) {
+    const double w = 1.0 - (time_ - land_time_) / options_.settle_seconds;
+    p[0] += w * landed_offset_;
+    r[0] = (Eigen::Quaterniond::Identity().slerp(w, landed_turn_) * r[0]).normalized();
+  }
+  world_from_joint->resize(r.size());
+  ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
+}
+
+}  // namespace mocap

@@ -1,0 +1,171 @@
+// The torus scene's moving objects, each a SimObject for the Engine
+// (playback/engine.h), all inside the torus of data/ground_surface.h
+// (GroundSurface::TorusInside: axis +Y, tube bottom line = circle of radius
+// major on y = 0).
+//
+// Torus parameters (u, v): u = angle around the ring, v = angle around the
+// tube, v = 0 at the tube's bottom, v > 0 towards the outer wall:
+//   centre line  C(u)   = (-R cos u, r, R sin u)            (R major, r minor)
+//   outward      o(u)   = (-cos u, 0, sin u)
+//   tube dir     d(u,v) = cos v (0, -1, 0) + sin v o(u)
+//   surface      S(u,v) = C(u) + r d(u,v);  inward normal n = -d.
+// dC/du = R (sin u, 0, cos u): increasing u walks "forward" along the ring;
+// RingFrame(u) maps a clip's local frame (x left, y up, z forward) onto the
+// tube's floor at u, with x pointing towards the torus axis.
+// Units: metres, seconds, radians; world Y up, gravity -Y.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "data/ground_surface.h"
+#include "data/motion.h"
+#include "data/rigid.h"
+#include "data/skeleton.h"
+#include "data/status.h"
+#include "playback/engine.h"
+#include "playback/rigid_body.h"
+#include "playback/spline.h"
+
+namespace mocap {
+
+struct TorusFrame {
+  double major = 6.0, minor = 2.5;
+  Eigen::Vector3d Centre(double u) const;
+  Eigen::Vector3d TubeDirection(double u, double v) const;  // d(u, v), unit
+  Eigen::Vector3d Surface(double u, double v) const;
+  // world_from_clip at ring angle u: origin on the bottom line, z along dC/du, y up, x inwards.
+  Rigid3d RingFrame(double u) const;
+  GroundSurface Ground() const { return GroundSurface::TorusInside(major, minor); }
+};
+
+// A point light bouncing inside the torus: exact ballistic flight within a
+// step, continuous collision detection along that path (sampled at most
+// `minor / 8` apart, first crossing bisected to 1e-12 of the step), and a
+// bounce v' = v_t - restitution * v_n at the contact (n = surface normal).
+// The light is a sphere of `radius`: it bounces when its surface touches the wall.
+class BouncingLight : public SimObject {
+ public:
+  BouncingLight(const TorusFrame& torus, const Eigen::Vector3d& position, const Eigen::Vector3d& velocity,
+                double restitution = 1.0, double radius = 0.08);
+  void Control(double, double) override {}
+  void Animate(double t, double dt) override;
+  const Eigen::Vector3d& position() const { return position_; }
+  const Eigen::Vector3d& velocity() const { return velocity_; }
+  double radius() const { return radius_; }
+  long long bounces() const { return bounces_; }
+  // Energy per unit mass, J/kg: |v|^2 / 2 + g y.
+  double Energy() const;
+  static constexpr double kGravity = 9.81;
+
+ private:
+  double Clearance(const Eigen::Vector3d& p) const;  // distance of the sphere's surface inside the wall
+  TorusFrame torus_;
+  GroundSurface ground_;
+  Eigen::Vector3d position_, velocity_;
+  double restitution_, radius_;
+  long long bounces_ = 0;
+};
+
+// A ball of `radius` rolling without slipping on the torus's inside along a
+// path in (u, v): u(t) = u0 + u_rate t, v(t) a Catmull-Rom spline through
+// keys (v_keys at v_key_times, clamped outside). Its angular velocity from
+// the rolling constraint v_c + w x (-n radius) = 0, w = n x v_c / radius
+// (no spin about n), integrated per step at the step's midpoint.
+struct RollingBallOptions {
+  double radius = 0.45;
+  double u0 = 0.9, u_rate = -0.35;  // rad, rad/s
+  std::vector<double> v_key_times = {0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20};
+  std::vector<double> v_keys = {0.0, 0.35, -0.3, 0.1, 0.4, -0.4, 0.0, 0.3, -0.2, 0.2, 0.0};
+  bool IsValid(const TorusFrame& torus, std::string* error) const;
+};
+
+class RollingBall : public SimObject {
+ public:
+  Status Create(const TorusFrame& torus, const RollingBallOptions& options);
+  void Control(double, double) override {}
+  void Animate(double t, double dt) override;
+  // Path state at time t (analytic): centre, its velocity, the inward normal.
+  void PathAt(double t, Eigen::Vector3d* centre, Eigen::Vector3d* velocity, Eigen::Vector3d* normal) const;
+  Eigen::Vector3d AngularVelocityAt(double t) const;
+  const Eigen::Vector3d& centre() const { return centre_; }
+  const Eigen::Quaterniond& orientation() const { return orientation_; }  // world_from_ball
+  double radius() const { return options_.radius; }
+
+ private:
+  TorusFrame torus_;
+  RollingBallOptions options_;
+  CatmullRomSpline v_path_;
+  Eigen::Vector3d centre_ = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond orientation_ = Eigen::Quaterniond::Identity();
+};
+
+// Rotates a clip so its root travels along +z (from its first to last frame's
+// horizontal root displacement; unchanged if it does not travel), then wraps
+// it onto the ring: clip (x, y, z) -> RingFrame(u0 + (z - z_0) / major) * (x - x_0 + lane, y, 0),
+// root rotations turned with the frame. `lane` (m, |lane| < minor / 2) walks the
+// path off the bottom line, towards the torus axis for lane > 0, where the floor
+// rises across the feet. Only the root joint changes.
+Status WrapMotionOntoRing(const TorusFrame& torus, double u0, Motion* motion, double lane = 0.0);
+
+// The character: a clip already in the world (wrapped), plus a jump that
+// blends a rigid-body flight into it. When the ball's centre comes within
+// `trigger_distance` of the root (checked in Control, from the previous step's
+// state), a jump starts: the root, standing in for the centre of mass, leaves
+// on the ballistic path that reaches the landing point (the clip's root
+// `flight_seconds` later, moved `jump_distance` away from the ball within the
+// floor's tangent plane, or along `scripted_direction` when that is non-zero);
+// the body's rigid state (mass, box inertia, momentum, angular momentum with
+// the optional spin about the local up) is integrated per step, so in flight
+// the root follows the parabola and angular momentum is conserved. The offset
+// from the clip (position, and rotation about the root) fades out over
+// `settle_seconds` after landing.
+struct TorusJumpOptions {
+  double trigger_distance = 1.6;   // metres, ball centre to root
+  double flight_seconds = 0.7;
+  double jump_distance = 0.9;      // metres sideways
+  double spin = 0.0;               // rad/s about the up axis at take-off
+  double settle_seconds = 1.2;
+  double cooldown_seconds = 2.0;   // after landing, before the next jump
+  double mass = 70.0;              // kg
+  Eigen::Vector3d body_extents = Eigen::Vector3d(0.45, 1.7, 0.3);  // box for the inertia, metres
+  Eigen::Vector3d scripted_direction = Eigen::Vector3d::Zero();     // world; zero = away from the ball
+  bool enabled = true;
+  bool IsValid(std::string* error) const;
+};
+
+class TorusCharacter : public SimObject {
+ public:
+  // `motion` in the world (WrapMotionOntoRing), played in a loop from t = 0. `ball` may be null.
+  Status Create(const Skeleton& skeleton, const Motion& motion, const TorusJumpOptions& options,
+                const RollingBall* ball);
+  void Control(double t, double dt) override;
+  void Animate(double t, double dt) override;
+  // Pose at the engine's current time (after the last Animate), world_from_joint.
+  void Pose(std::vector<Rigid3d>* world_from_joint) const;
+  // The clip's own root at time t (frames linearly interpolated, looped).
+  Rigid3d ClipRoot(double t) const;
+  bool in_flight() const { return in_flight_; }
+  int jumps() const { return jumps_; }
+  const RigidBody& body() const { return body_; }
+  double time() const { return time_; }
+
+ private:
+  void ClipLocal(double t, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p) const;
+  Skeleton skeleton_;
+  Motion motion_;
+  TorusJumpOptions options_;
+  const RollingBall* ball_ = nullptr;
+  RigidBody body_;
+  bool in_flight_ = false, want_jump_ = false;
+  int jumps_ = 0;
+  double time_ = 0, launch_time_ = 0, land_time_ = -1e9;
+  Eigen::Quaterniond launch_rotation_ = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d landed_offset_ = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond landed_turn_ = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d jump_direction_ = Eigen::Vector3d::Zero();
+};
+
+}  // namespace mocap

@@ -1,0 +1,394 @@
+#include "playback/torus_scene.h"
+
+#include <cmath>
+
+#include "data/procedural_body.h"
+#include "playback/gl_api.h"
+#include "playback/skinning.h"
+
+namespace mocap {
+namespace {
+
+const char* kVertex = R"(#version 330 core
+layout(location = 0) in vec3 a_position;
+layout(location = 1) in vec3 a_normal;
+uniform mat4 u_model, u_view, u_projection;
+out vec3 v_world;
+out vec3 v_normal;
+out vec3 v_object;
+void main() {
+  vec4 w = u_model * vec4(a_position, 1.0);
+  v_world = w.xyz;
+  v_normal = mat3(u_model) * a_normal;
+  v_object = a_position;
+  gl_Position = u_projection * u_view * w;
+}
+)";
+
+const char* kFragment = R"(#version 330 core
+in vec3 v_world;
+in vec3 v_normal;
+in vec3 v_object;
+uniform int u_mode;            // 0 room, 1 ball, 2 emissive
+uniform vec3 u_eye;
+uniform vec3 u_light_pos[2];
+uniform vec3 u_light_color[2];
+uniform vec4 u_terms;          // ambient, diffuse, specular, shininess
+uniform float u_attenuation;
+uniform float u_pattern;
+uniform vec3 u_albedo_a, u_albedo_b, u_color;
+uniform vec3 u_torus;          // major, minor, unused
+out vec4 frag;
+
+float Hash(vec3 p) { return fract(sin(dot(p, vec3(127.1, 311.7, 74.7))) * 43758.5453); }
+float Noise(vec3 p) {          // trilinear value noise, smoothstep-faded
+  vec3 i = floor(p), f = fract(p);
+  f = f * f * (3.0 - 2.0 * f);
+  float n000 = Hash(i), n100 = Hash(i + vec3(1, 0, 0)), n010 = Hash(i + vec3(0, 1, 0)), n110 = Hash(i + vec3(1, 1, 0));
+  float n001 = Hash(i + vec3(0, 0, 1)), n101 = Hash(i + vec3(1, 0, 1)), n011 = Hash(i + vec3(0, 1, 1)), n111 = Hash(i + vec3(1, 1, 1));
+  return mix(mix(mix(n000, n100, f.x), mix(n010, n110, f.x), f.y), mix(mix(n001, n101, f.x), mix(n011, n111, f.x), f.y), f.z);
+}
+vec3 RoomAlbedo(vec3 p) {
+  float u = atan(p.z, -p.x);
+  vec2 d = vec2(length(p.xz) - u_torus.x, p.y - u_torus.y);
+  float v = atan(d.x, -d.y);
+  vec2 tile = vec2(u * 64.0, v * 12.0) / 6.28318530718;
+  vec2 edge = abs(fract(tile) - 0.5);
+  float checker = mod(floor(tile.x) + floor(tile.y), 2.0);
+  vec3 c = mix(u_albedo_a, u_albedo_b, checker);
+  float n = 0.6 * Noise(p * 4.0) + 0.4 * Noise(p * 11.0);
+  c *= 0.7 + 0.45 * n;
+  if (max(edge.x, edge.y) > 0.46) c *= 0.45;   // grout
+  return mix(u_albedo_a, c, u_pattern);
+}
+vec3 BallAlbedo(vec3 o) {
+  if (abs(o.y) < 0.12) return vec3(0.1, 0.25, 0.85);
+  return (o.x * o.y * o.z > 0.0) ? vec3(0.9, 0.12, 0.08) : vec3(0.95, 0.95, 0.9);
+}
+void main() {
+  if (u_mode == 2) { frag = vec4(u_color, 1.0); return; }
+  vec3 albedo = u_mode == 0 ? RoomAlbedo(v_world) : BallAlbedo(normalize(v_object));
+  vec3 N = normalize(v_normal), V = normalize(u_eye - v_world);
+  vec3 c = u_terms.x * albedo;
+  for (int i = 0; i < 2; ++i) {
+    vec3 L = u_light_pos[i] - v_world;
+    float dist = length(L);
+    L /= dist;
+    float att = 1.0 / (1.0 + u_attenuation * dist * dist);
+    float nl = max(dot(N, L), 0.0);
+    float spec = nl > 0.0 ? pow(max(dot(reflect(-L, N), V), 0.0), u_terms.w) : 0.0;
+    c += u_light_color[i] * att * (u_terms.y * nl * albedo + u_terms.z * spec);
+  }
+  frag = vec4(clamp(c, 0.0, 1.0), 1.0);
+}
+)";
+
+void SphereMesh(int slices, int stacks, std::vector<Eigen::Vector3f>* p, std::vector<Eigen::Vector3f>* n,
+                std::vector<uint32_t>* idx) {
+  for (int i = 0; i <= stacks; ++i) {
+    const double th = M_PI * i / stacks;
+    for (int j = 0; j <= slices; ++j) {
+      const double ph = 2 * M_PI * j / slices;
+      const Eigen::Vector3f v(static_cast<float>(std::sin(th) * std::cos(ph)), static_cast<float>(std::cos(th)),
+                              static_cast<float>(std::sin(th) * std::sin(ph)));
+      p->push_back(v);
+      n->push_back(v);
+    }
+  }
+  for (int i = 0; i < stacks; ++i)
+    for (int j = 0; j < slices; ++j) {
+      const uint32_t a = i * (slices + 1) + j, b = a + slices + 1;
+      idx->insert(idx->end(), {a, b, a + 1, a + 1, b, b + 1});
+    }
+}
+
+}  // namespace
+
+bool TorusSceneOptions::IsValid(std::string* error) const {
+  std::string e;
+  if (!(torus.minor > 0 && torus.major > torus.minor && std::isfinite(torus.major))) e = "torus needs major > minor > 0";
+  else if (ring_segments < 8 || tube_segments < 8 || ring_segments > 4096 || tube_segments > 4096)
+    e = "segments must be in [8, 4096]";
+  if (error) *error = e;
+  return e.empty();
+}
+
+Status TorusScene::Create(const TorusSceneOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) return Status::Error("TorusScene: options: " + why);
+  options_ = options;
+  MOCAP_RETURN_IF_ERROR(ShaderProgram::Build("torus scene", kVertex, kFragment, &program_));
+  const auto& t = options.torus;
+  std::vector<Eigen::Vector3f> p, n;
+  std::vector<uint32_t> idx;
+  const int nu = options.ring_segments, nv = options.tube_segments;
+  for (int i = 0; i <= nu; ++i) {
+    const double u = 2 * M_PI * i / nu;
+    for (int j = 0; j <= nv; ++j) {
+      const double v = 2 * M_PI * j / nv;
+      p.push_back(t.Surface(u, v).cast<float>());
+      n.push_back((-t.TubeDirection(u, v)).cast<float>());
+    }
+  }
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const uint32_t a = i * (nv + 1) + j, b = a + nv + 1;
+      idx.insert(idx.end(), {a, b, a + 1, a + 1, b, b + 1});
+    }
+  MOCAP_RETURN_IF_ERROR(room_.Upload(p, n, idx));
+  p.clear();
+  n.clear();
+  idx.clear();
+  SphereMesh(48, 24, &p, &n, &idx);
+  MOCAP_RETURN_IF_ERROR(sphere_.Upload(p, n, idx));
+  loc_model_ = program_.Location("u_model");
+  loc_view_ = program_.Location("u_view");
+  loc_projection_ = program_.Location("u_projection");
+  loc_mode_ = program_.Location("u_mode");
+  loc_eye_ = program_.Location("u_eye");
+  loc_terms_ = program_.Location("u_terms");
+  loc_attenuation_ = program_.Location("u_attenuation");
+  loc_pattern_ = program_.Location("u_pattern");
+  loc_albedo_a_ = program_.Location("u_albedo_a");
+  loc_albedo_b_ = program_.Location("u_albedo_b");
+  loc_torus_ = program_.Location("u_torus");
+  loc_color_ = program_.Location("u_color");
+  loc_light_pos_[0] = program_.Location("u_light_pos[0]");
+  loc_light_pos_[1] = program_.Location("u_light_pos[1]");
+  loc_light_color_[0] = program_.Location("u_light_color[0]");
+  loc_light_color_[1] = program_.Location("u_light_color[1]");
+  return Status::Ok();
+}
+
+void TorusScene::Setup(const GlCamera& camera, const Eigen::Matrix4f& model, int mode,
+                       const std::array<TorusLight, 2>& lights) {
+  program_.Use();
+  gl::Disable(GL_CULL_FACE);
+  const auto& s = options_.shading;
+  ShaderProgram::Set(loc_model_, model);
+  ShaderProgram::Set(loc_view_, camera.view);
+  ShaderProgram::Set(loc_projection_, camera.projection);
+  ShaderProgram::Set(loc_mode_, mode);
+  ShaderProgram::Set(loc_eye_, camera.eye_in_world);
+  ShaderProgram::Set(loc_terms_, Eigen::Vector4f(s.ambient, s.diffuse, s.specular, s.shininess));
+  ShaderProgram::Set(loc_attenuation_, s.attenuation);
+  ShaderProgram::Set(loc_pattern_, s.pattern);
+  ShaderProgram::Set(loc_albedo_a_, s.albedo_a);
+  ShaderProgram::Set(loc_albedo_b_, s.albedo_b);
+  ShaderProgram::Set(loc_torus_, Eigen::Vector3f(static_cast<float>(options_.torus.major),
+                                                 static_cast<float>(options_.torus.minor), 0.0f));
+  for (int i = 0; i < 2; ++i) {
+    ShaderProgram::Set(loc_light_pos_[i], lights[i].position);
+    ShaderProgram::Set(loc_light_color_[i], lights[i].color);
+  }
+}
+
+void TorusScene::DrawRoom(const GlCamera& camera, const std::array<TorusLight, 2>& lights) {
+  Setup(camera, Eigen::Matrix4f::Identity(), 0, lights);
+  room_.Draw();
+}
+
+void TorusScene::DrawBall(const GlCamera& camera, const Eigen::Vector3d& centre, const Eigen::Quaterniond& q,
+                          double radius, const std::array<TorusLight, 2>& lights) {
+  Eigen::Matrix4f model = Eigen::Matrix4f::Identity();
+  model.block<3, 3>(0, 0) = (q.toRotationMatrix() * radius).cast<float>();
+  model.block<3, 1>(0, 3) = centre.cast<float>();
+  Setup(camera, model, 1, lights);
+  sphere_.Draw();
+}
+
+void TorusScene::DrawLightMarkers(const GlCamera& camera, const std::array<TorusLight, 2>& lights) {
+  for (const TorusLight& l : lights) {
+    Eigen::Matrix4f model = Eigen::Matrix4f::Identity();
+    model.block<3, 3>(0, 0) *= l.radius;
+    model.block<3, 1>(0, 3) = l.position;
+    Setup(camera, model, 2, lights);
+    ShaderProgram::Set(loc_color_, Eigen::Vector3f(l.color.cwiseMin(1.0f)));
+    sphere_.Draw();
+  }
+}
+
+Eigen::Vector3f ShadeRoomReference(const TorusShadingOptions& s, const Eigen::Vector3f& point,
+                                   const Eigen::Vector3f& normal, const Eigen::Vector3f& eye,
+                                   const std::array<TorusLight, 2>& lights) {
+  const Eigen::Vector3f albedo = s.albedo_a, N = normal.normalized(), V = (eye - point).normalized();
+  Eigen::Vector3f c = s.ambient * albedo;
+  for (const TorusLight& l : lights) {
+    Eigen::Vector3f L = l.position - point;
+    const float dist = L.norm();
+    L /= dist;
+    const float att = 1.0f / (1.0f + s.attenuation * dist * dist);
+    const float nl = std::max(N.dot(L), 0.0f);
+    const Eigen::Vector3f R = 2.0f * N.dot(L) * N - L;
+    const float spec = nl > 0 ? std::pow(std::max(R.dot(V), 0.0f), s.shininess) : 0.0f;
+    c += l.color.cwiseProduct(att * (s.diffuse * nl * albedo + Eigen::Vector3f::Constant(s.specular * spec)));
+  }
+  return c.cwiseMax(0.0f).cwiseMin(1.0f);
+}
+
+Camera LookAtCamera(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up, int width,
+                    int height, double hfov) {
+  Camera c;
+  c.name = "torus";
+  c.width = width;
+  c.height = height;
+  const double f = 0.5 * width / std::tan(0.5 * hfov);
+  c.K << f, 0, 0.5 * (width - 1), 0, f, 0.5 * (height - 1), 0, 0, 1;
+  c.cam_from_world = CamFromWorldLookAt(eye, target, up);
+  return c;
+}
+
+// ---------------------------------------------------------------- OrbitPath
+
+Status OrbitPath::Create(const TorusFrame& torus, double period, double look_down) {
+  if (!(period > 0.5 && period < 1e4)) return Status::Error("OrbitPath: period must be in (0.5, 1e4) s");
+  torus_ = torus;
+  period_ = period;
+  look_down_ = look_down;
+  // Keys: a lap in u, weaving in v, breathing in r; the first two keys repeat
+  // past the end so the loop point is smooth enough (C2 within the lap).
+  std::vector<double> times;
+  std::vector<Eigen::VectorXd> keys;
+  const int n = 8;
+  for (int k = -1; k <= n + 1; ++k) {
+    times.push_back(period * k / n);
+    Eigen::VectorXd key(3);
+    key << 2 * M_PI * k / n, 0.45 * std::sin(2 * M_PI * 2 * k / n), torus.minor * (0.5 + 0.1 * std::cos(2 * M_PI * 3 * k / n));
+    keys.push_back(key);
+  }
+  return path_.Fit(times, keys);
+}
+
+Eigen::Vector3d OrbitPath::FromParameters(const Eigen::VectorXd& uvr) const {
+  return torus_.Centre(uvr[0]) + uvr[2] * torus_.TubeDirection(uvr[0], uvr[1]);
+}
+
+Eigen::Vector3d OrbitPath::Position(double t) const {
+  const double lap = std::floor(t / period_);
+  Eigen::VectorXd uvr = path_.Evaluate(t - lap * period_);
+  uvr[0] += 2 * M_PI * lap;
+  return FromParameters(uvr);
+}
+
+Eigen::Vector3d OrbitPath::Tangent(double t) const {
+  const double h = 1e-4;
+  return (Position(t + h) - Position(t - h)).normalized();
+}
+
+Camera OrbitPath::CameraAt(double t, int width, int height, double hfov) const {
+  const double lap = std::floor(t / period_);
+  const Eigen::VectorXd uvr = path_.Evaluate(t - lap * period_);
+  const Eigen::Vector3d eye = Position(t);
+  const Eigen::Vector3d d = torus_.TubeDirection(uvr[0], uvr[1]);  // towards the floor under the camera
+  const Eigen::Vector3d forward = (Tangent(t) + look_down_ * d).normalized();
+  return LookAtCamera(eye, eye + forward, -d, width, height, hfov);
+}
+
+// ---------------------------------------------------------------- TorusPlayer
+
+bool TorusPlayerOptions::IsValid(std::string* error) const {
+  std::string e;
+  RenderTargetOptions rt;
+  rt.width = width;
+  rt.height = height;
+  rt.msaa_samples = msaa_samples;
+  rt.supersample = supersample;
+  EngineOptions eo;
+  eo.dt = dt;
+  if (!rt.IsValid(&e)) {
+  } else if (!eo.IsValid(&e)) {
+  } else if (!scene.IsValid(&e)) {
+  } else if (!ball.IsValid(scene.torus, &e)) {
+  } else if (!jump.IsValid(&e)) {
+  } else if (!(hfov > 0.1 && hfov < 3.0)) {
+    e = "hfov must be in (0.1, 3) rad";
+  } else if (!(light_restitution >= 0 && light_restitution <= 1)) {
+    e = "light_restitution must be in [0, 1]";
+  } else {
+    const GroundSurface g = scene.torus.Ground();
+    for (const auto& p : light_positions)
+      if (!(g.HeightAbove(p) > 0.1)) e = "light positions must be inside the tube";
+  }
+  if (error) *error = e;
+  return e.empty();
+}
+
+Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& skeleton, const Motion& motion,
+                           const SkinnedMesh* mesh) {
+  std::string why;
+  if (!options.IsValid(&why)) return Status::Error("TorusPlayer: options: " + why);
+  options_ = options;
+  EngineOptions eo;
+  eo.dt = options.dt;
+  MOCAP_RETURN_IF_ERROR(engine_.Create(eo));
+  for (int i = 0; i < 2; ++i)
+    lights_[i] = std::make_unique<BouncingLight>(options.scene.torus, options.light_positions[i],
+                                                 options.light_velocities[i], options.light_restitution);
+  MOCAP_RETURN_IF_ERROR(ball_.Create(options.scene.torus, options.ball));
+  MOCAP_RETURN_IF_ERROR(character_.Create(skeleton, motion, options.jump, &ball_));
+  MOCAP_RETURN_IF_ERROR(orbit_.Create(options.scene.torus));
+  engine_.Add(lights_[0].get());
+  engine_.Add(lights_[1].get());
+  engine_.Add(&ball_);
+  engine_.Add(&character_);
+  if (mesh) {
+    body_mesh_ = *mesh;
+  } else {
+    ProceduralBodyOptions po;
+    po.color = {0.85f, 0.55f, 0.35f, 1.0f};
+    MOCAP_RETURN_IF_ERROR(BuildProceduralBody(skeleton, po, &body_mesh_));
+  }
+  num_joints_ = skeleton.num_joints();
+  head_ = std::max(0, skeleton.FindJoint("head"));
+  RenderTargetOptions rt;
+  rt.width = options.width;
+  rt.height = options.height;
+  rt.msaa_samples = options.msaa_samples;
+  rt.supersample = options.supersample;
+  MOCAP_RETURN_IF_ERROR(target_.Create(rt));
+  MOCAP_RETURN_IF_ERROR(renderer_.Create());
+  MOCAP_RETURN_IF_ERROR(scene_.Create(options.scene));
+  MOCAP_RETURN_IF_ERROR(body_.Upload(body_mesh_, num_joints_));
+  return Status::Ok();
+}
+
+Camera TorusPlayer::CurrentCamera() const {
+  if (options_.camera == TorusCameraKind::kOrbit)
+    return orbit_.CameraAt(engine_.time(), options_.width, options_.height, options_.hfov);
+  std::vector<Rigid3d> pose;
+  character_.Pose(&pose);
+  const Rigid3d& head = pose[head_];
+  // From the head, a little in front of the face (+z of the root frame), towards the ball.
+  const Eigen::Vector3d eye = head.translation + pose[0].rotation * Eigen::Vector3d(0, 0.05, 0.15);
+  Eigen::Vector3d target = ball_.centre();
+  if ((target - eye).norm() < 1e-3) target = eye + pose[0].rotation * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d up = options_.scene.torus.Ground().Up(pose[0].translation);
+  return LookAtCamera(eye, target, up, options_.width, options_.height, options_.hfov);
+}
+
+Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
+  GlCamera cam;
+  MOCAP_RETURN_IF_ERROR(MakeGlCamera(CurrentCamera(), 0.03, 40.0, &cam));
+  std::array<TorusLight, 2> lights;
+  const Eigen::Vector3f colors[2] = {Eigen::Vector3f(1.0f, 0.92f, 0.8f), Eigen::Vector3f(0.55f, 0.7f, 1.0f)};
+  for (int i = 0; i < 2; ++i) {
+    lights[i].position = lights_[i]->position().cast<float>();
+    lights[i].color = colors[i];
+    lights[i].radius = static_cast<float>(lights_[i]->radius());
+  }
+  target_.Begin(Eigen::Vector4f(0.02f, 0.02f, 0.03f, 1));
+  scene_.DrawRoom(cam, lights);
+  scene_.DrawBall(cam, ball_.centre(), ball_.orientation(), ball_.radius(), lights);
+  scene_.DrawLightMarkers(cam, lights);
+  character_.Pose(&pose_);
+  ComputeSkinMatrices(pose_, body_mesh_, &skin_);
+  Shading shading;
+  const Eigen::Vector3f to_light = lights[0].position - pose_[0].translation.cast<float>();
+  shading.light_in_world = to_light.normalized();
+  shading.ambient = 0.35f;
+  shading.diffuse = 0.65f;
+  MOCAP_RETURN_IF_ERROR(renderer_.DrawSkinned(cam, body_, skin_, shading));
+  return target_.ReadRgba(rgba, bytes);
+}
+
+}  // namespace mocap

@@ -1,0 +1,161 @@
+// Drawing the torus scene: the room (the inside of the torus of
+// GroundSurface::TorusInside, tessellated from TorusFrame::Surface so its floor
+// is the character's floor), the rolling ball and the two light markers, all
+// shaded per pixel with Phong from two point lights:
+//   colour = ka albedo + sum_i c_i / (1 + k d_i^2) * (kd max(N.L_i, 0) albedo + ks max(R_i.V, 0)^s)
+// (R_i = reflect(-L_i, N), specular only where N.L_i > 0, linear RGB clamped to [0, 1]).
+// Room albedo: an analytic tile pattern in the torus's (u, v) parameters times
+// 3D value noise of the world position (no image files); pattern = 0 gives a
+// plain albedo_a, which ShadeRoomReference reproduces on the CPU for tests.
+// Ball albedo: octant checker + a band in the ball's own frame, so rolling shows.
+// The character is drawn by Renderer::DrawSkinned (its one directional light is
+// pointed from the body at the first light).
+//
+// Needs a current GL context; destroy before it.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "data/camera_rig.h"
+#include "data/motion.h"
+#include "data/skeleton.h"
+#include "data/skinned_mesh.h"
+#include "data/status.h"
+#include "playback/camera_view.h"
+#include "playback/gpu_mesh.h"
+#include "playback/render_target.h"
+#include "playback/renderer.h"
+#include "playback/shader.h"
+#include "playback/spline.h"
+#include "playback/torus_physics.h"
+
+namespace mocap {
+
+struct TorusLight {
+  Eigen::Vector3f position = Eigen::Vector3f::Zero();  // world, m
+  Eigen::Vector3f color = Eigen::Vector3f::Ones();     // linear RGB intensity
+  float radius = 0.08f;                                 // marker sphere, m
+};
+
+struct TorusShadingOptions {
+  float ambient = 0.12f, diffuse = 0.85f, specular = 0.35f, shininess = 24.0f;
+  float attenuation = 0.02f;  // k in 1 / (1 + k d^2), per m^2
+  float pattern = 1.0f;       // 0: plain albedo_a; 1: tiles and noise
+  Eigen::Vector3f albedo_a = Eigen::Vector3f(0.85f, 0.78f, 0.62f);
+  Eigen::Vector3f albedo_b = Eigen::Vector3f(0.35f, 0.45f, 0.62f);
+};
+
+struct TorusSceneOptions {
+  TorusFrame torus;
+  int ring_segments = 256, tube_segments = 96;  // room tessellation, >= 8 each
+  TorusShadingOptions shading;
+  bool IsValid(std::string* error) const;
+};
+
+class TorusScene {
+ public:
+  Status Create(const TorusSceneOptions& options);
+  void DrawRoom(const GlCamera& camera, const std::array<TorusLight, 2>& lights);
+  void DrawBall(const GlCamera& camera, const Eigen::Vector3d& centre, const Eigen::Quaterniond& world_from_ball,
+                double radius, const std::array<TorusLight, 2>& lights);
+  void DrawLightMarkers(const GlCamera& camera, const std::array<TorusLight, 2>& lights);
+  const TorusSceneOptions& options() const { return options_; }
+
+ private:
+  void Setup(const GlCamera& camera, const Eigen::Matrix4f& model, int mode, const std::array<TorusLight, 2>& lights);
+  TorusSceneOptions options_;
+  ShaderProgram program_;
+  GpuMesh room_, sphere_;
+  int loc_model_ = -1, loc_view_ = -1, loc_projection_ = -1, loc_mode_ = -1, loc_eye_ = -1, loc_terms_ = -1,
+      loc_attenuation_ = -1, loc_pattern_ = -1, loc_albedo_a_ = -1, loc_albedo_b_ = -1, loc_torus_ = -1,
+      loc_color_ = -1;
+  int loc_light_pos_[2] = {-1, -1}, loc_light_color_[2] = {-1, -1};
+};
+
+// The room's colour at a surface point for pattern = 0 (CPU, same formula as the shader).
+Eigen::Vector3f ShadeRoomReference(const TorusShadingOptions& shading, const Eigen::Vector3f& point,
+                                   const Eigen::Vector3f& normal, const Eigen::Vector3f& eye,
+                                   const std::array<TorusLight, 2>& lights);
+
+// A pinhole camera (no distortion) of horizontal field of view `hfov` (rad)
+// at `eye` looking at `target` with `up` up in the image.
+Camera LookAtCamera(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up, int width,
+                    int height, double hfov);
+
+// The orbit camera's flight: a C2 cubic spline through keys in (u, v, r)
+// (ring angle, tube angle, distance from the centre line), one lap per
+// `period` seconds (looped); orientation from the path's tangent, tipped by
+// `look_down` towards the tube's floor, with the explicit up = towards the
+// centre line.
+class OrbitPath {
+ public:
+  Status Create(const TorusFrame& torus, double period = 16.0, double look_down = 0.35);
+  Eigen::Vector3d Position(double t) const;
+  Eigen::Vector3d Tangent(double t) const;  // unit
+  Camera CameraAt(double t, int width, int height, double hfov) const;
+
+ private:
+  Eigen::Vector3d FromParameters(const Eigen::VectorXd& uvr) const;
+  TorusFrame torus_;
+  CubicSpline path_;
+  double period_ = 16.0, look_down_ = 0.35;
+};
+
+enum class TorusCameraKind { kPov, kOrbit };
+
+struct TorusPlayerOptions {
+  int width = 640, height = 360;
+  int msaa_samples = 0, supersample = 1;
+  TorusCameraKind camera = TorusCameraKind::kPov;
+  double hfov = 1.3;                    // rad
+  double dt = 1.0 / 240.0;              // engine step, s
+  TorusSceneOptions scene;
+  RollingBallOptions ball;
+  TorusJumpOptions jump;
+  double character_u0 = 0.0;            // where the clip starts on the ring (WrapMotionOntoRing is the caller's)
+  std::array<Eigen::Vector3d, 2> light_positions{Eigen::Vector3d(-5.4, 3.2, 1.0), Eigen::Vector3d(-4.0, 2.0, -3.9)};
+  std::array<Eigen::Vector3d, 2> light_velocities{Eigen::Vector3d(0.6, 0.0, 1.1), Eigen::Vector3d(-0.9, 1.5, 0.4)};
+  double light_restitution = 1.0;
+  bool IsValid(std::string* error) const;
+};
+
+// Everything for `mocap play` and the bench: engine, objects, scene, character
+// and render target. `skeleton`/`motion` are in the world already (wrapped onto
+// the ring). Step with Advance(seconds), then Render().
+class TorusPlayer {
+ public:
+  Status Create(const TorusPlayerOptions& options, const Skeleton& skeleton, const Motion& motion,
+                const SkinnedMesh* mesh = nullptr);  // null: procedural body
+  void Advance(double seconds) { engine_.Advance(seconds); }
+  // Draws the current state; rgba holds width*height*4 bytes (top row first).
+  Status Render(unsigned char* rgba, size_t bytes);
+  Camera CurrentCamera() const;
+  double time() const { return engine_.time(); }
+  const RollingBall& ball() const { return ball_; }
+  const TorusCharacter& character() const { return character_; }
+  const BouncingLight& light(int i) const { return *lights_[i]; }
+
+ private:
+  TorusPlayerOptions options_;
+  Engine engine_;
+  std::unique_ptr<BouncingLight> lights_[2];
+  RollingBall ball_;
+  TorusCharacter character_;
+  OrbitPath orbit_;
+  SkinnedMesh body_mesh_;
+  int num_joints_ = 0;
+  int head_ = 0;
+  RenderTarget target_;
+  Renderer renderer_;
+  TorusScene scene_;
+  GpuSkinnedMesh body_;
+  std::vector<Rigid3d> pose_;
+  std::vector<Eigen::Matrix4f> skin_;
+};
+
+}  // namespace mocap

@@ -1,0 +1,142 @@
+// The torus scene's frames against independent expectations: the room's
+// per-pixel Phong against the analytic value at the exact torus point each
+// pixel's ray hits; the POV camera's centre ray through the ball; determinism.
+#include "playback/torus_scene.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "data/pman.h"
+#include "tests/support/gl_test_context.h"
+
+namespace mocap {
+namespace {
+
+TEST(TorusScene, RefusesInvalidOptions) {
+  TorusSceneOptions o;
+  o.torus.major = 1;
+  o.torus.minor = 2;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  o = TorusSceneOptions();
+  o.ring_segments = 3;
+  EXPECT_FALSE(o.IsValid(&why));
+  TorusPlayerOptions p;
+  p.light_positions[0] = Eigen::Vector3d(0, 10, 0);  // outside the tube
+  EXPECT_FALSE(p.IsValid(&why));
+  p = TorusPlayerOptions();
+  p.width = 0;
+  EXPECT_FALSE(p.IsValid(&why));
+}
+
+// First crossing of the ray with the torus wall, from inside (bisection on HeightAbove).
+bool HitTorus(const GroundSurface& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d, Eigen::Vector3d* hit) {
+  double lo = 0, hi = -1;
+  for (double s = 0.01; s < 30; s += 0.01)
+    if (g.HeightAbove(o + s * d) < 0) {
+      lo = s - 0.01;
+      hi = s;
+      break;
+    }
+  if (hi < 0) return false;
+  for (int i = 0; i < 60; ++i) {
+    const double m = 0.5 * (lo + hi);
+    (g.HeightAbove(o + m * d) < 0 ? hi : lo) = m;
+  }
+  *hit = o + lo * d;
+  return true;
+}
+
+TEST(TorusScene, RoomPixelsMatchAnalyticPhong) {
+  ASSERT_NE(testing::TestGlContext(), nullptr);
+  TorusSceneOptions so;
+  so.shading.pattern = 0;
+  TorusScene scene;
+  ASSERT_TRUE(scene.Create(so).ok());
+  RenderTargetOptions ro;
+  ro.width = 320;
+  ro.height = 240;
+  RenderTarget target;
+  ASSERT_TRUE(target.Create(ro).ok());
+  std::array<TorusLight, 2> lights;
+  lights[0].position = Eigen::Vector3f(-5.5f, 1.2f, 0.8f);
+  lights[0].color = Eigen::Vector3f(1.0f, 0.9f, 0.8f);
+  lights[1].position = Eigen::Vector3f(-6.3f, 3.5f, -1.2f);
+  lights[1].color = Eigen::Vector3f(0.5f, 0.6f, 1.0f);
+  const Eigen::Vector3d eye(-6.4, 2.2, -1.5);
+  const Camera cam = LookAtCamera(eye, Eigen::Vector3d(-5.6, 0.3, 1.0), Eigen::Vector3d::UnitY(), 320, 240, 1.3);
+  GlCamera gl;
+  ASSERT_TRUE(MakeGlCamera(cam, 0.03, 40, &gl).ok());
+  target.Begin(Eigen::Vector4f(0, 0, 0, 1));
+  scene.DrawRoom(gl, lights);
+  std::vector<unsigned char> rgba(320 * 240 * 4);
+  ASSERT_TRUE(target.ReadRgba(rgba.data(), rgba.size()).ok());
+  const GroundSurface g = so.torus.Ground();
+  const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
+  std::vector<double> errors;
+  for (int v = 5; v < 240; v += 10)
+    for (int u = 5; u < 320; u += 10) {
+      const Eigen::Vector3d ray_cam((u - cam.K(0, 2)) / cam.K(0, 0), (v - cam.K(1, 2)) / cam.K(1, 1), 1.0);
+      const Eigen::Vector3d dir = (world_from_cam.rotation * ray_cam).normalized();
+      Eigen::Vector3d hit;
+      ASSERT_TRUE(HitTorus(g, eye, dir, &hit)) << u << "," << v;
+      const Eigen::Vector3f expect = ShadeRoomReference(so.shading, hit.cast<float>(), g.Up(hit).cast<float>(),
+                                                        eye.cast<float>(), lights);
+      const unsigned char* px = &rgba[(v * 320 + u) * 4];
+      for (int c = 0; c < 3; ++c) errors.push_back(std::abs(px[c] / 255.0 - expect[c]));
+    }
+  std::sort(errors.begin(), errors.end());
+  const double median = errors[errors.size() / 2], p99 = errors[errors.size() * 99 / 100];
+  std::printf("[ figures  ] room vs analytic Phong: median %.4f, 99%% %.4f, max %.4f (of 1)\n", median, p99,
+              errors.back());
+  EXPECT_LT(median, 2.0 / 255);
+  EXPECT_LT(p99, 6.0 / 255);
+  // And the image is lit, not flat: the two lights make a range of values.
+  EXPECT_GT(*std::max_element(rgba.begin(), rgba.end()), 150);
+}
+
+TEST(TorusScene, PovCameraLooksAtTheBallAndFramesAreDeterministic) {
+  ASSERT_NE(testing::TestGlContext(), nullptr);
+  Skeleton s;
+  Motion m;
+  PmanWalkOptions w;
+  w.seconds = 3;
+  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
+  TorusPlayerOptions po;
+  po.width = 160;
+  po.height = 96;
+  ASSERT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
+  const auto run = [&](std::vector<unsigned char>* last, double* miss, double* centre_pixel_redness) {
+    TorusPlayer player;
+    ASSERT_TRUE(player.Create(po, s, m).ok());
+    std::vector<unsigned char> rgba(160 * 96 * 4);
+    *miss = 0;
+    for (int f = 0; f < 10; ++f) {
+      player.Advance(1.0 / 10);
+      ASSERT_TRUE(player.Render(rgba.data(), rgba.size()).ok());
+      const Camera cam = player.CurrentCamera();
+      const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
+      const Eigen::Vector3d o = world_from_cam.translation;
+      const Eigen::Vector3d d = world_from_cam.rotation * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d to_ball = player.ball().centre() - o;
+      const double off_axis = (to_ball - to_ball.dot(d) * d).norm();
+      EXPECT_GT(to_ball.dot(d), 0);
+      *miss = std::max(*miss, off_axis / player.ball().radius());
+    }
+    // The centre pixel shows the ball (its colours are red, white or blue; the room is beige/blue-grey tiles under warm light).
+    const unsigned char* px = &rgba[(48 * 160 + 80) * 4];
+    *centre_pixel_redness = px[0] - 0.5 * (px[1] + px[2]);
+    *last = rgba;
+  };
+  std::vector<unsigned char> a, b;
+  double miss_a = 0, miss_b = 0, red_a = 0, red_b = 0;
+  run(&a, &miss_a, &red_a);
+  run(&b, &miss_b, &red_b);
+  EXPECT_LT(miss_a, 1e-6);  // the centre ray passes within 1e-6 radii of the ball's centre
+  EXPECT_TRUE(a == b);
+}
+
+}  // namespace
+}  // namespace mocap
