@@ -170,7 +170,7 @@ Status TagDetector::Create(const std::string& family, const TagDetectorOptions& 
   apriltag_detector_add_family(impl->detector, impl->family);
   impl->detector->quad_decimate = static_cast<float>(options.decimate);
   impl->detector->quad_sigma = 0;
-  impl->detector->refine_edges = 1;
+  impl->detector->refine_edges = options.refine_edges ? 1 : 0;
   impl->detector->nthreads = options.threads;
   impl->detector->qtp.min_white_black_diff = options.min_contrast;
   impl->options = options;

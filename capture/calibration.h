@@ -55,6 +55,7 @@ struct TagDetection {
 struct TagDetectorOptions {
   double decimate = 1;         // apriltag quad_decimate: 1 = full resolution (accurate), 2 = faster
   bool refine_corners = true;  // edge-integral line fit (RefineTagCorners) on the detector's corners
+  bool refine_edges = true;    // apriltag's own refine_edges (its regression answers were made with false)
   int threads = 1;             // apriltag worker threads
   // apriltag's min_white_black_diff, grey levels: a threshold tile with less
   // contrast is skipped. Its default 5 lets sensor noise on a dark background

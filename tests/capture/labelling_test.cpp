@@ -1,0 +1,496 @@
+// Tracking + automatic labelling (capture/labelling.h) against synthetic truth:
+// the built-in humanoid driven by a real CMU walk (data/assets/
+// cmu_131_01_start_walk_stop.bvh) carries the built-in marker set; its marker
+// positions, shuffled per frame, with noise, ghosts, occlusion runs and a random
+// facing, are the input; the truth says which point is which marker.
+#include "capture/labelling.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <random>
+
+#include "data/animation.h"
+#include "data/formats.h"
+#include "data/joint_map.h"
+#include "data/kinematics.h"
+#include "data/model_files.h"
+#include "tests/support/test_paths.h"
+
+namespace mocap {
+namespace {
+
+struct Model {
+  Skeleton skeleton;
+  MarkerSet marker_set;
+};
+
+const Model& BuiltinModel() {
+  static const Model model = [] {
+    Model m;
+    EXPECT_TRUE(LoadBuiltinSkeleton(&m.skeleton).ok());
+    EXPECT_TRUE(LoadBuiltinMarkerSet(m.skeleton, &m.marker_set).ok());
+    return m;
+  }();
+  return model;
+}
+
+// Truth marker positions of the walk on the built-in humanoid, metres, Y up, 120 Hz.
+const MarkerTrajectories& WalkTruth() {
+  static const MarkerTrajectories truth = [] {
+    const Model& model = BuiltinModel();
+    MarkerTrajectories t;
+    Animation anim;
+    Status s = ReadAnimationFile(testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh"), &anim);
+    EXPECT_TRUE(s.ok()) << s.message();
+    JointMap map;
+    EXPECT_TRUE(MapJointsByName(anim.skeleton, model.skeleton, &map).ok());
+    Motion driven;
+    EXPECT_TRUE(DriveSkeleton(anim.skeleton, anim.motion, model.skeleton, map, &driven).ok());
+    t.frame_rate = driven.frame_rate;
+    for (const MarkerDef& m : model.marker_set.markers) t.labels.push_back(m.name);
+    t.Resize(driven.num_frames, static_cast<int>(t.labels.size()));
+    std::vector<Rigid3d> world;
+    for (int f = 0; f < driven.num_frames; ++f) {
+      ForwardKinematics(model.skeleton, driven, f, &world);
+      for (int m = 0; m < t.num_markers(); ++m) {
+        const MarkerDef& def = model.marker_set.markers[m];
+        t.positions[t.Index(f, m)] = world[model.skeleton.FindJoint(def.segment)] * def.offset;
+        t.states[t.Index(f, m)] = SampleState::kMeasured;
+      }
+    }
+    return t;
+  }();
+  return truth;
+}
+
+struct Corruption {
+  int first = 0, frames = 0;     // the window of the truth used
+  double noise_m = 0.0003;       // per axis, 1 sigma
+  int ghosts_per_frame = 0;      // uniform in a box around the subject
+  int occlusion_runs = 0;        // runs of 5..40 frames on random markers
+  double yaw = 0;                // whole scene about +Y
+  uint64_t seed = 1;
+};
+
+// The unlabelled input and, per frame and point, the truth marker index (-1 = ghost).
+struct Input {
+  PointCloudSequence clouds;
+  std::vector<std::vector<int>> source;
+  MarkerTrajectories truth;  // rotated, noise-free
+  std::vector<std::vector<char>> occluded;  // per frame, per marker
+};
+
+Input MakeInput(const MarkerTrajectories& truth, const Corruption& c) {
+  Input in;
+  std::mt19937_64 rng(c.seed);
+  std::normal_distribution<double> noise(0, c.noise_m);
+  std::uniform_real_distribution<double> uni(0, 1);
+  const int n = truth.num_markers();
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(c.yaw, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  in.truth = truth;
+  in.truth.num_frames = c.frames;
+  in.truth.positions.assign(truth.positions.begin() + truth.Index(c.first, 0),
+                            truth.positions.begin() + truth.Index(c.first + c.frames, 0));
+  in.truth.states.assign(static_cast<size_t>(c.frames) * n, SampleState::kMeasured);
+  for (auto& p : in.truth.positions) p = r * p + Eigen::Vector3d(0.7, 0, -0.4);
+  in.occluded.assign(c.frames, std::vector<char>(n, 0));
+  for (int k = 0; k < c.occlusion_runs; ++k) {
+    const int m = static_cast<int>(uni(rng) * n) % n;
+    const int len = 5 + static_cast<int>(uni(rng) * 36);
+    const int start = static_cast<int>(uni(rng) * std::max(1, c.frames - len));
+    for (int f = start; f < std::min(c.frames, start + len); ++f) in.occluded[f][m] = 1;
+  }
+  in.clouds.frame_rate = truth.frame_rate;
+  in.clouds.first_frame = 100;
+  in.clouds.frames.resize(c.frames);
+  in.source.resize(c.frames);
+  for (int f = 0; f < c.frames; ++f) {
+    std::vector<std::pair<CloudPoint, int>> pts;
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+    for (int m = 0; m < n; ++m) {
+      const Eigen::Vector3d& p = in.truth.position(f, m);
+      lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+      if (in.occluded[f][m]) continue;
+      CloudPoint q;
+      q.position = p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      q.uncertainty_m = static_cast<float>(c.noise_m);
+      q.camera_mask = 0xff;
+      pts.push_back({q, m});
+    }
+    for (int g = 0; g < c.ghosts_per_frame; ++g) {
+      CloudPoint q;
+      for (int a = 0; a < 3; ++a) q.position[a] = lo[a] - 0.3 + uni(rng) * (hi[a] - lo[a] + 0.6);
+      q.position.y() = std::max(0.0, q.position.y());
+      q.uncertainty_m = static_cast<float>(c.noise_m);
+      pts.push_back({q, -1});
+    }
+    std::shuffle(pts.begin(), pts.end(), rng);
+    for (const auto& [q, m] : pts) in.clouds.frames[f].push_back(q), in.source[f].push_back(m);
+  }
+  return in;
+}
+
+struct Score {
+  int labelled = 0, correct = 0, wrong = 0, ghosts_labelled = 0;
+  int visible = 0;  // truth samples present in the input
+  int reacquire_runs = 0, reacquired_within_3 = 0;
+  double Correct() const { return labelled ? static_cast<double>(correct) / labelled : 0; }
+  double Coverage() const { return visible ? static_cast<double>(correct) / visible : 0; }
+};
+
+Score Evaluate(const Input& in, const MarkerTrajectories& out) {
+  Score s;
+  const int n = in.truth.num_markers();
+  for (int f = 0; f < out.num_frames; ++f) {
+    for (int m = 0; m < n; ++m) s.visible += !in.occluded[f][m];
+    for (int m = 0; m < out.num_markers(); ++m) {
+      if (!out.valid(f, m)) continue;
+      ++s.labelled;
+      int src = -2;
+      for (size_t q = 0; q < in.clouds.frames[f].size(); ++q)
+        if (in.clouds.frames[f][q].position == out.position(f, m)) src = in.source[f][q];
+      if (src == -1) ++s.ghosts_labelled;
+      const int truth_m = in.truth.Find(out.labels[m]);
+      if (src == truth_m) ++s.correct;
+      else ++s.wrong;
+    }
+  }
+  // Occlusion runs: is the marker labelled again within 3 frames of reappearing?
+  for (int m = 0; m < n; ++m) {
+    for (int f = 1; f < out.num_frames; ++f) {
+      if (!(in.occluded[f - 1][m] && !in.occluded[f][m])) continue;
+      ++s.reacquire_runs;
+      bool ok = false;
+      for (int g = f; g < std::min(out.num_frames, f + 3); ++g) ok |= out.valid(g, m);
+      s.reacquired_within_3 += ok;
+    }
+  }
+  return s;
+}
+
+// --- invalid input first ---------------------------------------------------
+
+TEST(Labelling, RefusesInvalidOptionsAndInputs) {
+  std::string why;
+  EXPECT_TRUE(LabellingOptions().IsValid(&why)) << why;
+  auto bad = [](auto edit) {
+    LabellingOptions o;
+    edit(&o);
+    std::string e;
+    return !o.IsValid(&e) && !e.empty();
+  };
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->gate_base_m = 0; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->gate_base_m = NAN; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->gate_speed_factor = -1; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->gate_sigma = -1; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->max_speed_mps = 0; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->reacquire_gate_m = -0.1; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->max_coast_frames = -1; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->init_frame = -2; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->init_motion_span = 0; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->init_candidates = 0; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->init_max_rms_m = 0; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->init_min_marker_fraction = 1.5; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->init_assign_gate_m = INFINITY; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->partner_max_std_m = 0; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->partner_min_samples = 1; }));
+  EXPECT_TRUE(bad([](LabellingOptions* o) { o->partner_tolerance_m = 0; }));
+
+  const Model& model = BuiltinModel();
+  MarkerTrajectories out;
+  out.labels = {"untouched"};
+  LabellingOptions bad_options;
+  bad_options.gate_base_m = -1;
+  PointCloudSequence clouds;
+  clouds.frame_rate = 120;
+  clouds.frames.resize(3);
+  EXPECT_FALSE(LabelPointClouds(clouds, model.skeleton, model.marker_set, bad_options, &out).ok());
+  EXPECT_FALSE(LabelPointClouds(clouds, model.skeleton, model.marker_set, {}, nullptr).ok());
+  PointCloudSequence empty;
+  empty.frame_rate = 120;
+  EXPECT_FALSE(LabelPointClouds(empty, model.skeleton, model.marker_set, {}, &out).ok());
+  PointCloudSequence no_rate = clouds;
+  no_rate.frame_rate = 0;
+  EXPECT_FALSE(LabelPointClouds(no_rate, model.skeleton, model.marker_set, {}, &out).ok());
+  // Frames with no points: nothing to initialise from.
+  EXPECT_FALSE(LabelPointClouds(clouds, model.skeleton, model.marker_set, {}, &out).ok());
+  // A non-finite point.
+  PointCloudSequence nan_point = clouds;
+  nan_point.frames[1].push_back(CloudPoint{});
+  EXPECT_FALSE(LabelPointClouds(nan_point, model.skeleton, model.marker_set, {}, &out).ok());
+  // A marker set whose segment the skeleton lacks.
+  MarkerSet wrong = model.marker_set;
+  wrong.markers[0].segment = "tail";
+  EXPECT_FALSE(LabelPointClouds(clouds, model.skeleton, wrong, {}, &out).ok());
+  // A cloud that is not a person (a line of points) does not initialise.
+  PointCloudSequence line;
+  line.frame_rate = 120;
+  line.frames.resize(10);
+  for (auto& fr : line.frames)
+    for (int k = 0; k < 41; ++k) {
+      CloudPoint q;
+      q.position = Eigen::Vector3d(0.05 * k, 1, 0);
+      fr.push_back(q);
+    }
+  Status s = LabelPointClouds(line, model.skeleton, model.marker_set, {}, &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("initialisation"), std::string::npos) << s.message();
+  ASSERT_EQ(out.labels.size(), 1u);  // untouched on failure
+  EXPECT_EQ(out.labels[0], "untouched");
+  LabellingOptions late;
+  late.init_frame = 10;
+  EXPECT_FALSE(LabelPointClouds(line, model.skeleton, model.marker_set, late, &out).ok());
+}
+
+TEST(Labelling, AssignmentMatchesBruteForce) {
+  // Hand-worked: the greedy choice (row 0 -> col 0) is not optimal.
+  const std::vector<double> c = {1, 2, 1, 100};
+  EXPECT_EQ(SolveAssignment(c, 2, 2), (std::vector<int>{1, 0}));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int rows = 1 + trial % 5, cols = 1 + (trial / 5) % 6;
+    std::vector<double> cost(rows * cols);
+    for (double& x : cost) x = u(rng);
+    const std::vector<int> a = SolveAssignment(cost, rows, cols);
+    ASSERT_EQ(static_cast<int>(a.size()), rows);
+    double got = 0;
+    std::vector<int> used(cols, 0);
+    int assigned = 0;
+    for (int r = 0; r < rows; ++r) {
+      if (a[r] < 0) continue;
+      ASSERT_LT(a[r], cols);
+      ASSERT_EQ(used[a[r]]++, 0);
+      got += cost[r * cols + a[r]];
+      ++assigned;
+    }
+    ASSERT_EQ(assigned, std::min(rows, cols));
+    // Brute force over column permutations (rows <= cols) or row subsets.
+    std::vector<int> perm(std::max(rows, cols));
+    for (size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<int>(i);
+    double best = INFINITY;
+    do {
+      double sum = 0;
+      for (int k = 0; k < std::min(rows, cols); ++k)
+        sum += rows <= cols ? cost[k * cols + perm[k]] : cost[perm[k] * cols + k];
+      best = std::min(best, sum);
+    } while (std::next_permutation(perm.begin(), perm.end()));
+    EXPECT_NEAR(got, best, 1e-12) << rows << "x" << cols;
+  }
+}
+
+// --- the walk ---------------------------------------------------------------
+
+void RunAndCheck(const Corruption& c, const char* what, Score* score_out, LabellingSummary* summary_out) {
+  const Model& model = BuiltinModel();
+  const Input in = MakeInput(WalkTruth(), c);
+  MarkerTrajectories out;
+  LabellingSummary summary;
+  const auto t0 = std::chrono::steady_clock::now();
+  Status s = LabelPointClouds(in.clouds, model.skeleton, model.marker_set, LabellingOptions(), &out, &summary);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_TRUE(out.Validate().ok());
+  EXPECT_EQ(out.num_frames, c.frames);
+  EXPECT_EQ(out.first_frame, 100);
+  EXPECT_EQ(out.frame_rate, in.clouds.frame_rate);
+  ASSERT_EQ(out.num_markers(), 41);
+  for (int m = 0; m < 41; ++m) EXPECT_EQ(out.labels[m], model.marker_set.markers[m].name);
+  const Score sc = Evaluate(in, out);
+  std::printf("[%s] %s\n[%s] %d frames in %.3f s (%.0f frames/s incl. init); labelled %d, correct %.4f%%, "
+              "coverage of visible %.3f%%, ghosts labelled %d, reacquired within 3 frames %d/%d\n",
+              what, summary.OneLine().c_str(), what, c.frames, secs, c.frames / secs, sc.labelled,
+              100 * sc.Correct(), 100 * sc.Coverage(), sc.ghosts_labelled, sc.reacquired_within_3, sc.reacquire_runs);
+  for (const LabelRepair& r : summary.repairs)
+    std::printf("[%s] repair %s %s<->%s frames %d..%d\n", what, r.what.c_str(), r.label_a.c_str(),
+                r.label_b.c_str(), r.first_frame, r.last_frame);
+  if (sc.wrong > 0) {  // which labels went wrong, and where first
+    for (int m = 0; m < out.num_markers(); ++m) {
+      int wrong = 0, first = -1;
+      for (int f = 0; f < out.num_frames; ++f) {
+        if (!out.valid(f, m) || (out.position(f, m) - in.truth.position(f, m)).norm() < 0.005) continue;
+        if (first < 0) first = f;
+        ++wrong;
+      }
+      if (wrong) std::printf("[%s] wrong %s: %d frames from %d\n", what, out.labels[m].c_str(), wrong, first);
+    }
+  }
+  for (int m = 0; m < out.num_markers(); ++m) {  // visible samples left unlabelled, per marker
+    int unlabelled = 0, first = -1;
+    for (int f = 0; f < out.num_frames; ++f)
+      if (!in.occluded[f][m] && !out.valid(f, m)) first = first < 0 ? f : first, ++unlabelled;
+    if (unlabelled) std::printf("[%s] unlabelled %s: %d frames from %d\n", what, out.labels[m].c_str(), unlabelled, first);
+  }
+  // Every point's label comes from the truth; ghosts never labelled.
+  EXPECT_EQ(sc.wrong, 0);
+  EXPECT_EQ(sc.ghosts_labelled, 0);
+  EXPECT_EQ(summary.points_labelled, sc.labelled);
+  EXPECT_EQ(summary.points_in - summary.points_labelled, summary.ghosts_rejected);
+  *score_out = sc;
+  *summary_out = summary;
+}
+
+TEST(Labelling, CleanWalkAnyFacingAllLabelledCorrectly) {
+  for (double yaw : {0.0, 2.3, -1.9}) {
+    Corruption c;
+    c.frames = 360;  // 3 s: standing, starting to walk
+    c.yaw = yaw;
+    c.seed = 7 + static_cast<int>(yaw * 10);
+    Score sc;
+    LabellingSummary summary;
+    RunAndCheck(c, "clean", &sc, &summary);
+    EXPECT_EQ(sc.correct, sc.visible) << "yaw " << yaw;  // nothing occluded: every sample labelled
+    EXPECT_TRUE(summary.repairs.empty());
+    // The facing found: the subject's, rotated by the scene yaw (the BVH walker
+    // faces its own direction; compare to the truth's pelvis left-right line).
+  }
+}
+
+TEST(Labelling, GhostsAndOcclusionsKeepIdentities) {
+  Corruption c;
+  c.frames = 900;  // 7.5 s of the 8.3 s take: stand, walk, stop
+  c.ghosts_per_frame = 4;
+  c.occlusion_runs = 60;
+  c.yaw = 0.8;
+  c.seed = 11;
+  Score sc;
+  LabellingSummary summary;
+  RunAndCheck(c, "ghosts+occlusions", &sc, &summary);
+  EXPECT_GT(summary.ghosts_rejected, 4 * 900 - 1);
+  EXPECT_EQ(sc.reacquired_within_3, sc.reacquire_runs);
+  EXPECT_GT(sc.Coverage(), 0.995);
+  EXPECT_GT(summary.reacquisitions, 0);
+}
+
+// --- swap repair ------------------------------------------------------------
+
+TEST(Labelling, RepairsInjectedSwapsAndReportsThem) {
+  const Model& model = BuiltinModel();
+  Corruption c;
+  c.frames = 600;
+  c.yaw = 0.4;
+  const Input in = MakeInput(WalkTruth(), c);
+  MarkerTrajectories t = in.truth;
+  LabellingOptions o;
+  LabellingSummary clean;
+  ASSERT_TRUE(RepairLabelSwaps(model.marker_set, o, &t, &clean).ok());
+  EXPECT_TRUE(clean.repairs.empty()) << clean.repairs.size() << " false repairs, first "
+                                     << (clean.repairs.empty() ? "" : clean.repairs[0].label_a);
+  EXPECT_EQ(t.positions, in.truth.positions);
+
+  // Two swaps: forearm/wrist markers of one arm, and the two thigh markers.
+  const int a1 = t.Find("LWRA"), b1 = t.Find("LFRM"), a2 = t.Find("RTHI"), b2 = t.Find("RKNE");
+  const int c3 = t.Find("LBHD"), d3 = t.Find("RBHD");
+  for (int f = 200; f < 220; ++f) std::swap(t.positions[t.Index(f, a1)], t.positions[t.Index(f, b1)]);
+  for (int f = 400; f < 420; ++f) std::swap(t.positions[t.Index(f, a2)], t.positions[t.Index(f, b2)]);
+  // A label jump onto a missing marker: LBHD's sample labelled as RBHD, LBHD missing.
+  for (int f = 300; f < 305; ++f) {
+    t.positions[t.Index(f, d3)] = t.positions[t.Index(f, c3)];
+    t.positions[t.Index(f, c3)] = Eigen::Vector3d::Constant(NAN);
+    t.states[t.Index(f, c3)] = SampleState::kMissing;
+  }
+  LabellingSummary s;
+  ASSERT_TRUE(RepairLabelSwaps(model.marker_set, o, &t, &s).ok());
+  for (const LabelRepair& r : s.repairs)
+    std::printf("[swap] repair %s %s<->%s frames %d..%d\n", r.what.c_str(), r.label_a.c_str(), r.label_b.c_str(),
+                r.first_frame, r.last_frame);
+  ASSERT_EQ(s.repairs.size(), 3u);
+  EXPECT_EQ(s.swaps_repaired, 3);
+  EXPECT_EQ(s.swaps_unresolved, 0);
+  std::map<std::string, LabelRepair> by;
+  for (const LabelRepair& r : s.repairs) by[r.label_a + "-" + r.label_b] = r;
+  ASSERT_TRUE(by.count("LWRA-LFRM") || by.count("LFRM-LWRA"));
+  const LabelRepair& r1 = by.count("LWRA-LFRM") ? by["LWRA-LFRM"] : by["LFRM-LWRA"];
+  EXPECT_EQ(r1.first_frame, 200);
+  EXPECT_EQ(r1.last_frame, 219);
+  EXPECT_EQ(r1.what, "swap");
+  const LabelRepair& r2 = by.count("RTHI-RKNE") ? by["RTHI-RKNE"] : by["RKNE-RTHI"];
+  EXPECT_EQ(r2.first_frame, 400);
+  EXPECT_EQ(r2.last_frame, 419);
+  const LabelRepair& r3 = by.count("LBHD-RBHD") ? by["LBHD-RBHD"] : by["RBHD-LBHD"];
+  EXPECT_EQ(r3.what, "relabel");
+  EXPECT_EQ(r3.first_frame, 300);
+  EXPECT_EQ(r3.last_frame, 304);
+  // Restored exactly, except RBHD in frames 300..304, whose samples the
+  // injected relabel overwrote: those stay missing.
+  for (int f = 300; f < 305; ++f) {
+    EXPECT_FALSE(t.valid(f, d3)) << "frame " << f;
+    t.positions[t.Index(f, d3)] = in.truth.positions[t.Index(f, d3)];
+  }
+  for (size_t i = 0; i < t.positions.size(); ++i) {
+    if (!t.positions[i].allFinite()) {
+      ADD_FAILURE() << "sample " << i << " left missing";
+      break;
+    }
+    ASSERT_EQ(t.positions[i], in.truth.positions[i]) << "sample " << i;
+  }
+}
+
+// --- a real CMU take, labels stripped --------------------------------------
+
+TEST(Labelling, RealCmuTakeLabelsRecovered) {
+  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  const Model& model = BuiltinModel();
+  MarkerTrajectories real;
+  ASSERT_TRUE(ReadMarkerFile(path, &real).ok());
+  Input in;
+  in.truth = real;
+  in.clouds.frame_rate = real.frame_rate;
+  in.clouds.frames.resize(real.num_frames);
+  in.source.resize(real.num_frames);
+  in.occluded.assign(real.num_frames, std::vector<char>(real.num_markers(), 0));
+  std::mt19937_64 rng(5);
+  for (int f = 0; f < real.num_frames; ++f) {
+    std::vector<std::pair<CloudPoint, int>> pts;
+    for (int m = 0; m < real.num_markers(); ++m) {
+      if (!real.valid(f, m)) {
+        in.occluded[f][m] = 1;
+        continue;
+      }
+      CloudPoint q;
+      q.position = real.position(f, m);
+      pts.push_back({q, m});
+    }
+    std::shuffle(pts.begin(), pts.end(), rng);
+    for (const auto& [q, m] : pts) in.clouds.frames[f].push_back(q), in.source[f].push_back(m);
+  }
+  MarkerTrajectories out;
+  LabellingSummary summary;
+  const auto t0 = std::chrono::steady_clock::now();
+  // The real subject's markers sit where the CMU technicians put them, not at
+  // the template's offsets: the template fit's RMS there is ~36 mm, so the
+  // initialisation gate is widened for this take; what is asserted is the
+  // labels against the file's own.
+  LabellingOptions options;
+  options.init_max_rms_m = 0.045;
+  Status s = LabelPointClouds(in.clouds, model.skeleton, model.marker_set, options, &out, &summary);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(s.ok()) << s.message();
+  const Score sc = Evaluate(in, out);
+  std::printf("[cmu_85_02] %s\n[cmu_85_02] %.0f frames/s; labelled %d of %d, correct %.3f%%, coverage %.3f%%\n",
+              summary.OneLine().c_str(), real.num_frames / secs, sc.labelled, sc.visible, 100 * sc.Correct(),
+              100 * sc.Coverage());
+  // Per-marker view of what went wrong, for the report.
+  std::map<std::string, int> wrong_by;
+  for (int f = 0; f < out.num_frames; ++f)
+    for (int m = 0; m < out.num_markers(); ++m) {
+      if (!out.valid(f, m)) continue;
+      const int truth_m = in.truth.Find(out.labels[m]);
+      if (out.position(f, m) != real.position(f, truth_m)) ++wrong_by[out.labels[m]];
+    }
+  for (const auto& [label, count] : wrong_by) std::printf("[cmu_85_02] wrong %s: %d frames\n", label.c_str(), count);
+  // Measured floor, not the target: 75.0% of the labelled samples match the
+  // file's labels, 65.9% of its samples labelled (initial fit 35.6 mm RMS at
+  // frame 806; whole-limb exchanges on the arms and the left leg persist).
+  EXPECT_GT(sc.Correct(), 0.74);
+  EXPECT_GT(sc.Coverage(), 0.65);
+}
+
+}  // namespace
+}  // namespace mocap
