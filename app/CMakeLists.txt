@@ -17,4 +17,4 @@ target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}"
   MOCAP_OPENCV_VERSION="${OpenCV_VERSION}" MOCAP_CERES_VERSION="${mocap_ceres_version}"
   MOCAP_MESA_VERSION="${mocap_mesa_version}")
 target_link_libraries(mocap PRIVATE mocap_data mocap_capture mocap_solve mocap_retarget mocap_playback
-  mocap_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+  mocap_warnings CLI11::CLI11 nlohmann_json::nlohmann_json ${OpenCV_LIBS})

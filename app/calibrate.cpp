@@ -54,10 +54,12 @@ void RegisterCalibrate(CLI::App& app, int* exit_code) {
   auto take = std::make_shared<std::string>();
   auto board_path = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
+  auto report = std::make_shared<std::string>();
   auto o = std::make_shared<CameraCalibrationOptions>();
   cmd->add_option("TAKE", *take, "Take folder (calibration/camNN.mkv or camNN/ PNG folders)")->required();
   cmd->add_option("--board", *board_path, "Board layout JSON (default: TAKE/board.json, else the built-in board)");
   cmd->add_option("--out", *out, "Cameras file to write (default: TAKE/cameras.yaml)");
+  cmd->add_option("--report", *report, "report.json to add the calibrate stage to (default: TAKE/report.json)");
   cmd->add_option("--decimate", o->detector.decimate, "AprilTag quad decimation (default 1: full resolution)");
   cmd->add_option("--max-rms", o->max_rms_px, "Quality gate: per-camera reprojection RMS in px (default 1)");
   cmd->add_option("--threads", o->threads, "Worker threads (default 1)");
@@ -65,6 +67,7 @@ void RegisterCalibrate(CLI::App& app, int* exit_code) {
     CameraCalibrationOptions options = *o;
     options.detector.threads = options.threads;
     const std::string out_path = out->empty() ? *take + "/cameras.yaml" : *out;
+    const std::string report_path = report->empty() ? *take + "/report.json" : *report;
     std::string board_file = *board_path;
     std::error_code ec;
     if (board_file.empty() && std::filesystem::exists(*take + "/board.json", ec)) board_file = *take + "/board.json";
@@ -93,7 +96,7 @@ void RegisterCalibrate(CLI::App& app, int* exit_code) {
     // A failed quality gate writes the report but no cameras file.
     if (summary.quality_error.empty()) s = WriteCameraRig(out_path, rig);
     if (s.ok())
-      s = UpdateReportStage(*take + "/report.json",
+      s = UpdateReportStage(report_path,
                             ReportJson(summary, board_file.empty() ? "built-in" : board_file, out_path, options));
     if (!s.ok()) {
       *exit_code = ReportError(s.message());
@@ -104,7 +107,7 @@ void RegisterCalibrate(CLI::App& app, int* exit_code) {
       *exit_code = 1;
       return;
     }
-    std::cout << "  wrote " << out_path << " and " << *take << "/report.json\n";
+    std::cout << "  wrote " << out_path << " and " << report_path << "\n";
     *exit_code = 0;
   });
 }

@@ -14,6 +14,11 @@ void RegisterStudio(CLI::App& app, int* exit_code);
 void RegisterSolve(CLI::App& app, int* exit_code);
 void RegisterCalibrate(CLI::App& app, int* exit_code);
 void RegisterTriangulate(CLI::App& app, int* exit_code);
+void RegisterTrack(CLI::App& app, int* exit_code);
+void RegisterRig(CLI::App& app, int* exit_code);
+void RegisterRetarget(CLI::App& app, int* exit_code);
+void RegisterPlay(CLI::App& app, int* exit_code);
+void RegisterRun(CLI::App& app, int* exit_code);
 
 // Prints a failed status as one line on stderr and returns 2.
 int ReportError(const std::string& message);

@@ -27,6 +27,11 @@ int main(int argc, char** argv) {
   mocap::app::RegisterSolve(app, &exit_code);
   mocap::app::RegisterCalibrate(app, &exit_code);
   mocap::app::RegisterTriangulate(app, &exit_code);
+  mocap::app::RegisterTrack(app, &exit_code);
+  mocap::app::RegisterRig(app, &exit_code);
+  mocap::app::RegisterRetarget(app, &exit_code);
+  mocap::app::RegisterPlay(app, &exit_code);
+  mocap::app::RegisterRun(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

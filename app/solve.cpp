@@ -3,6 +3,8 @@
 // unless --subject gives one), solves the motion (solve/solve.h), and writes
 // the motion (GLB with the procedural body, or BVH, by extension), the subject
 // (reusable with --subject) and the solve's entry in report.json.
+// With `--model MODEL.osim [--setup SETUP.xml]` the solve is OpenSim's inverse
+// kinematics on that model instead (app/solve_opensim.h), writing a .mot.
 #include "solve/solve.h"
 
 #include <unistd.h>
@@ -14,6 +16,7 @@
 
 #include "app/commands.h"
 #include "app/report.h"
+#include "app/solve_opensim.h"
 #include "data/formats.h"
 #include "data/io.h"
 #include "data/model_files.h"
@@ -33,6 +36,8 @@ struct SolveCommand {
   std::string out_path;
   std::string report_path;
   std::string subject_out_path;
+  std::string model_path;  // OpenSim .osim: dispatch to RunOpenSimSolve
+  std::string setup_path;  // OpenSim IK setup XML
   int calibration_frames = 30;
   bool no_calibration = false;
   double gate_rms_mm = 10.0;
@@ -220,11 +225,35 @@ void RegisterSolve(CLI::App& app, int* exit_code) {
   cmd->add_option("--smoothness", c->solve.smoothness_weight,
                   "Weight of the constant-velocity prior, m per radian (default 0.001)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--smoother", c->solve.smoother_weight,
+                  "Whole-clip smoother weight, m per rad/s^2 of joint acceleration (default 2e-6; 0 = off)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--verbose", c->solve.verbose, "Let Ceres log to stderr");
+  cmd->add_option("--model", c->model_path,
+                  "OpenSim model (.osim): solve with OpenSim-style IK on it instead (writes .mot)");
+  cmd->add_option("--setup", c->setup_path, "OpenSim IK setup XML (tasks, weights, time range); with --model");
   cmd->add_flag("--no-calibration", c->no_calibration, "Use the marker set's offsets and the skeleton as they are");
   cmd->add_option("--gate-rms", c->gate_rms_mm, "Quality gate: marker RMS in mm (default 10; exit 1 above)");
   cmd->add_option("--gate-max", c->gate_max_mm, "Quality gate: worst marker in mm (default 30; exit 1 above)");
   cmd->callback([=]() {
     SolveCommand command = *c;
+    if (!command.model_path.empty() || !command.setup_path.empty()) {
+      if (command.setup_path.empty()) {
+        *exit_code = ReportError("--model: needs --setup SETUP.xml (the OpenSim IK tasks)");
+        return;
+      }
+      OpenSimSolveArgs args;
+      args.markers = command.markers_path;
+      args.model = command.model_path;
+      args.setup = command.setup_path;
+      args.out = command.out_path;
+      if (!args.out.empty() && FileExtension(args.out) != ".mot" && FileExtension(args.out) != ".sto") {
+        *exit_code = ReportError("--out: '" + args.out + "' is not .mot or .sto (an OpenSim solve writes coordinates)");
+        return;
+      }
+      *exit_code = RunOpenSimSolve(args);
+      return;
+    }
     if (command.out_path.empty())
       command.out_path = (std::filesystem::path(command.markers_path).parent_path() / "motion.glb").string();
     if (KindOfFile(command.out_path) != FileKind::kAnimation) {

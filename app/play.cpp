@@ -1,0 +1,204 @@
+// `mocap play MOTION --out VIDEO.mp4|FOLDER ...`: the motion played in the torus
+// scene (playback/torus_scene.h). app composes: the clip's root path is wrapped
+// onto the torus ring, retargeted onto its own skeleton with the torus as the
+// ground (retarget/retarget.h: foot IK against the curved floor), then played
+// by TorusPlayer offscreen (OSMesa) into an H.264 .mp4 (mp4v when the FFmpeg
+// build lacks H.264), an FFV1 .mkv, an MJPG .avi, or a folder of PNGs.
+// Every output goes to a temporary name first and is renamed into place.
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "app/commands.h"
+#include "data/animation.h"
+#include "data/formats.h"
+#include "data/io.h"
+#include "data/kinematics.h"
+#include "data/pman.h"
+#include "playback/gl_context.h"
+#include "playback/torus_scene.h"
+#include "playback/torus_video.h"
+#include "retarget/retarget.h"
+
+namespace mocap::app {
+namespace {
+
+struct PlayArgs {
+  std::string motion, out, size = "640x360", camera = "pov";
+  double seconds = 8.0, fps = 30.0, major = 6.0, minor = 2.5, lane = 0.0, jump_spin = 0.0;
+  std::vector<double> jump_direction;
+  int msaa = 0, threads = 0;
+  bool window = false, no_jump = false, no_foot_ik = false;
+};
+
+// `truth` gets the walk's analytic contacts for the builtin clip, and stays
+// empty for files.
+Status LoadMotion(const PlayArgs& a, Animation* anim, PmanWalkTruth* truth) {
+  if (a.motion == "builtin:pman-walk") {
+    PmanWalkOptions o;
+    o.seconds = std::min(600.0, a.seconds + 1.0);
+    anim->name = "pman-walk";
+    return PmanWalk(o, &anim->skeleton, &anim->motion, truth);
+  }
+  if (a.motion.rfind("builtin:", 0) == 0) return Status::Error(a.motion + ": unknown builtin (have: builtin:pman-walk)");
+  return ReadAnimationFile(a.motion, anim);
+}
+
+// Worst |height above the floor| of the lowest foot point over the planted
+// frames, mm. Planted frames: the builtin walk's analytic stance phases when
+// known (independent of the retarget), else the retarget's detected contacts;
+// `skip` frames at each end of a contact (the IK's fade in and out) are left out.
+double PlantedFootError(const Skeleton& s, const Motion& m, const GroundSurface& g, const RetargetSummary& summary,
+                        const PmanWalkTruth& truth, int skip, int* frames) {
+  const char* names[2][2] = {{"toe_l", "ankle_l"}, {"toe_r", "ankle_r"}};
+  std::vector<std::pair<int, std::pair<int, int>>> contacts;  // foot, [first, last]
+  if (!truth.planted[0].empty()) {
+    for (int foot = 0; foot < 2; ++foot) {
+      const std::vector<uint8_t>& p = truth.planted[foot];
+      for (int f = 0; f < static_cast<int>(p.size());) {
+        if (!p[f]) {
+          ++f;
+          continue;
+        }
+        int e = f;
+        while (e + 1 < static_cast<int>(p.size()) && p[e + 1]) ++e;
+        contacts.push_back({foot, {f, e}});
+        f = e + 1;
+      }
+    }
+  } else {
+    for (const auto& c : summary.contacts) contacts.push_back({std::clamp(c.foot, 0, 1), {c.first_frame, c.last_frame}});
+  }
+  double worst = 0;
+  *frames = 0;
+  std::vector<Rigid3d> w;
+  for (const auto& [foot, span] : contacts) {
+    int j = s.FindJoint(names[foot][0]);
+    if (j < 0) j = s.FindJoint(names[foot][1]);
+    if (j < 0) continue;
+    for (int f = span.first + skip; f <= span.second - skip && f < m.num_frames; ++f) {
+      ForwardKinematics(s, m, f, &w);
+      worst = std::max(worst, std::abs(g.HeightAbove(w[j].translation)) * 1000.0);
+      ++*frames;
+    }
+  }
+  return worst;
+}
+
+int Run(const PlayArgs& a) {
+  if (a.window) {
+    if (!std::getenv("DISPLAY") || !*std::getenv("DISPLAY"))
+      return ReportError("play: --window: no display (DISPLAY is not set); render offscreen with --out VIDEO.mp4");
+    return ReportError("play: --window: windowed playback is not built; render offscreen with --out VIDEO.mp4");
+  }
+  if (a.out.empty()) return ReportError("play: --out is required (no display here: offscreen only)");
+  int w = 0, h = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(a.size.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w < 16 ||
+      h < 16 || w > 7680 || h > 4320)
+    return ReportError("--size: '" + a.size + "' is not WxH within 16x16 .. 7680x4320");
+  if (!(a.fps >= 1 && a.fps <= 240)) return ReportError("--fps: must be in [1, 240]");
+  if (!(a.seconds > 0 && a.seconds <= 600)) return ReportError("--seconds: must be in (0, 600]");
+  if (a.camera != "pov" && a.camera != "orbit") return ReportError("--camera: must be pov or orbit");
+  if (!a.jump_direction.empty() && a.jump_direction.size() != 3)
+    return ReportError("--jump-direction: needs three numbers X,Y,Z");
+
+  TorusPlayerOptions po;
+  po.width = w;
+  po.height = h;
+  po.msaa_samples = a.msaa;
+  po.camera = a.camera == "orbit" ? TorusCameraKind::kOrbit : TorusCameraKind::kPov;
+  po.scene.torus.major = a.major;
+  po.scene.torus.minor = a.minor;
+  po.jump.enabled = !a.no_jump;
+  po.jump.spin = a.jump_spin;
+  if (a.jump_direction.size() == 3)
+    po.jump.scripted_direction = Eigen::Vector3d(a.jump_direction[0], a.jump_direction[1], a.jump_direction[2]);
+  std::string why;
+  if (!po.IsValid(&why)) return ReportError("play: " + why);
+
+  Animation anim;
+  PmanWalkTruth truth;
+  Status st = LoadMotion(a, &anim, &truth);
+  if (!st.ok()) return ReportError(st.message());
+  Motion wrapped = anim.motion;
+  st = WrapMotionOntoRing(po.scene.torus, po.character_u0, &wrapped, a.lane);
+  if (!st.ok()) return ReportError(a.motion + ": " + st.message());
+  RetargetOptions ro;
+  ro.ground = po.scene.torus.Ground();
+  ro.foot_ik = !a.no_foot_ik;
+  Motion played;
+  RetargetSummary rs;
+  st = RetargetMotion(anim.skeleton, wrapped, anim.skeleton, ro, &played, &rs);
+  if (!st.ok()) return ReportError(a.motion + ": retarget onto the torus: " + st.message());
+  int planted = 0;
+  const double foot_mm =
+      PlantedFootError(anim.skeleton, played, ro.ground, rs, truth, ro.blend_frames / 2, &planted);
+
+  if (a.threads > 0) ::setenv("LP_NUM_THREADS", std::to_string(a.threads).c_str(), 1);
+  std::unique_ptr<GlContext> context;
+  st = GlContext::Create(16, 16, &context);
+  if (!st.ok()) return ReportError(st.message());
+  int code = 0;
+  {
+    TorusPlayer player;
+    const SkinnedMesh* mesh = anim.meshes.empty() ? nullptr : &anim.meshes[0];
+    st = player.Create(po, anim.skeleton, played, mesh);
+    if (!st.ok()) return ReportError(st.message());
+
+    TorusFrameWriter writer;
+    st = writer.Open(a.out, w, h, a.fps);
+    if (!st.ok()) return ReportError(st.message());
+    const int frames = static_cast<int>(std::lround(a.seconds * a.fps));
+    std::vector<unsigned char> rgba(static_cast<size_t>(w) * h * 4);
+    for (int f = 0; f < frames && st.ok(); ++f) {
+      if (f > 0) player.Advance(1.0 / a.fps);
+      st = player.Render(rgba.data(), rgba.size());
+      if (st.ok()) st = writer.Write(rgba.data());
+    }
+    if (st.ok()) st = writer.Finish();
+    if (!st.ok()) return ReportError(st.message());
+    const std::string codec = writer.codec();
+    std::printf("play: %s: %d frames %dx%d at %g fps (%s), camera %s, jumps %d\n", a.out.c_str(), frames, w, h, a.fps,
+                codec.c_str(), a.camera.c_str(), player.character().jumps());
+    std::printf("play: retarget: %s\n", rs.OneLine().c_str());
+    std::printf("play: feet_planted_max_mm=%.3f over %d contact frames (torus %g/%g m, lane %g m, foot IK %s)\n",
+                foot_mm, planted, a.major, a.minor, a.lane, ro.foot_ik ? "on" : "off");
+  }
+  context.reset();
+  return code;
+}
+
+}  // namespace
+
+void RegisterPlay(CLI::App& app, int* exit_code) {
+  CLI::App* cmd = app.add_subcommand("play", "Play a motion in the torus scene: offscreen to a video or PNG folder");
+  auto a = std::make_shared<PlayArgs>();
+  cmd->add_option("MOTION", a->motion, "Motion: .bvh .glb .gltf, or builtin:pman-walk")->required();
+  cmd->add_option("--out", a->out, "Output: VIDEO.mp4 (H.264, else mp4v), .mkv (FFV1), .avi (MJPG), or a PNG folder");
+  cmd->add_option("--size", a->size, "Image size WxH (default 640x360)");
+  cmd->add_option("--seconds", a->seconds, "Length in seconds (default 8)");
+  cmd->add_option("--camera", a->camera, "pov (the character's view of the ball) or orbit (default pov)");
+  cmd->add_option("--fps", a->fps, "Frames per second (default 30)");
+  cmd->add_option("--msaa", a->msaa, "0 or 4 samples (default 0)");
+  cmd->add_option("--threads", a->threads, "llvmpipe render threads (LP_NUM_THREADS; default all cores)");
+  cmd->add_option("--torus", a->major, "Torus ring radius, metres (default 6)");
+  cmd->add_option("--tube", a->minor, "Torus tube radius, metres (default 2.5)");
+  cmd->add_option("--lane", a->lane, "Walk this far off the tube's bottom line, metres (default 0)");
+  cmd->add_option("--jump-spin", a->jump_spin, "Spin about the up axis at take-off, rad/s (default 0)");
+  cmd->add_option("--jump-direction", a->jump_direction, "Scripted jump direction X,Y,Z (default: away from the ball)")
+      ->delimiter(',');
+  cmd->add_flag("--no-jump", a->no_jump, "Never jump");
+  cmd->add_flag("--no-foot-ik", a->no_foot_ik, "Skip the retarget's foot IK on the torus floor");
+  cmd->add_flag("--window", a->window, "Play in a window (needs a display)");
+  cmd->callback([a, exit_code]() { *exit_code = Run(*a); });
+}
+
+}  // namespace mocap::app

@@ -1,0 +1,210 @@
+// `mocap track TAKE [--out TAKE/markers.c3d] [--markerset SET.json] [--filter-hz F]
+//   [--points2d DIR] [--fps F]`: footage -> blobs -> matched 3D points -> labelled,
+// gap-filled markers (capture/track_pipeline.h), written atomically, with the
+// "track" stage of TAKE/report.json.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "app/commands.h"
+#include "app/report.h"
+#include "capture/track_pipeline.h"
+#include "data/camera_files.h"
+#include "data/formats.h"
+#include "data/model_files.h"
+
+namespace mocap::app {
+namespace {
+
+struct Args {
+  std::string cameras;  // default TAKE/cameras.yaml
+  std::string report;   // default TAKE/report.json
+  std::string take;
+  std::string out;
+  std::string markerset;
+  std::string points2d;
+  double filter_hz = 0;
+  double fps = 0;
+  int threads = 0;
+  int threshold = 50;
+  int min_cameras = 3;
+  double epipolar_gate = 2, reprojection_gate = 2;
+  double max_spline_gap = 0.1, max_fill_gap = 0.3;
+};
+
+double Finite(double v) { return std::isfinite(v) ? v : 0; }
+
+nlohmann::json ReportJson(const TrackSummary& s, const MarkerTrajectories* markers, const CameraRig& rig,
+                          const std::vector<std::string>& labels, const std::string& out, const std::string& error) {
+  nlohmann::json j;
+  j["stage"] = "track";
+  j["status"] = error.empty() ? "ok" : "failed";
+  j["ok"] = error.empty();
+  if (!error.empty()) j["error"] = error;
+  if (!s.failed_stage.empty()) j["failed_stage"] = s.failed_stage;
+  j["source"] = s.source;
+  j["markers_file"] = error.empty() ? out : "";
+  j["frames"] = s.frames;
+  j["cameras"] = s.cameras;
+  j["frame_rate"] = s.frame_rate;
+  j["blobs"] = s.blobs;
+  j["points"] = s.matching.points;
+  j["points_per_frame"] = s.frames > 0 ? static_cast<double>(s.matching.points) / s.frames : 0.0;
+  j["cameras_per_point"] = s.matching.mean_cameras_per_point();
+  j["blobs_unused"] = s.matching.blobs_unused;
+  j["candidates_rejected"] = s.matching.candidates_rejected;
+  j["ghost_points_rejected"] = s.labelling.ghosts_rejected;
+  j["points_labelled"] = s.labelling.points_labelled;
+  j["swaps_repaired"] = s.labelling.swaps_repaired;
+  j["swaps_unresolved"] = s.labelling.swaps_unresolved;
+  j["init_frame"] = s.labelling.init_frame;
+  j["gaps_found"] = s.gaps.gaps_found;
+  j["gaps_filled"] = s.gaps.gaps_filled_spline + s.gaps.gaps_filled_rigid + s.gaps.gaps_filled_pattern;
+  j["gaps_filled_spline"] = s.gaps.gaps_filled_spline;
+  j["gaps_filled_rigid"] = s.gaps.gaps_filled_rigid;
+  j["gaps_filled_pattern"] = s.gaps.gaps_filled_pattern;
+  j["gaps_left"] = s.gaps.gaps_left;
+  j["samples_filled"] = s.gaps.samples_filled;
+  j["samples_left_missing"] = s.gaps.samples_left_missing;
+  j["samples_filtered"] = s.samples_filtered;
+  j["seconds"] = {{"detect", s.detect_seconds}, {"match", s.match_seconds}, {"label", s.label_seconds},
+                  {"fill", s.fill_seconds}};
+  j["per_camera"] = nlohmann::json::array();
+  for (size_t c = 0; c < s.matching.cameras.size() && c < rig.cameras.size(); ++c) {
+    const CameraMatchStats& m = s.matching.cameras[c];
+    j["per_camera"].push_back({{"name", rig.cameras[c].name},
+                               {"blobs", m.blobs},
+                               {"used", m.used},
+                               {"unused", m.blobs - m.used},
+                               {"reprojection_rms_px", Finite(m.rms_px())}});
+  }
+  j["per_marker"] = nlohmann::json::array();
+  for (size_t k = 0; k < s.valid_fraction.size(); ++k)
+    j["per_marker"].push_back({{"label", k < labels.size() ? labels[k] : std::string()},
+                               {"measured", s.measured_fraction[k]},
+                               {"valid_after_fill", s.valid_fraction[k]}});
+  (void)markers;
+  return j;
+}
+
+int Run(const Args& a) {
+  const std::string out = a.out.empty() ? a.take + "/markers.c3d" : a.out;
+  if (KindOfFile(out) != FileKind::kMarkers) return ReportError(out + ": output must be .c3d or .trc");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(a.take, ec)) return ReportError(a.take + ": not a take folder");
+  const std::string cameras_path = a.cameras.empty() ? a.take + "/cameras.yaml" : a.cameras;
+  if (!std::filesystem::exists(cameras_path, ec))
+    return ReportError(cameras_path + ": no calibration: run mocap calibrate first");
+  CameraRig rig;
+  if (Status s = ReadCameraRig(cameras_path, &rig); !s.ok()) return ReportError(s.message());
+  Skeleton skeleton;
+  if (Status s = LoadBuiltinSkeleton(&skeleton); !s.ok()) return ReportError(s.message());
+  MarkerSet marker_set;
+  std::string set_path = a.markerset;
+  if (set_path.empty() && std::filesystem::exists(a.take + "/markerset.json", ec)) set_path = a.take + "/markerset.json";
+  const Status set_status =
+      set_path.empty() ? LoadBuiltinMarkerSet(skeleton, &marker_set) : ReadMarkerSetJson(set_path, skeleton, &marker_set);
+  if (!set_status.ok()) return ReportError(set_status.message());
+
+  TrackOptions options;
+  options.blobs.threshold = a.threshold;
+  options.matching.min_cameras = a.min_cameras;
+  options.matching.epipolar_gate_px = a.epipolar_gate;
+  options.matching.reprojection_gate_px = a.reprojection_gate;
+  options.gap_fill.max_spline_gap_s = a.max_spline_gap;
+  options.gap_fill.max_fill_gap_s = a.max_fill_gap;
+  options.frame_rate = a.fps;
+  options.threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (a.filter_hz > 0) {
+    options.filter = true;
+    options.butterworth.cutoff_hz = a.filter_hz;
+  }
+  std::string why;
+  if (!options.IsValid(&why)) return ReportError("track: " + why);
+
+  const bool tty = ::isatty(2);
+  std::string last_stage;
+  auto progress = [&](const std::string& stage, int done, int total) {
+    if (!tty) return;
+    if (stage != last_stage && !last_stage.empty()) std::fprintf(stderr, "\n");
+    last_stage = stage;
+    std::fprintf(stderr, "\r%s: %d / %d", stage.c_str(), done, total);
+    std::fflush(stderr);
+  };
+  MarkerTrajectories markers;
+  TrackSummary summary;
+  const Status status = TrackTake(a.take, a.points2d, rig, skeleton, marker_set, options, progress, &markers, &summary);
+  if (tty && !last_stage.empty()) std::fprintf(stderr, "\n");
+  std::vector<std::string> labels;
+  for (const MarkerDef& m : marker_set.markers) labels.push_back(m.name);
+  const std::string report_path = a.report.empty() ? a.take + "/report.json" : a.report;
+  if (!status.ok()) {
+    if (summary.failed_stage.empty()) return ReportError(status.message());
+    // The input was good; a stage failed: the quality-gate exit code, with a report.
+    (void)UpdateReportStage(report_path, ReportJson(summary, nullptr, rig, labels, out, status.message()));
+    ReportError(status.message());
+    return 1;
+  }
+  if (Status s = WriteMarkerFile(out, markers); !s.ok()) return ReportError(s.message());
+  if (Status s = UpdateReportStage(report_path, ReportJson(summary, &markers, rig, labels, out, "")); !s.ok())
+    return ReportError(s.message());
+  std::cout << summary.matching.OneLine() << "\n"
+            << summary.labelling.OneLine() << "\n"
+            << summary.gaps.OneLine() << "\n"
+            << summary.OneLine() << "\nwrote " << out << " (" << markers.num_markers() << " markers, "
+            << markers.num_frames << " frames) and " << report_path << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void RegisterTrack(CLI::App& app, int* exit_code) {
+  auto* cmd = app.add_subcommand(
+      "track",
+      "2D blobs -> matched, triangulated, labelled, gap-filled 3D markers. Reads TAKE/cameras.yaml (from mocap "
+      "calibrate) and TAKE/videos/camNN.* (or --points2d CSVs); writes TAKE/markers.c3d (millimetres, Z up: our "
+      "Y-up world as C3D files usually have it; .trc by extension, also mm) and the \"track\" stage of "
+      "TAKE/report.json");
+  auto a = std::make_shared<Args>();
+  cmd->add_option("TAKE", a->take, "Take folder: cameras.yaml + videos/camNN.mkv (or camNN/ PNG folders)")->required();
+  cmd->add_option("--cameras", a->cameras, "Calibration to use (default TAKE/cameras.yaml)");
+  cmd->add_option("--report", a->report, "report.json to add the track stage to (default TAKE/report.json)");
+  cmd->add_option("--out", a->out, "Markers to write, .c3d or .trc (default TAKE/markers.c3d; written atomically)");
+  cmd->add_option("--markerset", a->markerset,
+                  "Marker-set JSON (default: TAKE/markerset.json if present, else the built-in full-body set)");
+  cmd->add_option("--filter-hz", a->filter_hz,
+                  "Zero-lag Butterworth low-pass cutoff in Hz after gap filling (default 0: no filter)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--points2d", a->points2d,
+                  "Read 2D points from DIR/camNN.csv (frame,label,x,y[,confidence]; labels ignored) instead of "
+                  "detecting blobs in the footage");
+  cmd->add_option("--fps", a->fps, "Frame rate in Hz (default: the videos' own; required for PNGs and CSVs)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", a->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 256));
+  cmd->add_option("--threshold", a->threshold, "Blob threshold, grey level")->capture_default_str()->check(CLI::Range(0, 254));
+  cmd->add_option("--min-cameras", a->min_cameras, "Cameras a new 3D point needs (ghosts have two)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 64));
+  cmd->add_option("--epipolar-gate", a->epipolar_gate, "Epipolar distance gate, pixels")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--reprojection-gate", a->reprojection_gate, "Per-camera reprojection gate, pixels")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-spline-gap", a->max_spline_gap, "Gaps up to this many seconds: cubic spline")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-fill-gap", a->max_fill_gap,
+                  "Gaps up to this many seconds: rigid-body or pattern fill; longer stay missing")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->callback([=]() { *exit_code = Run(*a); });
+}
+
+}  // namespace mocap::app

@@ -1,0 +1,95 @@
+// `mocap play`: usage errors, the offscreen outputs (video and PNG folder, each
+// via a temp name), and the feet on the curved torus floor through the
+// retarget composition (foot IK against GroundSurface::TorusInside).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "tests/support/cli_runner.h"
+#include "tests/support/test_paths.h"
+
+namespace mocap {
+namespace {
+
+using testing::RunMocap;
+namespace fs = std::filesystem;
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+double FeetMm(const std::string& out) {
+  const auto at = out.find("feet_planted_max_mm=");
+  if (at == std::string::npos) return -1;
+  return std::atof(out.c_str() + at + 20);
+}
+
+TEST(Play, RefusesBadInput) {
+  const std::string dir = testing::TempDir();
+  EXPECT_EQ(RunMocap({"play", "builtin:nothing", "--out", dir + "/a.mp4"}).exit_code, 2);
+  EXPECT_EQ(RunMocap({"play", dir + "/missing.bvh", "--out", dir + "/a.mp4"}).exit_code, 2);
+  auto r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/a.mp4", "--size", "12x"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--size"), std::string::npos);
+  EXPECT_EQ(RunMocap({"play", "builtin:pman-walk", "--out", dir + "/a.mp4", "--camera", "top"}).exit_code, 2);
+  r = RunMocap({"play", "builtin:pman-walk"});  // no --out, no display
+  EXPECT_EQ(r.exit_code, 2);
+  r = RunMocap({"play", "builtin:pman-walk", "--window"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("display"), std::string::npos);
+  // One line on stderr.
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1);
+  EXPECT_FALSE(fs::exists(dir + "/a.mp4"));
+}
+
+TEST(Play, WritesAVideoAndAPngFolder) {
+  const std::string dir = testing::TempDir();
+  auto r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/walk.mp4", "--size", "320x240", "--seconds", "1",
+                     "--fps", "10", "--camera", "orbit"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // app_tests links no video decoder: check the container and its size.
+  const std::string mp4 = Slurp(dir + "/walk.mp4");
+  ASSERT_GT(mp4.size(), 1000u);
+  EXPECT_EQ(mp4.substr(4, 4), "ftyp");
+  EXPECT_NE(r.out.find("10 frames 320x240"), std::string::npos) << r.out;
+  r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/png", "--size", "320x240", "--seconds", "0.5", "--fps",
+                "8"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  int pngs = 0;
+  for (const auto& e : fs::directory_iterator(dir + "/png")) pngs += e.path().extension() == ".png";
+  EXPECT_EQ(pngs, 4);
+  const std::string png = Slurp(dir + "/png/000000.png");
+  ASSERT_GT(png.size(), 1000u);  // a lit frame, not a constant one (that compresses to ~1 KB at most)
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+  // No temp names left behind.
+  for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos);
+}
+
+// The walk off the bottom line (lane 0.6 m in a 2.5 m tube): the floor under
+// the feet rises up to ~90 mm across them. With the retarget's foot IK the
+// planted feet stay within 5 mm of the torus floor; without it they are far off
+// (the test would notice a composition that ignores the surface).
+TEST(Play, PlantedFeetFollowTheCurvedFloor) {
+  const std::string dir = testing::TempDir();
+  auto r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/ik.mp4", "--size", "64x48", "--seconds", "3",
+                     "--fps", "5", "--lane", "0.6", "--no-jump"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const double with_ik = FeetMm(r.out);
+  r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/noik.mp4", "--size", "64x48", "--seconds", "3",
+                "--fps", "5", "--lane", "0.6", "--no-jump", "--no-foot-ik"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const double without_ik = FeetMm(r.out);
+  std::printf("[ figures  ] planted feet off the torus floor: %.3f mm with foot IK, %.3f mm without\n", with_ik,
+              without_ik);
+  ASSERT_GE(with_ik, 0);
+  EXPECT_LT(with_ik, 5.0);
+  EXPECT_GT(without_ik, 20.0);
+}
+
+}  // namespace
+}  // namespace mocap
