@@ -126,9 +126,8 @@ int Run(const Args& a) {
                 code == 0 ? "" : code == 1 ? "  FAILED its quality gate" : "  FAILED");
     std::fflush(stdout);
     if (code != 0) {
-      // The stage has printed its own one line; name the stage once more so a
-      // log of many takes says which stage stopped this one.
-      std::cerr << "mocap: run: stage '" << s.name << "' of " << a.take << " failed (exit " << code << ")\n";
+      // The stage has printed its one line on stderr; the progress line on
+      // stdout above says which stage stopped.
       (void)UpdateReportStage(report, {{"stage", "run"}, {"status", "failed"}, {"failed_stage", s.name},
                                        {"stages", timing}, {"seconds", total}});
       return code == 1 ? 1 : 2;

@@ -14,36 +14,11 @@
 #include "data/model_files.h"
 #include "data/rotation.h"
 #include "solve/solve.h"
+#include "tests/solve/solve_fixtures.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
 namespace {
-
-Subject Builtin() {
-  Subject s;
-  EXPECT_TRUE(LoadBuiltinSkeleton(&s.skeleton).ok());
-  EXPECT_TRUE(LoadBuiltinMarkerSet(s.skeleton, &s.markers).ok());
-  return s;
-}
-
-// The shipped CMU walk on the humanoid, every `stride`-th frame, at most `frames`.
-Motion Walk(const Skeleton& humanoid, int frames, int stride) {
-  BvhClip clip;
-  EXPECT_TRUE(ReadBvh(AssetPath("cmu_131_01_start_walk_stop.bvh"), &clip).ok());
-  JointMap map;
-  EXPECT_TRUE(MapJointsByName(clip.animation.skeleton, humanoid, &map).ok());
-  Motion driven;
-  EXPECT_TRUE(DriveSkeleton(clip.animation.skeleton, clip.animation.motion, humanoid, map, &driven).ok());
-  const int n = std::min(frames, driven.num_frames / stride);
-  Motion out;
-  out.InitRest(humanoid, n, driven.frame_rate / stride);
-  for (int f = 0; f < n; ++f)
-    for (int j = 0; j < humanoid.num_joints(); ++j) {
-      out.rotation(f, j) = driven.rotation(f * stride, j);
-      out.translation(f, j) = driven.translation(f * stride, j);
-    }
-  return out;
-}
 
 // Markers by FK + offsets, plus isotropic Gaussian noise of `sigma` m per axis.
 MarkerTrajectories Markers(const Subject& s, const Motion& motion, double sigma, unsigned seed) {
@@ -102,18 +77,18 @@ TEST(Smoother, RefusesInvalidOptions) {
   o = {};
   o.reinit_threshold = -0.1;
   EXPECT_FALSE(o.IsValid(&why));
-  const Subject s = Builtin();
+  const Subject s = BuiltinSubject();
   Motion m;
   SolveSummary summary;
-  EXPECT_FALSE(SolveMotion(s, Markers(s, Walk(s.skeleton, 5, 1), 0, 1), o, &m, &summary).ok());
+  EXPECT_FALSE(SolveMotion(s, Markers(s, TruthWalk(s.skeleton, 5, 1), 0, 1), o, &m, &summary).ok());
 }
 
 // Noise-free truth: the smoother costs no accuracy (the 0.5 degrees,
 // 0.5 mm); with 4 mm of marker noise it brings the joints closer to the truth
 // than the per-frame solve alone.
 TEST(Smoother, KeepsTruthAndHelpsWithNoise) {
-  const Subject s = Builtin();
-  const Motion truth = Walk(s.skeleton, 240, 2);
+  const Subject s = BuiltinSubject();
+  const Motion truth = TruthWalk(s.skeleton, 240, 2);
   SolveOptions off;
   off.smoother_weight = 0;
   const SolveOptions on;
@@ -143,8 +118,8 @@ TEST(Smoother, KeepsTruthAndHelpsWithNoise) {
 // Two markers swapped for 20 frames: with the smoother on, no joint outside
 // those frames moves by more than 2 degrees from the solve of the clean input.
 TEST(Smoother, SwapStaysLocal) {
-  const Subject s = Builtin();
-  const Motion truth = Walk(s.skeleton, 150, 2);
+  const Subject s = BuiltinSubject();
+  const Motion truth = TruthWalk(s.skeleton, 150, 2);
   const MarkerTrajectories clean = Markers(s, truth, 0.0, 1);
   MarkerTrajectories t = clean;
   const int a = t.Find("LKNE"), b = t.Find("RKNE");
@@ -186,7 +161,7 @@ TEST(CalibrateReal, DISABLED_PlugInGaitStaticLegLength) {
   ASSERT_GT(right_mm, 500);
   MarkerTrajectories t;
   ASSERT_TRUE(ReadMarkerFile(static_path, &t).ok());
-  const Subject s = Builtin();
+  const Subject s = BuiltinSubject();
   Subject calibrated;
   SubjectCalibrationSummary cs;
   ASSERT_TRUE(CalibrateSubject(s, t, SubjectCalibrationOptions{}, &calibrated, &cs).ok());

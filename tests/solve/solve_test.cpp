@@ -12,36 +12,11 @@
 #include "data/model_files.h"
 #include "data/rotation.h"
 #include "solve/marker_cost.h"
+#include "tests/solve/solve_fixtures.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
 namespace {
-
-Subject BuiltinSubject() {
-  Subject s;
-  EXPECT_TRUE(LoadBuiltinSkeleton(&s.skeleton).ok());
-  EXPECT_TRUE(LoadBuiltinMarkerSet(s.skeleton, &s.markers).ok());
-  return s;
-}
-
-// The shipped CMU walk driving the humanoid: every `stride`-th frame, at most `frames`.
-Motion TruthWalk(const Skeleton& humanoid, int frames, int stride) {
-  BvhClip clip;
-  EXPECT_TRUE(ReadBvh(AssetPath("cmu_131_01_start_walk_stop.bvh"), &clip).ok());
-  JointMap map;
-  EXPECT_TRUE(MapJointsByName(clip.animation.skeleton, humanoid, &map).ok());
-  Motion driven;
-  EXPECT_TRUE(DriveSkeleton(clip.animation.skeleton, clip.animation.motion, humanoid, map, &driven).ok());
-  const int n = std::min(frames, driven.num_frames / stride);
-  Motion out;
-  out.InitRest(humanoid, n, driven.frame_rate / stride);
-  for (int f = 0; f < n; ++f)
-    for (int j = 0; j < humanoid.num_joints(); ++j) {
-      out.rotation(f, j) = driven.rotation(f * stride, j);
-      out.translation(f, j) = driven.translation(f * stride, j);
-    }
-  return out;
-}
 
 // Noise-free markers by FK + offsets, as the studio makes its truth/markers.c3d.
 MarkerTrajectories TruthMarkers(const Subject& s, const Motion& motion) {
