@@ -116,6 +116,8 @@ Status ParseBoardJson(const std::string& name, const std::string& text, BoardLay
     doc = json::parse(text);
   } catch (const json::parse_error& e) {
     return FileError(name, "byte " + std::to_string(e.byte), "not valid JSON");
+  } catch (const json::exception& e) {  // out_of_range: a number beyond double (found by fuzz/model_json_fuzz)
+    return FileError(name, "", std::string("not valid JSON: ") + e.what());
   }
   if (!doc.is_object()) return FileError(name, "", "the top level must be a JSON object");
   static const std::set<std::string> kKeys = {"format", "family", "tag_size_m", "cols", "rows",

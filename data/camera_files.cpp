@@ -6,6 +6,7 @@
 #include <cmath>
 #include <exception>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <pugixml.hpp>
 #include <set>
@@ -171,6 +172,21 @@ Status ReadYamlCamera(const std::string& path, const std::string& key, const cv:
 }
 
 Status ReadYaml(const std::string& path, const std::string& text, CameraRig* rig) {
+  // OpenCV picks its parser from the text (XML, JSON or YAML) and its XML and
+  // JSON parsers can crash on malformed input (found by fuzz/camera_fuzz): a
+  // text with NUL bytes is refused, and XML / JSON must be well formed first.
+  if (const size_t nul = text.find('\0'); nul != std::string::npos)
+    return FileError(path, "byte " + std::to_string(nul), "a NUL byte: not a text file");
+  const size_t first = text.find_first_not_of(" \t\r\n");
+  if (first != std::string::npos && text[first] == '<') {
+    pugi::xml_document doc;
+    const pugi::xml_parse_result ok = doc.load_buffer(text.data(), text.size());
+    if (!ok)
+      return FileError(path, "byte " + std::to_string(ok.offset), std::string("not well-formed XML: ") + ok.description());
+  } else if (first != std::string::npos && text[first] == '{') {
+    if (nlohmann::json::parse(text, nullptr, false).is_discarded())
+      return FileError(path, "", "not well-formed JSON");
+  }
   try {
     cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
     if (!fs.isOpened()) return FileError(path, "", "not an OpenCV FileStorage file");

@@ -29,10 +29,20 @@ class [[nodiscard]] Status {
 };
 
 // "path: place: cause" (place may be empty).
+// One line whatever a file held: the place and the cause often quote the
+// file's own text, so control characters become spaces and each part is cut
+// to 400 characters (found by fuzz/osim_fuzz: a value spanning many lines).
+inline std::string OneLineExcerpt(const std::string& text, size_t max_chars = 400) {
+  std::string out = text.size() > max_chars ? text.substr(0, max_chars) + "..." : text;
+  for (char& c : out)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = ' ';
+  return out;
+}
+
 inline Status FileError(const std::string& path, const std::string& place,
                         const std::string& cause) {
-  if (place.empty()) return Status::Error(path + ": " + cause);
-  return Status::Error(path + ": " + place + ": " + cause);
+  if (place.empty()) return Status::Error(path + ": " + OneLineExcerpt(cause));
+  return Status::Error(path + ": " + OneLineExcerpt(place) + ": " + OneLineExcerpt(cause));
 }
 
 #define MOCAP_RETURN_IF_ERROR(expr)        \

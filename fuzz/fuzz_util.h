@@ -28,7 +28,10 @@ template <typename S>
 void CheckStatus(const S& status) {
   if (status.ok()) return;
   const std::string& m = status.message();
-  if (m.empty() || m.find('\n') != std::string::npos) std::abort();
+  if (m.empty() || m.find('\n') != std::string::npos) {
+    std::fprintf(stderr, "status is not one line: [%s]\n", m.c_str());
+    std::abort();
+  }
 }
 
 }  // namespace mocap::fuzz
