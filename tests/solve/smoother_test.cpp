@@ -20,28 +20,6 @@
 namespace mocap {
 namespace {
 
-// Markers by FK + offsets, plus isotropic Gaussian noise of `sigma` m per axis.
-MarkerTrajectories Markers(const Subject& s, const Motion& motion, double sigma, unsigned seed) {
-  MarkerTrajectories t;
-  t.frame_rate = motion.frame_rate;
-  for (const MarkerDef& m : s.markers.markers) t.labels.push_back(m.name);
-  t.Resize(motion.num_frames, t.num_markers());
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0.0, sigma);
-  std::vector<Rigid3d> world;
-  for (int f = 0; f < motion.num_frames; ++f) {
-    ForwardKinematics(s.skeleton, motion, f, &world);
-    for (int m = 0; m < t.num_markers(); ++m) {
-      const MarkerDef& d = s.markers.markers[m];
-      Eigen::Vector3d p = world[s.skeleton.FindJoint(d.segment)] * d.offset;
-      if (sigma > 0) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-      t.positions[t.Index(f, m)] = p;
-      t.states[t.Index(f, m)] = SampleState::kMeasured;
-    }
-  }
-  return t;
-}
-
 // Per-joint world rotation angle between two motions, degrees: RMS and max over
 // frames outside [skip_from, skip_to) and the segments the markers observe
 // (toes have no marker; spine and neck split a twist with chest and head).
@@ -80,7 +58,7 @@ TEST(Smoother, RefusesInvalidOptions) {
   const Subject s = BuiltinSubject();
   Motion m;
   SolveSummary summary;
-  EXPECT_FALSE(SolveMotion(s, Markers(s, TruthWalk(s.skeleton, 5, 1), 0, 1), o, &m, &summary).ok());
+  EXPECT_FALSE(SolveMotion(s, TruthMarkers(s, TruthWalk(s.skeleton, 5, 1), 0, 1), o, &m, &summary).ok());
 }
 
 // Noise-free truth: the smoother costs no accuracy (the 0.5 degrees,
@@ -95,7 +73,7 @@ TEST(Smoother, KeepsTruthAndHelpsWithNoise) {
   ASSERT_GT(on.smoother_weight, 0);
   Motion a, b;
   SolveSummary sa, sb;
-  const MarkerTrajectories clean = Markers(s, truth, 0.0, 1);
+  const MarkerTrajectories clean = TruthMarkers(s, truth, 0.0, 1);
   ASSERT_TRUE(SolveMotion(s, clean, on, &a, &sa).ok());
   double rms = 0, max = 0;
   Compare(s.skeleton, truth, a, &rms, &max);
@@ -104,7 +82,7 @@ TEST(Smoother, KeepsTruthAndHelpsWithNoise) {
   EXPECT_LT(rms, 0.5);
   EXPECT_LE(sa.rms, 0.0005);
 
-  const MarkerTrajectories noisy = Markers(s, truth, 0.004, 2);
+  const MarkerTrajectories noisy = TruthMarkers(s, truth, 0.004, 2);
   ASSERT_TRUE(SolveMotion(s, noisy, off, &a, &sa).ok());
   ASSERT_TRUE(SolveMotion(s, noisy, on, &b, &sb).ok());
   double rms_off = 0, rms_on = 0;
@@ -120,7 +98,7 @@ TEST(Smoother, KeepsTruthAndHelpsWithNoise) {
 TEST(Smoother, SwapStaysLocal) {
   const Subject s = BuiltinSubject();
   const Motion truth = TruthWalk(s.skeleton, 150, 2);
-  const MarkerTrajectories clean = Markers(s, truth, 0.0, 1);
+  const MarkerTrajectories clean = TruthMarkers(s, truth, 0.0, 1);
   MarkerTrajectories t = clean;
   const int a = t.Find("LKNE"), b = t.Find("RKNE");
   for (int f = 60; f < 80; ++f) std::swap(t.positions[t.Index(f, a)], t.positions[t.Index(f, b)]);

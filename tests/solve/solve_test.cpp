@@ -18,24 +18,6 @@
 namespace mocap {
 namespace {
 
-// Noise-free markers by FK + offsets, as the studio makes its truth/markers.c3d.
-MarkerTrajectories TruthMarkers(const Subject& s, const Motion& motion) {
-  MarkerTrajectories t;
-  t.frame_rate = motion.frame_rate;
-  for (const MarkerDef& m : s.markers.markers) t.labels.push_back("Male:" + m.name);
-  t.Resize(motion.num_frames, t.num_markers());
-  std::vector<Rigid3d> world;
-  for (int f = 0; f < motion.num_frames; ++f) {
-    ForwardKinematics(s.skeleton, motion, f, &world);
-    for (int m = 0; m < t.num_markers(); ++m) {
-      const MarkerDef& d = s.markers.markers[m];
-      t.positions[t.Index(f, m)] = world[s.skeleton.FindJoint(d.segment)] * d.offset;
-      t.states[t.Index(f, m)] = SampleState::kMeasured;
-    }
-  }
-  return t;
-}
-
 // RMS and max over frames of the angle between the world rotations of the
 // segments the marker set observes, degrees. Not compared: the wrists (one
 // marker: twist unobservable), the toes (no marker), and how a twist splits
