@@ -198,9 +198,8 @@ TEST(Roundtrip, InvalidOptionsAndInputsAreRefused) {
 // The footage itself, 8 cameras: blobs detected in the rendered videos.
 // DISABLED (issue 4 open): matching alone meets the bounds here (0 ghost
 // points, 2692/2692 visible markers found, 0.331 mm RMS), but the automatic
-// labelling start-up names the left hand's marker LFIN as LWRB on this short
-// studio take (73 mislabelled samples, 15.4 mm RMS after labelling; was 124
-// and 28 mm before single-point segments were left unlabelled).
+// labelling start-up exchanges limb markers on this short studio take
+// (124 mislabelled samples, 28 mm RMS after labelling).
 TEST(Roundtrip, DISABLED_EightCamerasFromFootage) {
   const Take& t = StudioTake();
   ASSERT_TRUE(t.status.ok()) << t.status.message();
