@@ -15,12 +15,7 @@
 //     it; then a one-to-one assignment (Hungarian, with a ghost cost) of points
 //     to markers; then exchanges (two markers' points, or a marker onto a free
 //     point) that lower the error of the same-segment distances against the
-//     scaled template. A segment seen through a single point whose label
-//     another marker of the segment would fit as well (the template settled
-//     again, RMS within 2 mm) leaves that point unlabelled: a wrong label would
-//     last the whole take. A marker not labelled at the initial frame is
-//     picked up later only where its template distances to two or more of its
-//     segment's markers in view hold within 15 mm. An initialisation whose fit RMS exceeds init_max_rms_m
+//     scaled template. An initialisation whose fit RMS exceeds init_max_rms_m
 //     fails the call. After tracking, two labels' whole tracks are exchanged
 //     when that halves their same-segment distance error over the take (two
 //     markers that touched in the initial frame, a hand by the hip, separate
