@@ -18,3 +18,5 @@ target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}"
   MOCAP_MESA_VERSION="${mocap_mesa_version}")
 target_link_libraries(mocap PRIVATE mocap_data mocap_capture mocap_solve mocap_retarget mocap_playback
   mocap_warnings CLI11::CLI11 nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+# `mocap bench` (app/bench.cpp): bench/CMakeLists.txt links the benchmark cases into this target and
+# defines MOCAP_HAVE_BENCH when Google Benchmark is found.

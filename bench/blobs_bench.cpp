@@ -27,23 +27,24 @@ namespace {
 
 constexpr int kW = 1280, kH = 1024, kMarkers = 40;
 
+// The frame, or an empty vector when the studio could not image it (each case then skips).
 const std::vector<uint8_t>& Frame() {
-  static const std::vector<uint8_t> frame = [] {
+  static const std::vector<uint8_t> frame = []() -> std::vector<uint8_t> {
     CameraRig rig;
     const Eigen::AlignedBox3d box(Eigen::Vector3d(-1.5, 0, -1.5), Eigen::Vector3d(1.5, 1.9, 1.5));
-    if (!PlaceStudioCameras(box, 1, kW, kH, 60, 3, &rig).ok()) std::abort();
+    if (!PlaceStudioCameras(box, 1, kW, kH, 60, 3, &rig).ok()) return {};
     const Camera& camera = rig.cameras[0];
     std::mt19937 rng(1);
     std::uniform_real_distribution<double> ux(20, kW - 20), uy(20, kH - 20), depth(2, 5);
     std::vector<Eigen::Vector3d> markers;
     for (int i = 0; i < kMarkers; ++i) {
       Eigen::Vector2d n;
-      if (!UndistortPixel(camera, Eigen::Vector2d(ux(rng), uy(rng)), &n)) std::abort();
+      if (!UndistortPixel(camera, Eigen::Vector2d(ux(rng), uy(rng)), &n)) return {};
       const double z = depth(rng);
       markers.push_back(camera.cam_from_world.Inverse() * Eigen::Vector3d(n.x() * z, n.y() * z, z));
     }
     MarkerImager imager;
-    if (!imager.Create(camera, MarkerImageOptions{}).ok()) std::abort();
+    if (!imager.Create(camera, MarkerImageOptions{}).ok()) return {};
     std::vector<uint8_t> grey(static_cast<size_t>(kW) * kH, 8);
     std::vector<MarkerView> views;
     imager.Render({markers}, markers, {}, {}, grey.data(), &views);
@@ -52,7 +53,9 @@ const std::vector<uint8_t>& Frame() {
   return frame;
 }
 
+// Pixels as bytes/s, camera frames as items/s (what `mocap bench` reads), MPix/s.
 void Rates(benchmark::State& state) {
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) * kW * kH);
   state.counters["MPix/s"] =
       benchmark::Counter(static_cast<double>(state.iterations()) * kW * kH / 1e6, benchmark::Counter::kIsRate);
@@ -60,11 +63,12 @@ void Rates(benchmark::State& state) {
 
 void BM_BlobDetect(benchmark::State& state) {
   const std::vector<uint8_t>& frame = Frame();
+  if (frame.empty()) return state.SkipWithError("the studio could not image the frame");
   BlobDetector detector;
-  if (!detector.Create(BlobOptions{}).ok()) std::abort();
+  if (!detector.Create(BlobOptions{}).ok()) return state.SkipWithError("BlobDetector::Create failed");
   std::vector<Blob> blobs;
   for (auto _ : state) {
-    if (!detector.Detect(frame.data(), kW, kH, kW, &blobs).ok()) std::abort();
+    if (!detector.Detect(frame.data(), kW, kH, kW, &blobs).ok()) return state.SkipWithError("Detect failed");
     benchmark::DoNotOptimize(blobs.data());
   }
   state.counters["blobs"] = static_cast<double>(blobs.size());
@@ -74,6 +78,7 @@ BENCHMARK(BM_BlobDetect)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 void BM_BlobThresholdFloorLoop(benchmark::State& state) {
   const std::vector<uint8_t>& frame = Frame();
+  if (frame.empty()) return state.SkipWithError("the studio could not image the frame");
   const int threshold = BlobOptions{}.threshold;
   for (auto _ : state) {
     const uint8_t* p = frame.data();
@@ -90,6 +95,7 @@ BENCHMARK(BM_BlobThresholdFloorLoop)->Unit(benchmark::kMicrosecond)->UseRealTime
 // The same count, 16 pixels per compare (GCC 12 at -O2 leaves the plain loop scalar).
 void BM_BlobThresholdFloorSse2(benchmark::State& state) {
   const std::vector<uint8_t>& frame = Frame();
+  if (frame.empty()) return state.SkipWithError("the studio could not image the frame");
   const __m128i bias = _mm_set1_epi8(static_cast<char>(0x80));
   const __m128i thr = _mm_set1_epi8(static_cast<char>(BlobOptions{}.threshold ^ 0x80));
   for (auto _ : state) {
@@ -113,6 +119,7 @@ BENCHMARK(BM_BlobThresholdFloorSse2)->Unit(benchmark::kMicrosecond)->UseRealTime
 #endif
 
 void BM_BlobThresholdFloorOpenCV(benchmark::State& state) {
+  if (Frame().empty()) return state.SkipWithError("the studio could not image the frame");
   cv::setNumThreads(1);
   const cv::Mat src(kH, kW, CV_8UC1, const_cast<uint8_t*>(Frame().data()));
   cv::Mat dst(kH, kW, CV_8UC1);
@@ -126,6 +133,7 @@ BENCHMARK(BM_BlobThresholdFloorOpenCV)->Unit(benchmark::kMicrosecond)->UseRealTi
 
 // range(0): 1 = a single threshold (ours), 0 = OpenCV's default ladder 50..220 step 10.
 void BM_BlobOpenCVSimpleBlobDetector(benchmark::State& state) {
+  if (Frame().empty()) return state.SkipWithError("the studio could not image the frame");
   cv::setNumThreads(1);
   const cv::Mat src(kH, kW, CV_8UC1, const_cast<uint8_t*>(Frame().data()));
   cv::SimpleBlobDetector::Params params;

@@ -88,7 +88,7 @@ void BM_LabelPointClouds(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * f.clouds.num_frames());
 }
-BENCHMARK(BM_LabelPointClouds)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LabelPointClouds)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Baseline: nearest neighbour from the previous frame's labelled positions,
 // seeded with the truth at frame 0 (so it does no initialisation at all).
@@ -114,6 +114,6 @@ void BM_NearestNeighbourBaseline(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * f.clouds.num_frames());
 }
-BENCHMARK(BM_NearestNeighbourBaseline)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_NearestNeighbourBaseline)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

@@ -84,7 +84,7 @@ void BM_Matching8x41(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
   state.counters["points_per_frame"] = static_cast<double>(found) / state.iterations();
 }
-BENCHMARK(BM_Matching8x41)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Matching8x41)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 // Baseline: known correspondences, per camera pair, OpenCV.
 void BM_MatchingBaselineCvTriangulatePairs(benchmark::State& state) {
@@ -132,7 +132,7 @@ void BM_MatchingBaselineCvTriangulatePairs(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
   state.counters["pair_points_per_frame"] = static_cast<double>(triangulated) / state.iterations();
 }
-BENCHMARK(BM_MatchingBaselineCvTriangulatePairs)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MatchingBaselineCvTriangulatePairs)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace
 }  // namespace mocap

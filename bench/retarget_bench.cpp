@@ -8,6 +8,7 @@
 
 #include "data/formats.h"
 #include "data/kinematics.h"
+#include "data/model_files.h"
 #include "retarget/retarget.h"
 #include "retarget/rig_presets.h"
 
@@ -16,13 +17,15 @@ namespace {
 
 struct Inputs {
   Animation clip, rig;
+  bool ok = false;
 };
 
+// The walk ships with the program (data/assets), so this needs no shared data.
 const Inputs& Load() {
   static const Inputs in = [] {
     Inputs i;
-    if (!ReadAnimationFile(MOCAP_SHARED_DATA "/bvh/cmu_131_01_start_walk_stop.bvh", &i.clip).ok()) std::abort();
-    if (!BuildRigPreset("tall", 0, &i.rig).ok()) std::abort();
+    i.ok = ReadAnimationFile(AssetPath("cmu_131_01_start_walk_stop.bvh"), &i.clip).ok() &&
+           BuildRigPreset("tall", 0, &i.rig).ok();
     return i;
   }();
   return in;
@@ -30,20 +33,22 @@ const Inputs& Load() {
 
 void BM_RetargetWalk(benchmark::State& state) {
   const Inputs& in = Load();
+  if (!in.ok) return state.SkipWithError("cannot load the walk or the 'tall' rig");
   RetargetOptions options;
   options.foot_ik = state.range(0) != 0;
   Motion out;
   for (auto _ : state) {
-    if (!RetargetMotion(in.clip.skeleton, in.clip.motion, in.rig.skeleton, options, &out).ok()) std::abort();
+    if (!RetargetMotion(in.clip.skeleton, in.clip.motion, in.rig.skeleton, options, &out).ok())
+      return state.SkipWithError("RetargetMotion failed");
     benchmark::DoNotOptimize(out.rotations.data());
   }
-  state.counters["frames_per_s"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * in.clip.motion.num_frames, benchmark::Counter::kIsRate);
+  state.SetItemsProcessed(state.iterations() * in.clip.motion.num_frames);
 }
-BENCHMARK(BM_RetargetWalk)->Arg(1)->Arg(0)->ArgName("foot_ik")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RetargetWalk)->Arg(1)->Arg(0)->ArgName("foot_ik")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ForwardKinematicsBaseline(benchmark::State& state) {
   const Inputs& in = Load();
+  if (!in.ok) return state.SkipWithError("cannot load the walk or the 'tall' rig");
   std::vector<Rigid3d> world;
   for (auto _ : state) {
     for (int f = 0; f < in.clip.motion.num_frames; ++f) {
@@ -51,10 +56,9 @@ void BM_ForwardKinematicsBaseline(benchmark::State& state) {
       benchmark::DoNotOptimize(world.data());
     }
   }
-  state.counters["frames_per_s"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * in.clip.motion.num_frames, benchmark::Counter::kIsRate);
+  state.SetItemsProcessed(state.iterations() * in.clip.motion.num_frames);
 }
-BENCHMARK(BM_ForwardKinematicsBaseline)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ForwardKinematicsBaseline)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace mocap

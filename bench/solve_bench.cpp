@@ -10,6 +10,8 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <algorithm>
+
 #include "data/bvh.h"
 #include "data/joint_map.h"
 #include "data/kinematics.h"
@@ -74,10 +76,32 @@ void BM_SolveMotion(benchmark::State& state) {
     if (!SolveMotion(f.subject, f.markers, SolveOptions{}, &motion, &summary).ok())
       return state.SkipWithError("solve failed");
     state.counters["rms_mm"] = 1000 * summary.rms;
+    double iterations = 0;
+    for (const FrameFit& fit : summary.frame_fits) iterations += fit.iterations;
+    state.counters["frame_iters"] = iterations / std::max<size_t>(1, summary.frame_fits.size());
+    state.counters["smoother_iters"] = summary.smoother_iterations;
+    state.counters["struggled"] = static_cast<double>(summary.struggled_frames.size());
   }
   state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
 }
-BENCHMARK(BM_SolveMotion)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SolveMotion)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same without the whole-clip smoother (smoother_weight 0): the per-frame part alone.
+void BM_SolveMotionNoSmoother(benchmark::State& state) {
+  const Fixture& f = Walk();
+  if (!f.ok) return state.SkipWithError("cannot build the walk fixture");
+  SolveOptions options;
+  options.smoother_weight = 0;
+  for (auto _ : state) {
+    Motion motion;
+    SolveSummary summary;
+    if (!SolveMotion(f.subject, f.markers, options, &motion, &summary).ok())
+      return state.SkipWithError("solve failed");
+    state.counters["rms_mm"] = 1000 * summary.rms;
+  }
+  state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
+}
+BENCHMARK(BM_SolveMotionNoSmoother)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The plain baseline: every marker in one AutoDiff functor over all DOF.
 struct PlainPose {
@@ -151,7 +175,7 @@ void BM_PlainAutoDiffPerFrame(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
 }
-BENCHMARK(BM_PlainAutoDiffPerFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PlainAutoDiffPerFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ForwardKinematicsFloor(benchmark::State& state) {
   const Fixture& f = Walk();
@@ -169,6 +193,6 @@ void BM_ForwardKinematicsFloor(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * f.truth.num_frames);
 }
-BENCHMARK(BM_ForwardKinematicsFloor)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ForwardKinematicsFloor)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
