@@ -1,28 +1,47 @@
 // `mocap demo [--out DIR]`: the built-in default job on the shipped clip.
-// The stages that exist today: the formats (the shipped CMU walk is read,
-// written as GLB and BVH, read back and summarised) and the studio (a synthetic
-// take of the walk's first seconds: marker videos, calibration footage and the
-// truth). Each later stage adds itself here (calibrate -> track -> solve ->
-// retarget -> play).
+// The formats (the shipped CMU walk is read, written as GLB and BVH, read back
+// and summarised); the studio (a synthetic take of the walk's first seconds:
+// marker videos, AprilTag calibration footage and the truth); a rig of other
+// proportions (the `stocky` preset); then the whole pipeline on the take, as
+// `mocap run` does it: calibrate -> track -> solve -> retarget -> play, and
+// report.html. Prints where the time went.
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/run.h"
 #include "data/bvh.h"
 #include "data/formats.h"
 #include "data/io.h"
 #include "data/model_files.h"
 #include "playback/studio.h"
+#include "retarget/rig_presets.h"
 
 namespace mocap::app {
 
 namespace {
 
-Status RunDemo(const std::string& out_dir, double seconds, int cameras) {
+struct DemoArgs {
+  std::string out = "out/demo";
+  double seconds = 2.0;
+  int cameras = 8;
+  std::string size = "1280x1024";
+  std::string rig = "stocky";
+};
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Formats and studio; the take ends up in out_dir/take.
+Status PrepareDemo(const DemoArgs& args, StudioSummary* studio_summary) {
+  const std::string& out_dir = args.out;
+  const double seconds = args.seconds;
+  const int cameras = args.cameras;
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return FileError(out_dir, "", "cannot create the output folder: " + ec.message());
@@ -48,35 +67,16 @@ Status RunDemo(const std::string& out_dir, double seconds, int cameras) {
   studio.take_dir = out_dir + "/take";
   studio.seconds = seconds;
   studio.num_cameras = cameras;
+  if (std::sscanf(args.size.c_str(), "%dx%d", &studio.width, &studio.height) != 2)
+    return Status::Error("--size: expected WxH, got '" + args.size + "'");
   StudioProgress progress;
   if (::isatty(2))
     progress = [](const std::string& stage, int done, int total) {
       std::fprintf(stderr, "\rdemo: studio %s %d/%d camera-frames   ", stage.c_str(), done, total);
       if (done >= total) std::fprintf(stderr, "\n");
     };
-  StudioSummary summary;
+  StudioSummary& summary = *studio_summary;
   MOCAP_RETURN_IF_ERROR(RenderStudioTake(studio, progress, &summary));
-
-  nlohmann::ordered_json report;
-  report["clip"] = clip_path;
-  report["joints"] = a.skeleton.num_joints();  // end sites included
-  report["frames"] = a.motion.num_frames;
-  report["rate_hz"] = a.motion.frame_rate;
-  report["duration_s"] = a.motion.duration();
-  report["units"] = clip.unit_name + (clip.unit_guessed ? " (guessed)" : "");
-  report["outputs"] = {glb, bvh};
-  report["stages"] = nlohmann::ordered_json::array(
-      {{{"stage", "formats"}, {"status", "ok"}},
-       {{"stage", "studio"},
-        {"status", "ok"},
-        {"take", studio.take_dir},
-        {"cameras", summary.cameras},
-        {"frames", summary.frames},
-        {"fps", summary.fps},
-        {"visible_fraction", summary.visible_fraction},
-        {"render_s", summary.render_seconds},
-        {"calibration_s", summary.calibration_seconds}}});
-  MOCAP_RETURN_IF_ERROR(WriteFileAtomic(out_dir + "/report.json", report.dump(2) + "\n"));
 
   int end_sites = 0;
   for (int j = 0; j < a.skeleton.num_joints(); ++j)
@@ -93,25 +93,50 @@ Status RunDemo(const std::string& out_dir, double seconds, int cameras) {
             << "  wrote " << bvh << " (" << from_bvh.motion.num_frames << " frames read back)\n"
             << "  studio: " << studio.take_dir << ": " << summary.cameras << " cameras x " << summary.frames
             << " frames at " << summary.fps << " Hz, " << 100 * summary.visible_fraction
-            << "% of marker views visible, calibration footage and truth/\n"
-            << "  wrote " << out_dir << "/report.json\n";
+            << "% of marker views visible, calibration footage and truth/\n";
   return Status::Ok();
+}
+
+int RunDemo(const DemoArgs& args) {
+  const auto t0 = std::chrono::steady_clock::now();
+  StudioSummary studio;
+  if (Status st = PrepareDemo(args, &studio); !st.ok()) return ReportError(st.message());
+  const double prepare_s = SecondsSince(t0);
+  // A rig of other proportions than the walker's.
+  const std::string rig_path = args.out + "/" + args.rig + ".glb";
+  Animation rig;
+  Status st = BuildRigPreset(args.rig, 0, &rig);
+  if (st.ok()) st = WriteAnimationFile(rig_path, rig);
+  if (!st.ok()) return ReportError(st.message());
+  std::cout << "  rig: " << args.rig << " (" << rig_path << ")\n  pipeline:\n";
+  std::cout.flush();
+  RunArgs run;
+  run.take = args.out + "/take";
+  run.rig = rig_path;
+  run.out = args.out;
+  run.force = true;  // a fresh take every time: every stage runs
+  run.size = "640x360";
+  const int code = RunPipeline(run);
+  std::printf("  where the time went: formats + studio %.1f s (marker footage %.1f s, calibration footage %.1f s), "
+              "pipeline %.1f s; total %.1f s\n",
+              prepare_s, studio.render_seconds, studio.calibration_seconds, SecondsSince(t0) - prepare_s,
+              SecondsSince(t0));
+  if (code == 0)
+    std::printf("  open %s/report.html; the torus video is %s/torus.mp4\n", args.out.c_str(), args.out.c_str());
+  return code;
 }
 
 }  // namespace
 
 void RegisterDemo(CLI::App& app, int* exit_code) {
-  auto* cmd = app.add_subcommand("demo", "The built-in default: runs every stage that exists on a shipped clip");
-  auto out = std::make_shared<std::string>("out/demo");
-  auto seconds = std::make_shared<double>(2.0);
-  auto cameras = std::make_shared<int>(8);
-  cmd->add_option("--out", *out, "Output folder")->capture_default_str();
-  cmd->add_option("--seconds", *seconds, "Length of the synthetic take, s")->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--cameras", *cameras, "Cameras of the synthetic take")->capture_default_str()->check(CLI::Range(1, 64));
-  cmd->callback([=]() {
-    const Status status = RunDemo(*out, *seconds, *cameras);
-    *exit_code = status.ok() ? 0 : ReportError(status.message());
-  });
+  auto* cmd = app.add_subcommand("demo", "The built-in default: a synthetic take of a shipped clip through every stage");
+  auto args = std::make_shared<DemoArgs>();
+  cmd->add_option("--out", args->out, "Output folder")->capture_default_str();
+  cmd->add_option("--seconds", args->seconds, "Length of the synthetic take, s")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--cameras", args->cameras, "Cameras of the synthetic take")->capture_default_str()->check(CLI::Range(3, 64));
+  cmd->add_option("--size", args->size, "Camera image size WxH")->capture_default_str();
+  cmd->add_option("--rig", args->rig, "Target rig preset (tall, child, stocky, longarms, pman)")->capture_default_str();
+  cmd->callback([=]() { *exit_code = RunDemo(*args); });
 }
 
 }  // namespace mocap::app

@@ -3,7 +3,8 @@
 // solve, retarget, play. Each stage runs as a child process of this same
 // executable with the stage's own command line, so `run` does exactly what the
 // single commands do (and a crash in one stage cannot take the runner down).
-// Each stage writes its entry into DIR/report.json. A stage whose outputs are
+// Each stage writes its entry into DIR/report.json; DIR/report.html is drawn
+// from it at the end (app/report_html.h). A stage whose outputs are
 // all newer than its inputs is skipped unless --force. Exit: 0, or the first
 // failing stage's code (1: its quality gate, said why; 2: bad input).
 #include <spawn.h>
@@ -19,6 +20,8 @@
 
 #include "app/commands.h"
 #include "app/report.h"
+#include "app/report_html.h"
+#include "app/run.h"
 
 extern char** environ;
 
@@ -70,14 +73,9 @@ int RunChild(const std::vector<std::string>& args) {
   return 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
 }
 
-struct Args {
-  std::string take, rig, out;
-  bool force = false;
-  double seconds = 0;  // play: 0 = the whole motion
-  std::string size = "640x360";
-};
+}  // namespace
 
-int Run(const Args& a) {
+int RunPipeline(const RunArgs& a) {
   std::error_code ec;
   if (!fs::is_directory(a.take, ec)) return ReportError(a.take + ": not a take folder");
   if (!fs::is_regular_file(a.rig, ec)) return ReportError(a.rig + ": no such rig file (--to)");
@@ -128,22 +126,35 @@ int Run(const Args& a) {
     if (code != 0) {
       // The stage has printed its one line on stderr; the progress line on
       // stdout above says which stage stopped.
-      (void)UpdateReportStage(report, {{"stage", "run"}, {"status", "failed"}, {"failed_stage", s.name},
+      (void)UpdateReportStage(report, {{"stage", "run"}, {"status", "failed"}, {"take", a.take}, {"failed_stage", s.name},
                                        {"stages", timing}, {"seconds", total}});
       return code == 1 ? 1 : 2;
     }
   }
-  if (Status st = UpdateReportStage(report, {{"stage", "run"}, {"status", "ok"}, {"stages", timing}, {"seconds", total}});
+  if (Status st = UpdateReportStage(report, {{"stage", "run"}, {"status", "ok"}, {"take", a.take}, {"stages", timing}, {"seconds", total}});
       !st.ok())
     return ReportError(st.message());
+  if (a.html) {
+    // The report is a view of what ran: a failure to draw it is said, but
+    // does not undo the stages.
+    ReportHtmlOptions ho;
+    ho.out_dir = d;
+    ho.take_dir = a.take;
+    ReportHtmlSummary hs;
+    if (Status st = WriteReportHtml(ho, &hs); !st.ok()) {
+      std::printf("  done in %.1f s; report: %s (report.html not written: %s)\n", total, report.c_str(),
+                  st.message().c_str());
+      return 0;
+    }
+    std::printf("  done in %.1f s; report: %s, %s (%.1f s)\n", total, report.c_str(), hs.path.c_str(), hs.seconds);
+    return 0;
+  }
   std::printf("  done in %.1f s; report: %s\n", total, report.c_str());
   return 0;
 }
 
-}  // namespace
-
 void RegisterRun(CLI::App& app, int* exit_code) {
-  auto args = std::make_shared<Args>();
+  auto args = std::make_shared<RunArgs>();
   CLI::App* cmd = app.add_subcommand("run", "Every stage of a take: calibrate (if needed), track, solve, retarget, play");
   cmd->add_option("TAKE", args->take, "Take folder (CONTRACT.md layout)")->required();
   cmd->add_option("--to", args->rig, "Target rig (.glb), e.g. from `mocap rig --preset stocky`")->required();
@@ -151,7 +162,8 @@ void RegisterRun(CLI::App& app, int* exit_code) {
   cmd->add_flag("--force", args->force, "Redo stages whose outputs are newer than their inputs");
   cmd->add_option("--seconds", args->seconds, "Play at most this many seconds (default: all)");
   cmd->add_option("--size", args->size, "Playback video size WxH (default 640x360)");
-  cmd->callback([args, exit_code]() { *exit_code = Run(*args); });
+  cmd->add_flag("!--no-html", args->html, "Do not write report.html");
+  cmd->callback([args, exit_code]() { *exit_code = RunPipeline(*args); });
 }
 
 }  // namespace mocap::app

@@ -185,6 +185,8 @@ int RunSolve(const SolveCommand& c) {
   if (calibrate) entry["subject_file"] = subject_out;
   const bool pass = 1000 * summary.rms <= c.gate_rms_mm && 1000 * summary.max <= c.gate_max_mm;
   entry["status"] = pass ? "ok" : "failed gate";
+  entry["gate_rms_mm"] = c.gate_rms_mm;
+  entry["gate_max_mm"] = c.gate_max_mm;
   st = UpdateReportStage(report, entry);
   if (!st.ok()) return ReportError(st.message());
   if (!pass) {
