@@ -19,6 +19,9 @@ void RegisterRig(CLI::App& app, int* exit_code);
 void RegisterRetarget(CLI::App& app, int* exit_code);
 void RegisterPlay(CLI::App& app, int* exit_code);
 void RegisterRun(CLI::App& app, int* exit_code);
+void RegisterReport(CLI::App& app, int* exit_code);
+void RegisterBench(CLI::App& app, int* exit_code);
+void RegisterBatch(CLI::App& app, int* exit_code);
 
 // Prints a failed status as one line on stderr and returns 2.
 int ReportError(const std::string& message);

@@ -32,6 +32,9 @@ int main(int argc, char** argv) {
   mocap::app::RegisterRetarget(app, &exit_code);
   mocap::app::RegisterPlay(app, &exit_code);
   mocap::app::RegisterRun(app, &exit_code);
+  mocap::app::RegisterReport(app, &exit_code);
+  mocap::app::RegisterBench(app, &exit_code);
+  mocap::app::RegisterBatch(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

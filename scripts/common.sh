@@ -12,6 +12,9 @@ BUILD_PACKAGES=(
   libglm-dev libapriltag-dev libosmesa6-dev libcli11-dev libtomlplusplus-dev libpugixml-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
 )
+# What only the tests use: headless Chromium opens report.html; Snakemake runs
+# `mocap batch` (slurm-wlm + munge: its test on a real one-node Slurm).
+TEST_PACKAGES=(chromium snakemake slurm-wlm munge)
 
 log() { printf 'mocap: %s\n' "$*" >&2; }
 
