@@ -29,21 +29,15 @@ namespace mocap {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::ReadBytes;
 using testing::RunMocap;
+using testing::WriteBytes;
 
 bool HaveSnakemake() { return std::system("command -v snakemake >/dev/null 2>&1") == 0; }
 
 #define SNAKEMAKE_OR_SKIP() \
   if (!HaveSnakemake()) GTEST_SKIP() << "snakemake is not installed (apt-get install snakemake)"
 
-void WriteBytes(const std::string& path, const std::string& bytes) {
-  fs::create_directories(fs::path(path).parent_path());
-  std::ofstream(path, std::ios::binary) << bytes;
-}
-std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 size_t Lines(const std::string& s) { return static_cast<size_t>(std::count(s.begin(), s.end(), '\n')); }
 
 // RFC 4180 rows (quoted fields with "" and commas).

@@ -12,18 +12,13 @@
 namespace mocap {
 namespace {
 
+using testing::ReadBytes;
 using testing::RunMocap;
+using testing::WriteBytes;
 namespace fs = std::filesystem;
 
 int CountLines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
 
-void WriteBytes(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
-std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 TEST(Cli, VersionNamesTheLibraries) {
   const auto r = RunMocap({"--version"});

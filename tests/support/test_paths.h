@@ -17,6 +17,10 @@ std::string TestFile(const std::string& relative);
 std::string SourceFile(const std::string& relative);
 // A fresh empty directory for this test's outputs (under the build tree's tmp).
 std::string TempDir();
+// Writes `bytes` to `path` as they are (creating its folder); reads a whole
+// file back ("" when it cannot be read). For fixtures made on the fly.
+void WriteBytes(const std::string& path, const std::string& bytes);
+std::string ReadBytes(const std::string& path);
 
 }  // namespace mocap::testing
 
