@@ -377,6 +377,58 @@ void ExchangeSearch(InitFit* fit, const std::vector<Eigen::Vector3d>& pts, const
   fit->template_pos = fit->pose.marker;
 }
 
+// Fit RMS over the assigned markers after settling the pose on `assign`.
+double SettledRms(PosedTemplate pose, const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& assign,
+                  double gate) {
+  Iterate(&pose, pts, 0, 20, 20, gate, gate, &assign);
+  double sum = 0;
+  int k = 0;
+  for (size_t m = 0; m < assign.size(); ++m)
+    if (assign[m] >= 0) sum += (pose.marker[m] - pts[assign[m]]).squaredNorm(), ++k;
+  return k ? std::sqrt(sum / k) : INFINITY;
+}
+
+// A segment seen through one point only (its other markers hidden, a hand
+// against the hip) has no same-segment distance to name that point: the joints
+// above it can bend until any of the segment's markers lands there. When
+// another marker of the segment, given the point instead, fits as well (the
+// whole template settled again, RMS within kAmbiguousRmsM), the label is not
+// given at the initial frame: a wrong label would last the whole take, a
+// missing one costs that marker until its segment is seen whole.
+void DropAmbiguousSingles(InitFit* fit, const std::vector<Eigen::Vector3d>& pts, const LabellingOptions& o) {
+  constexpr double kAmbiguousRmsM = 0.002;
+  const PosedTemplate& t = fit->pose;
+  const int n = static_cast<int>(fit->assign.size());
+  std::vector<int> drop;
+  for (int m = 0; m < n; ++m) {
+    if (fit->assign[m] < 0) continue;
+    std::vector<int> mates;
+    bool alone = true;
+    for (int k = 0; k < n; ++k) {
+      if (k == m || t.segment[k] != t.segment[m]) continue;
+      if (fit->assign[k] >= 0) alone = false;
+      mates.push_back(k);
+    }
+    if (!alone || mates.empty()) continue;
+    for (int k : mates) {
+      std::vector<int> alt = fit->assign;
+      alt[k] = alt[m];
+      alt[m] = -1;
+      if (SettledRms(t, pts, alt, o.init_assign_gate_m) <= fit->rms + kAmbiguousRmsM) {
+        drop.push_back(m);
+        break;
+      }
+    }
+  }
+  if (drop.empty()) return;
+  for (int m : drop) fit->assign[m] = -1;
+  double sum = 0;
+  fit->assigned = 0;
+  for (int m = 0; m < n; ++m)
+    if (fit->assign[m] >= 0) sum += (t.marker[m] - pts[fit->assign[m]]).squaredNorm(), ++fit->assigned;
+  fit->rms = fit->assigned ? std::sqrt(sum / fit->assigned) : INFINITY;
+}
+
 // Frames ranked for initialisation: enough points, least motion.
 std::vector<int> InitCandidates(const PointCloudSequence& clouds, int num_markers, const LabellingOptions& o) {
   const int nf = clouds.num_frames();
@@ -426,11 +478,13 @@ struct PairStats {
   int n = 0;
   std::vector<double> count, mean, m2;
   std::vector<char> same_segment;
+  std::vector<double> template_dist;  // same-segment pairs: the scaled template's distance, m
   void Init(int markers) {
     n = markers;
     count.assign(static_cast<size_t>(n) * n, 0);
     mean = m2 = count;
     same_segment.assign(count.size(), 0);
+    template_dist.assign(count.size(), NAN);
   }
   size_t I(int a, int b) const { return static_cast<size_t>(a) * n + b; }
   void Add(int a, int b, double d) {
@@ -521,6 +575,46 @@ struct Tracker {
       if (e > tol) *bad += learnt_veto || stats.same_segment[stats.I(m, k)];
       else ++*good;
     }
+  }
+
+  // Point x as marker m against the scaled template's distances to the
+  // same-segment markers labelled in frame f: at least two of them, every one
+  // within kTemplateToleranceM (the subject's own marker placement differs
+  // from the template's by up to about a centimetre).
+  // `worst`, when given: the largest error as a fraction of the tolerance.
+  bool TemplateDistancesHold(int f, int m, const Eigen::Vector3d& x, double* worst = nullptr) const {
+    constexpr double kTemplateToleranceM = 0.015;
+    int held = 0;
+    double w = 0;
+    for (int k = 0; k < n; ++k) {
+      const size_t i = stats.I(m, k);
+      if (k == m || label[f][k] < 0 || !stats.same_segment[i] || !std::isfinite(stats.template_dist[i])) continue;
+      const double e = std::abs((x - pos[f][k]).norm() - stats.template_dist[i]);
+      if (e > kTemplateToleranceM) return false;
+      w = std::max(w, e / kTemplateToleranceM);
+      ++held;
+    }
+    if (worst) *worst = w;
+    return held >= 2;
+  }
+  // At least one marker of m's own segment in view at frame f, and every such
+  // distance within its learnt tolerance.
+  bool SameSegmentDistanceHolds(int f, int m, const Eigen::Vector3d& x) const {
+    int held = 0;
+    for (int k = 0; k < n; ++k) {
+      const size_t i = stats.I(m, k);
+      if (k == m || label[f][k] < 0 || !stats.same_segment[i] || stats.count[i] < 2) continue;
+      if (std::abs((x - pos[f][k]).norm() - stats.mean[i]) > stats.Tolerance(m, k, o)) return false;
+      ++held;
+    }
+    return held > 0;
+  }
+  int TemplateMatesInView(int f, int m) const {
+    int k_in_view = 0;
+    for (int k = 0; k < n; ++k)
+      k_in_view += k != m && label[f][k] >= 0 && stats.same_segment[stats.I(m, k)] &&
+                   std::isfinite(stats.template_dist[stats.I(m, k)]);
+    return k_in_view;
   }
 
   void StartAt(int f0, const std::vector<Eigen::Vector3d>& template_pos) {
@@ -635,6 +729,12 @@ struct Tracker {
         for (size_t i = 0; i < a.size(); ++i) d += b[i] - a[i];
         x = t.last + d / a.size();
         g = o.reacquire_gate_m + 0.7 * far;
+      } else if (t.virtual_ref && TemplateMatesInView(f, m) >= 2) {
+        // Never seen, two of its segment's markers in view: the template's
+        // distances to them place it (on a circle; TemplateDistancesHold below
+        // picks the point). No position to be near.
+        x = Eigen::Vector3d::Constant(NAN);
+        g = 0;
       } else {
         continue;
       }
@@ -651,18 +751,34 @@ struct Tracker {
         const int m = rows[i];
         for (int q = 0; q < np; ++q) {
           if (taken[q]) continue;
+          if (!pred[i].allFinite()) {  // placed by template distances only
+            double err = 0;
+            if (!TemplateDistancesHold(f, m, pts[q].position, &err)) continue;
+            cost[static_cast<size_t>(i) * cols + q] = 0.5 + 0.5 * err;
+            continue;
+          }
           const double d2 = (pts[q].position - pred[i]).squaredNorm();
           // Beyond the gate (a prediction from partners on two segments that
           // bent over the gap) but within 0.3 m: taken only when at least three
           // partner distances hold at the tight tolerance (three spheres meet
           // in two points, the mirror one far from the prediction).
           const bool wide = d2 >= gate[i] * gate[i];
-          if (wide && (tracks[m].virtual_ref || loose[m] || d2 > 0.09)) continue;
+          // Not within the coasting window either: a marker seen a frame or
+          // three ago cannot have left its kinematic prediction that far.
+          if (wide && (tracks[m].virtual_ref || loose[m] || d2 > 0.09 ||
+                       std::abs(f - tracks[m].last_frame) <= o.max_coast_frames + 1))
+            continue;
           int bad, good;
           Check(f, m, pts[q].position, loose[m], &bad, &good, false, true);
           if (bad > 0) continue;
+          // Never seen yet: nothing learnt to check the point against but the
+          // template's own same-segment distances (pose-independent).
+          if (tracks[m].virtual_ref && !TemplateDistancesHold(f, m, pts[q].position)) continue;
           if (wide) {
-            if (good < 3) continue;
+            // Three kept distances, one at least to a marker of its own
+            // segment: partners learnt while the subject stood still can all
+            // agree on a passing hand.
+            if (good < 3 || !SameSegmentDistanceHolds(f, m, pts[q].position)) continue;
             cost[static_cast<size_t>(i) * cols + q] = 0.99;
             continue;
           }
@@ -1077,6 +1193,7 @@ Status LabelPointClouds(const PointCloudSequence& clouds, const Skeleton& skelet
     std::vector<Eigen::Vector3d> pts;
     for (const CloudPoint& q : clouds.frames[best_frame]) pts.push_back(q.position);
     ExchangeSearch(&best, pts, options);
+    DropAmbiguousSingles(&best, pts, options);
   }
   char msg[200];
   if (best.rms > options.init_max_rms_m || best.assigned < options.init_min_marker_fraction * n) {
@@ -1089,9 +1206,13 @@ Status LabelPointClouds(const PointCloudSequence& clouds, const Skeleton& skelet
 
   Tracker tr(clouds, options, n);
   for (int a = 0; a < n; ++a)
-    for (int b = 0; b < n; ++b)
-      tr.stats.same_segment[tr.stats.I(a, b)] =
-          a != b && marker_set.markers[a].segment == marker_set.markers[b].segment;
+    for (int b = 0; b < n; ++b) {
+      const bool same = a != b && marker_set.markers[a].segment == marker_set.markers[b].segment;
+      tr.stats.same_segment[tr.stats.I(a, b)] = same;
+      if (same)
+        tr.stats.template_dist[tr.stats.I(a, b)] =
+            best.scale * (marker_set.markers[a].offset - marker_set.markers[b].offset).norm();
+    }
   for (int m = 0; m < n; ++m) tr.Set(best_frame, m, best.assign[m]);
   tr.Learn(best_frame);
   tr.StartAt(best_frame, best.template_pos);

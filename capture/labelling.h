@@ -15,7 +15,12 @@
 //     it; then a one-to-one assignment (Hungarian, with a ghost cost) of points
 //     to markers; then exchanges (two markers' points, or a marker onto a free
 //     point) that lower the error of the same-segment distances against the
-//     scaled template. An initialisation whose fit RMS exceeds init_max_rms_m
+//     scaled template. A segment seen through a single point whose label
+//     another marker of the segment would fit as well (the template settled
+//     again, RMS within 2 mm) leaves that point unlabelled: a wrong label would
+//     last the whole take. A marker not labelled at the initial frame is
+//     picked up later only where its template distances to two or more of its
+//     segment's markers in view hold within 15 mm. An initialisation whose fit RMS exceeds init_max_rms_m
 //     fails the call. After tracking, two labels' whole tracks are exchanged
 //     when that halves their same-segment distance error over the take (two
 //     markers that touched in the initial frame, a hand by the hip, separate
@@ -36,7 +41,10 @@
 //     partners: their mean displacement and a wider gate); candidates must also
 //     keep every same-segment partner distance at a tight tolerance (3 mm +
 //     4 std) and, with two partners in view, two distances; a point beyond the
-//     gate (within 0.3 m) only when three partner distances hold; a second
+//     gate (within 0.3 m) only after the coasting window (max_coast_frames)
+//     and when three partner distances hold, one of them to a marker of its
+//     own segment (partners learnt while the subject stood still can all agree
+//     on a passing hand); a second
 //     assignment over the points left. Learnt partners support but do not veto
 //     a re-acquisition (they were learnt while the subject may have stood still).
 //  3. Swap repair (RepairLabelSwaps below): pair distances that jump reveal
