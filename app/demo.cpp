@@ -98,16 +98,19 @@ Status PrepareDemo(const DemoArgs& args, StudioSummary* studio_summary) {
 }
 
 int RunDemo(const DemoArgs& args) {
+  // Every option checked before any work.
+  int w = 0, h = 0;
+  if (std::sscanf(args.size.c_str(), "%dx%d", &w, &h) != 2 || w < 64 || h < 64 || w > 7680 || h > 4320)
+    return ReportError("--size: '" + args.size + "' is not WxH within 64x64 .. 7680x4320");
+  Animation rig;
+  if (Status st = BuildRigPreset(args.rig, 0, &rig); !st.ok()) return ReportError("--rig: " + st.message());
   const auto t0 = std::chrono::steady_clock::now();
   StudioSummary studio;
   if (Status st = PrepareDemo(args, &studio); !st.ok()) return ReportError(st.message());
   const double prepare_s = SecondsSince(t0);
   // A rig of other proportions than the walker's.
   const std::string rig_path = args.out + "/" + args.rig + ".glb";
-  Animation rig;
-  Status st = BuildRigPreset(args.rig, 0, &rig);
-  if (st.ok()) st = WriteAnimationFile(rig_path, rig);
-  if (!st.ok()) return ReportError(st.message());
+  if (Status st = WriteAnimationFile(rig_path, rig); !st.ok()) return ReportError(st.message());
   std::cout << "  rig: " << args.rig << " (" << rig_path << ")\n  pipeline:\n";
   std::cout.flush();
   RunArgs run;

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -17,6 +18,7 @@
 #include <memory>
 
 #include "app/commands.h"
+#include "app/report.h"
 #include "data/animation.h"
 #include "data/formats.h"
 #include "data/io.h"
@@ -32,6 +34,7 @@ namespace {
 
 struct PlayArgs {
   std::string motion, out, size = "640x360", camera = "pov";
+  std::string report;  // report.json to add the play entry to; empty: none
   double seconds = 8.0, fps = 30.0, major = 6.0, minor = 2.5, lane = 0.0, jump_spin = 0.0;
   std::vector<double> jump_direction;
   int msaa = 0, threads = 0;
@@ -158,6 +161,7 @@ int Run(const PlayArgs& a) {
     if (!st.ok()) return ReportError(st.message());
     const int frames = static_cast<int>(std::lround(a.seconds * a.fps));
     std::vector<unsigned char> rgba(static_cast<size_t>(w) * h * 4);
+    const auto t0 = std::chrono::steady_clock::now();
     for (int f = 0; f < frames && st.ok(); ++f) {
       if (f > 0) player.Advance(1.0 / a.fps);
       st = player.Render(rgba.data(), rgba.size());
@@ -165,7 +169,29 @@ int Run(const PlayArgs& a) {
     }
     if (st.ok()) st = writer.Finish();
     if (!st.ok()) return ReportError(st.message());
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const std::string codec = writer.codec();
+    if (!a.report.empty()) {
+      nlohmann::json entry = {{"stage", "play"},
+                              {"status", "ok"},
+                              {"motion", a.motion},
+                              {"output", a.out},
+                              {"frames", frames},
+                              {"width", w},
+                              {"height", h},
+                              {"fps", a.fps},
+                              {"codec", codec},
+                              {"camera", a.camera},
+                              {"jumps", player.character().jumps()},
+                              {"render_seconds", secs},
+                              {"render_fps", secs > 0 ? frames / secs : 0.0},
+                              {"feet_planted_max_mm", foot_mm},
+                              {"planted_frames", planted},
+                              {"torus_major_m", a.major},
+                              {"torus_minor_m", a.minor},
+                              {"foot_ik", ro.foot_ik}};
+      if (Status rs_st = UpdateReportStage(a.report, entry); !rs_st.ok()) return ReportError(rs_st.message());
+    }
     std::printf("play: %s: %d frames %dx%d at %g fps (%s), camera %s, jumps %d\n", a.out.c_str(), frames, w, h, a.fps,
                 codec.c_str(), a.camera.c_str(), player.character().jumps());
     std::printf("play: retarget: %s\n", rs.OneLine().c_str());
@@ -198,6 +224,7 @@ void RegisterPlay(CLI::App& app, int* exit_code) {
   cmd->add_flag("--no-jump", a->no_jump, "Never jump");
   cmd->add_flag("--no-foot-ik", a->no_foot_ik, "Skip the retarget's foot IK on the torus floor");
   cmd->add_flag("--window", a->window, "Play in a window (needs a display)");
+  cmd->add_option("--report", a->report, "report.json to add the play entry to (default: none)");
   cmd->callback([a, exit_code]() { *exit_code = Run(*a); });
 }
 

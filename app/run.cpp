@@ -98,7 +98,8 @@ int RunPipeline(const RunArgs& a) {
   stages.push_back({"retarget",
                     {"retarget", d + "/solved.glb", "--to", a.rig, "--out", d + "/retargeted.glb"},  // report beside --out
                     {d + "/solved.glb", a.rig}, {d + "/retargeted.glb"}});
-  std::vector<std::string> play = {"play", d + "/retargeted.glb", "--out", d + "/torus.mp4", "--size", a.size};
+  std::vector<std::string> play = {"play", d + "/retargeted.glb", "--out", d + "/torus.mp4", "--size", a.size,
+                                   "--report", report};
   if (a.seconds > 0) {
     play.push_back("--seconds");
     play.push_back(std::to_string(a.seconds));
@@ -160,7 +161,7 @@ void RegisterRun(CLI::App& app, int* exit_code) {
   cmd->add_option("--to", args->rig, "Target rig (.glb), e.g. from `mocap rig --preset stocky`")->required();
   cmd->add_option("--out", args->out, "Output folder: every stage's output and report.json")->required();
   cmd->add_flag("--force", args->force, "Redo stages whose outputs are newer than their inputs");
-  cmd->add_option("--seconds", args->seconds, "Play at most this many seconds (default: all)");
+  cmd->add_option("--seconds", args->seconds, "Play this many seconds (default: play's own, 8)");
   cmd->add_option("--size", args->size, "Playback video size WxH (default 640x360)");
   cmd->add_flag("!--no-html", args->html, "Do not write report.html");
   cmd->callback([args, exit_code]() { *exit_code = RunPipeline(*args); });

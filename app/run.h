@@ -9,7 +9,7 @@ namespace mocap::app {
 struct RunArgs {
   std::string take, rig, out;
   bool force = false;            // redo stages whose outputs are newer than their inputs
-  double seconds = 0;            // play: 0 = the whole motion
+  double seconds = 0;            // play: 0 = play's own default (8 s)
   std::string size = "640x360";  // play: video size
   bool html = true;              // write out/report.html at the end
 };
