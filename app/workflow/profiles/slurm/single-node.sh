@@ -12,8 +12,15 @@ cmd=${1:-}; dir=${2:-}
 if [[ -z "$cmd" || -z "$dir" ]]; then echo "usage: $0 start|stop DIR [PORT]" >&2; exit 2; fi
 dir=$(realpath -m "$dir")
 if [[ "$cmd" == stop ]]; then
+  # Waits for each daemon to be gone (slurmctld saves its state as it stops:
+  # removing DIR before that races with it); SIGKILL after 10 s.
   for d in slurmd slurmctld munged; do
-    if [[ -f "$dir/$d.pid" ]]; then kill "$(cat "$dir/$d.pid")" 2>/dev/null || true; rm -f "$dir/$d.pid"; fi
+    [[ -f "$dir/$d.pid" ]] || continue
+    pid=$(cat "$dir/$d.pid")
+    kill "$pid" 2>/dev/null || true
+    for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -9 "$pid" 2>/dev/null || true
+    rm -f "$dir/$d.pid"
   done
   exit 0
 fi
