@@ -38,7 +38,8 @@ double SecondsSince(std::chrono::steady_clock::time_point t0) {
 }
 
 // Formats and studio; the take ends up in out_dir/take.
-Status PrepareDemo(const DemoArgs& args, StudioSummary* studio_summary) {
+// `width` x `height`: the camera images, checked by the caller.
+Status PrepareDemo(const DemoArgs& args, int width, int height, StudioSummary* studio_summary) {
   const std::string& out_dir = args.out;
   const double seconds = args.seconds;
   const int cameras = args.cameras;
@@ -67,8 +68,8 @@ Status PrepareDemo(const DemoArgs& args, StudioSummary* studio_summary) {
   studio.take_dir = out_dir + "/take";
   studio.seconds = seconds;
   studio.num_cameras = cameras;
-  if (std::sscanf(args.size.c_str(), "%dx%d", &studio.width, &studio.height) != 2)
-    return Status::Error("--size: expected WxH, got '" + args.size + "'");
+  studio.width = width;
+  studio.height = height;
   StudioProgress progress;
   if (::isatty(2))
     progress = [](const std::string& stage, int done, int total) {
@@ -106,7 +107,7 @@ int RunDemo(const DemoArgs& args) {
   if (Status st = BuildRigPreset(args.rig, 0, &rig); !st.ok()) return ReportError("--rig: " + st.message());
   const auto t0 = std::chrono::steady_clock::now();
   StudioSummary studio;
-  if (Status st = PrepareDemo(args, &studio); !st.ok()) return ReportError(st.message());
+  if (Status st = PrepareDemo(args, w, h, &studio); !st.ok()) return ReportError(st.message());
   const double prepare_s = SecondsSince(t0);
   // A rig of other proportions than the walker's.
   const std::string rig_path = args.out + "/" + args.rig + ".glb";
