@@ -4,7 +4,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <signal.h>
+
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -47,8 +50,31 @@ Status ReadFileText(const std::string& path, std::string* text, uint64_t max_byt
   return Status::Ok();
 }
 
+void RemoveStaleTemporaries(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const pid_t self = ::getpid();
+  for (auto it = fs::directory_iterator(dir.empty() ? "." : dir, ec); !ec && it != fs::directory_iterator();
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    for (size_t p = name.find("tmp-"); p != std::string::npos; p = name.find("tmp-", p + 1)) {
+      if (p == 0 || (name[p - 1] != '.' && name[p - 1] != '-')) continue;
+      size_t end = p + 4;
+      while (end < name.size() && std::isdigit(static_cast<unsigned char>(name[end]))) ++end;
+      if (end == p + 4 || end - p - 4 > 9) continue;
+      const pid_t pid = static_cast<pid_t>(std::stol(name.substr(p + 4, end - p - 4)));
+      if (pid != self && ::kill(pid, 0) != 0 && errno == ESRCH) {
+        std::error_code ignored;
+        fs::remove_all(it->path(), ignored);
+      }
+      break;
+    }
+  }
+}
+
 Status WriteFileAtomic(const std::string& path, std::string_view bytes) {
   static std::atomic<int> counter{0};
+  RemoveStaleTemporaries(std::filesystem::path(path).parent_path().string());
   const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) return FileError(path, "", std::string("cannot create: ") + std::strerror(errno));

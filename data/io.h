@@ -22,6 +22,13 @@ Status ReadFileText(const std::string& path, std::string* text,
 // Creates no directories. On failure the target is untouched and the temporary removed.
 Status WriteFileAtomic(const std::string& path, std::string_view bytes);
 
+// Removes what interrupted earlier runs left in `dir`: entries whose name
+// carries ".tmp-<pid>" or "-tmp-<pid>" (the temporaries of WriteFileAtomic, the
+// video writers and the studio) for a pid that is no longer running. Called
+// before writing into a folder, so a run stopped by SIGINT or SIGKILL leaves
+// its debris only until the next run. Errors are ignored.
+void RemoveStaleTemporaries(const std::string& dir);
+
 // Lower-case extension with the dot, of the last component ("walk.C3D" -> ".c3d").
 std::string FileExtension(const std::string& path);
 

@@ -742,6 +742,7 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
     fs::create_directories(d, ec);
     if (ec) return Status::Error(d + ": cannot create the folder: " + ec.message());
   }
+  RemoveStaleTemporaries(dir);  // what a stopped earlier run left
   auto cleanup = [&]() { fs::remove_all(tmp, ec); };
 
   // Truth that does not depend on the images.

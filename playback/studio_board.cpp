@@ -484,6 +484,7 @@ Status RenderCalibrationFootage(const CameraRig& rig, const BoardLayout& board,
   MOCAP_RETURN_IF_ERROR(WriteBoardJson((root / "board.json").string(), board));
 
   const std::string tmp_tag = ".tmp-" + std::to_string(getpid());
+  RemoveStaleTemporaries(calib.string());  // what a stopped earlier run left
   int done = 0;
   for (int c = 0; c < n; ++c) {
     const Camera& cam = rig.cameras[c];

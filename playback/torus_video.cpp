@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "data/io.h"
+
 namespace mocap {
 
 namespace fs = std::filesystem;
@@ -43,6 +45,7 @@ Status TorusFrameWriter::Open(const std::string& path, int width, int height, do
   m.video = ext == ".mp4" || ext == ".mkv" || ext == ".avi";
   const std::string tag = ".tmp-" + std::to_string(::getpid());
   std::error_code ec;
+  RemoveStaleTemporaries(m.out.parent_path().string());  // what a stopped earlier run left
   if (m.video) {
     m.tmp = m.out.parent_path() / ("." + m.out.stem().string() + tag + ext);
     const auto try_open = [&](const char* name, int fourcc) {

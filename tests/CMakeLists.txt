@@ -31,6 +31,10 @@ endforeach()
 if(TARGET playback_tests)
   target_link_libraries(playback_tests PRIVATE apriltag::apriltag apriltag::apriltag-utils ${OpenCV_LIBS})
 endif()
+# The interruption tests count the frames of the videos a stopped command left (interrupt_test.cpp).
+if(TARGET app_tests)
+  target_link_libraries(app_tests PRIVATE ${OpenCV_LIBS})
+endif()
 # capture tests write videos and PNGs with OpenCV and render studio calibration footage (calibration_test.cpp).
 if(TARGET capture_tests)
   target_link_libraries(capture_tests PRIVATE mocap_playback ${OpenCV_LIBS})

@@ -24,6 +24,8 @@ std::string Slurp(const std::string& path) {
 }
 }  // namespace
 
+std::string MocapBinary() { return MOCAP_BIN; }
+
 CliResult RunMocap(const std::vector<std::string>& args) {
   const std::string dir = TempDir();
   std::string cmd = ShellQuote(MOCAP_BIN);

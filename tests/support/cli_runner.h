@@ -13,5 +13,7 @@ struct CliResult {
 };
 
 CliResult RunMocap(const std::vector<std::string>& args);
+// The path of the built `mocap` executable.
+std::string MocapBinary();
 
 }  // namespace mocap::testing
