@@ -35,6 +35,8 @@ std::string Figure(double v) {
   return buffer;
 }
 
+std::string Peak(double mb) { return mb < 0 ? "?" : Figure(mb); }
+
 std::string Load(const double l[3]) {
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "%.2f %.2f %.2f", l[0], l[1], l[2]);
@@ -46,20 +48,22 @@ std::string TextTable(const BenchTable& t) {
   s += "mocap bench: " + t.machine.cpu_model + ", " + std::to_string(t.machine.cores) + " cores; load average " +
        Load(t.machine.load_before) + " before, " + Load(t.machine.load_after) + " after; min time " +
        Figure(t.min_time_s) + " s per case, wall-clock time; " + Figure(t.wall_s) + " s in all\n\n";
-  s += "| row | stage | ours | baseline | baseline figure | unit | ours / baseline |\n";
-  s += "|---|---|---|---|---|---|---|\n";
+  s += "| row | stage | ours | baseline | baseline figure | unit | ours / baseline | peak MB ours / baseline |\n";
+  s += "|---|---|---|---|---|---|---|---|\n";
   for (const BenchRow& r : t.rows) {
     const BenchRowSpec& p = r.spec;
     const std::string stage = r.label.empty() ? p.stage : p.stage + " [" + r.label + "]";
     if (r.ok)
       s += "| " + p.id + " | " + stage + " | " + Figure(r.ours) + " | " + p.baseline + " (" + p.kind + ") | " +
-           Figure(r.baseline) + " | " + p.unit + " | " + Figure(r.ratio) + " |\n";
+           Figure(r.baseline) + " | " + p.unit + " | " + Figure(r.ratio) + " | " + Peak(r.ours_peak_mb) + " / " +
+           Peak(r.baseline_peak_mb) + " |\n";
     else
       s += "| " + p.id + " | " + stage + " | not measured: " + r.error + " | " + p.baseline + " (" + p.kind +
-           ") | - | " + p.unit + " | - |\n";
+           ") | - | " + p.unit + " | - | - |\n";
   }
   s += "\n(floor: the least any implementation pays, a ratio below 1 is expected; rival: another way to do the "
-       "same job, above 1 = ours is faster)\n\n";
+       "same job, above 1 = ours is faster; peak MB: resident memory the case added at its peak over the " +
+       Figure(t.rest_mb) + " MB the process held at rest)\n\n";
   const RealTimeFactor& rt = t.realtime;
   s += "Real-time factor, " + std::to_string(RealTimeFactor::kCameras) + " cameras at " +
        Figure(RealTimeFactor::kTakeFps) + " fps, the stages one after another on one core (no video decoding):\n";
@@ -79,6 +83,9 @@ nlohmann::ordered_json Json(const BenchTable& t) {
   j["min_time_s"] = t.min_time_s;
   j["timing"] = "wall-clock time per iteration (Google Benchmark UseRealTime)";
   j["wall_s"] = t.wall_s;
+  j["rest_mb"] = t.rest_mb;
+  j["peak_memory"] = "ours_peak_mb / baseline_peak_mb: resident memory each case added at its peak over what the "
+                     "process held before it (malloc_trim, then /proc/self/clear_refs 5 between cases)";
   j["machine"] = {{"cpu_model", t.machine.cpu_model},
                   {"cores", t.machine.cores},
                   {"load_before", {t.machine.load_before[0], t.machine.load_before[1], t.machine.load_before[2]}},
@@ -98,6 +105,8 @@ nlohmann::ordered_json Json(const BenchTable& t) {
       row["ours"] = r.ours;
       row["baseline"] = r.baseline;
       row["ratio"] = r.ratio;
+      row["ours_peak_mb"] = r.ours_peak_mb >= 0 ? Json(r.ours_peak_mb) : Json(nullptr);
+      row["baseline_peak_mb"] = r.baseline_peak_mb >= 0 ? Json(r.baseline_peak_mb) : Json(nullptr);
     } else {
       row["ours"] = row["baseline"] = row["ratio"] = nullptr;
       row["error"] = r.error;

@@ -26,27 +26,62 @@ std::string CaseKey(const benchmark::BenchmarkReporter::Run& run) {
                                    : run.run_name.function_name + "/" + run.run_name.args;
 }
 
+// A field of /proc/self/status in KiB ("VmRSS", "VmHWM"); -1 when unreadable.
+double StatusKb(const std::string& field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind(field + ":", 0) == 0) return std::atof(line.c_str() + field.size() + 1);
+  return -1;
+}
+
+// Starts a new peak-memory window: the freed heap goes back to the kernel
+// (malloc_trim), the kernel's high-water mark is reset to what is resident
+// now (clear_refs 5). Returns the resident KiB the window starts from, -1 when
+// the kernel does not allow the reset.
+double StartPeakWindow() {
+  malloc_trim(0);
+  std::ofstream clear("/proc/self/clear_refs");
+  clear << "5";
+  clear.close();
+  if (!clear) return -1;
+  return StatusKb("VmRSS");
+}
+
 class KeepRuns : public benchmark::BenchmarkReporter {
  public:
-  KeepRuns(bool progress, int expected) : progress_(progress), expected_(expected) {}
+  KeepRuns(bool progress, int expected) : progress_(progress), expected_(expected) {
+    window_kb_ = StartPeakWindow();
+  }
   bool ReportContext(const Context&) override { return true; }
+  // Called after each case: its peak over the window, then a new window for the next case.
   void ReportRuns(const std::vector<Run>& runs) override {
+    const double peak_kb = StatusKb("VmHWM");
     for (const Run& run : runs) {
       if (run.run_type != Run::RT_Iteration) continue;
       runs_[CaseKey(run)] = run;
+      peak_mb_[CaseKey(run)] = window_kb_ >= 0 && peak_kb >= 0 ? (peak_kb - window_kb_) / 1024 : -1;
       ++done_;
       if (progress_)
         std::fprintf(stderr, "bench: %d/%d %s%s\n", done_, expected_, CaseKey(run).c_str(),
                      run.error_occurred ? " (failed)" : "");
     }
+    window_kb_ = StartPeakWindow();
   }
   const std::map<std::string, Run>& runs() const { return runs_; }
+  // Resident memory a case added at its peak over what was resident before it, MB (-1: unknown).
+  double peak_mb(const std::string& key) const {
+    const auto it = peak_mb_.find(key);
+    return it == peak_mb_.end() ? -1 : it->second;
+  }
 
  private:
   bool progress_;
   int expected_;
   int done_ = 0;
+  double window_kb_ = -1;
   std::map<std::string, Run> runs_;
+  std::map<std::string, double> peak_mb_;
 };
 
 // The figure of one case, or false with the reason.
@@ -219,6 +254,7 @@ Status RunBenchTable(const BenchTableOptions& options, BenchTable* table) {
   table->machine.cores = static_cast<int>(std::thread::hardware_concurrency());
   Load(table->machine.load_before);
   KeepFreedHeapMemory();
+  table->rest_mb = StatusKb("VmRSS") / 1024;
   const auto start = std::chrono::steady_clock::now();
 
   // Google Benchmark keeps its settings in global flags: set them each run.
@@ -241,6 +277,8 @@ Status RunBenchTable(const BenchTableOptions& options, BenchTable* table) {
       continue;
     }
     row.label = reporter.runs().at(row.spec.ours_case).report_label;
+    row.ours_peak_mb = reporter.peak_mb(row.spec.ours_case);
+    row.baseline_peak_mb = reporter.peak_mb(row.spec.baseline_case);
     row.ok = true;
     row.ratio = row.ours / row.baseline;
   }

@@ -12,6 +12,9 @@
 // the rendering cases run on llvmpipe's own threads and the real-time factor
 // is about the wall clock. The CPU-bound cases run on one core.
 //
+// Peak memory: each case's resident high-water mark over what was resident
+// before it (see BenchRow).
+//
 // The heap: KeepFreedHeapMemory() is called first, so memory a case frees is
 // reused by its next iteration instead of being returned to the kernel and
 // faulted in again. On these VMs a first touch costs about 9 us per 4 KiB page,
@@ -68,6 +71,13 @@ struct BenchRow {
   double ours = 0;            // spec.unit
   double baseline = 0;        // spec.unit
   double ratio = 0;           // ours / baseline
+  // Peak memory: the resident memory each case added at its peak over what the
+  // process held before it (freed heap trimmed, the kernel's high-water mark
+  // reset between cases), MB; -1 when the kernel allows no reset. A case that
+  // reuses what an earlier case of the run set up once (an OpenGL context, a
+  // loaded file) does not count that again.
+  double ours_peak_mb = -1;
+  double baseline_peak_mb = -1;
 };
 
 struct RealTimeFactor {
@@ -92,6 +102,7 @@ struct BenchMachine {
 struct BenchTable {
   double min_time_s = 0;
   double wall_s = 0;          // the whole run
+  double rest_mb = 0;         // resident memory of the process before the first case, MB
   BenchMachine machine;
   std::vector<BenchRow> rows; // the selected rows, in BenchRowSpecs order
   RealTimeFactor realtime;

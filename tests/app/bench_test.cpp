@@ -146,7 +146,8 @@ TEST(BenchCli, TextTableAndJsonFile) {
   EXPECT_TRUE(r.err.empty()) << r.err;
   for (const char* id : {"render/clear-readback", "playback/clear-readback", "c3d/plain-read"})
     EXPECT_NE(r.out.find(std::string("| ") + id + " |"), std::string::npos) << id << "\n" << r.out;
-  EXPECT_NE(r.out.find("| row | stage | ours | baseline | baseline figure | unit | ours / baseline |"),
+  EXPECT_NE(r.out.find("| row | stage | ours | baseline | baseline figure | unit | ours / baseline | peak MB ours / "
+                       "baseline |"),
             std::string::npos)
       << r.out;
   EXPECT_EQ(r.out.find("detection/"), std::string::npos) << r.out;
@@ -156,7 +157,22 @@ TEST(BenchCli, TextTableAndJsonFile) {
   text << in.rdbuf();
   const nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << text.str();
-  EXPECT_EQ(Keys(Rows(j)), (std::set<std::string>{"render/clear-readback", "playback/clear-readback", "c3d/plain-read"}));
+  const auto rows = Rows(j);
+  EXPECT_EQ(Keys(rows), (std::set<std::string>{"render/clear-readback", "playback/clear-readback", "c3d/plain-read"}));
+  // Peak memory against what the cases must hold: a plain read() of the 2.25 MB
+  // Vicon file fills a buffer of its size, our reader reads it whole too; the
+  // 1280x1024 render reads back a grey frame (1.25 MiB) at least.
+  EXPECT_GT(j.value("rest_mb", 0.0), 1.0);
+  if (rows.count("c3d/plain-read") && rows.at("c3d/plain-read").value("label", "") == "ezc3d_Vicon.c3d") {
+    const nlohmann::json& c3d = rows.at("c3d/plain-read");
+    const double file_mib = 2250816.0 / (1 << 20);
+    EXPECT_GE(c3d.value("baseline_peak_mb", -1.0), 0.99 * file_mib) << c3d.dump();
+    EXPECT_LT(c3d.value("baseline_peak_mb", -1.0), 4 * file_mib) << c3d.dump();
+    EXPECT_GE(c3d.value("ours_peak_mb", -1.0), 0.99 * file_mib) << c3d.dump();
+    EXPECT_LT(c3d.value("ours_peak_mb", -1.0), 64.0) << c3d.dump();
+  }
+  if (rows.count("render/clear-readback"))
+    EXPECT_GE(rows.at("render/clear-readback").value("ours_peak_mb", -1.0), 1.25) << rows.at("render/clear-readback").dump();
   EXPECT_FALSE(j["realtime"].value("ok", true));
   EXPECT_FALSE(j["realtime"].value("missing", "").empty());
   EXPECT_GT(j["machine"].value("cores", 0), 0);
