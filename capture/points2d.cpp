@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <string_view>
 
 #include "data/io.h"
@@ -53,77 +57,134 @@ std::string Number(double v) {
 
 }  // namespace
 
-Status ReadPoints2dCsv(const std::string& path, Points2d* points) {
-  std::string text;
-  MOCAP_RETURN_IF_ERROR(ReadFileText(path, &text));
-  Points2d out;
+Status Points2dReader::Open(const std::string& path) {
+  path_ = path;
+  status_ = Status::Ok();
+  columns_ = 0;
+  line_no_ = 0;
+  pending_ = false;
+  kind_ = Points2d::Kind::kPoints;
+  {
+    // Same checks as every reader: a regular file that can be opened.
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) {
+      if (!std::filesystem::exists(path, ec)) return status_ = FileError(path, "", "cannot open: No such file or directory");
+      return status_ = FileError(path, "", "not a regular file");
+    }
+  }
+  owner_.reset(std::fopen(path.c_str(), "rb"));
+  file_ = owner_.get();
+  if (file_ == nullptr) return status_ = FileError(path, "", std::string("cannot open: ") + std::strerror(errno));
   std::vector<std::string_view> fields;
-  const std::string_view all(text);
-  int columns = 0;  // 0 until the layout is known
-  size_t begin = 0;
-  for (int line_no = 1; begin < all.size(); ++line_no) {
-    size_t end = all.find('\n', begin);
-    if (end == std::string_view::npos) end = all.size();
-    const std::string_view line = Trim(all.substr(begin, end - begin));
-    begin = end + 1;
-    const std::string place = "line " + std::to_string(line_no);
+  std::string line;
+  while (ReadLine(&line)) {
     if (line.empty()) continue;
     Split(line, &fields);
-    if (columns == 0) {
-      if (fields[0] == "frame") {
-        const bool base = fields.size() >= 4 && fields[1] == "label" && fields[2] == "x" && fields[3] == "y";
-        if (base && fields.size() == 4) {
-          columns = 4;
-        } else if (base && fields.size() == 5 && fields[4] == "confidence") {
-          columns = 5;
-        } else if (base && fields.size() == 6 && fields[4] == "visible" && fields[5] == "visible_fraction") {
-          columns = 6;
-        } else {
-          return FileError(path, place,
-                           "unknown header (expected frame,label,x,y[,confidence] or "
-                           "frame,label,x,y,visible,visible_fraction)");
-        }
-        out.kind = columns == 6 ? Points2d::Kind::kTruth : Points2d::Kind::kPoints;
-        out.has_confidence = columns == 5;
-        continue;
+    if (fields[0] == "frame") {
+      const bool base = fields.size() >= 4 && fields[1] == "label" && fields[2] == "x" && fields[3] == "y";
+      if (base && fields.size() == 4) {
+        columns_ = 4;
+      } else if (base && fields.size() == 5 && fields[4] == "confidence") {
+        columns_ = 5;
+      } else if (base && fields.size() == 6 && fields[4] == "visible" && fields[5] == "visible_fraction") {
+        columns_ = 6;
+      } else {
+        return status_ = FileError(path, "line " + std::to_string(line_no_),
+                                   "unknown header (expected frame,label,x,y[,confidence] or "
+                                   "frame,label,x,y,visible,visible_fraction)");
       }
-      if (fields.size() != 4 && fields.size() != 5)
-        return FileError(path, place,
-                         "without a header a line must have 4 or 5 columns (frame,label,x,y[,confidence]), not " +
-                             std::to_string(fields.size()));
-      columns = static_cast<int>(fields.size());
-      out.has_confidence = columns == 5;
+      kind_ = columns_ == 6 ? Points2d::Kind::kTruth : Points2d::Kind::kPoints;
+      return status_;
     }
-    if (static_cast<int>(fields.size()) != columns)
-      return FileError(path, place, std::to_string(fields.size()) + " columns, expected " + std::to_string(columns));
-    Point2d p;
-    if (!ParseInt(fields[0], &p.frame) || p.frame < 0)
-      return FileError(path, place, "frame '" + std::string(fields[0]) + "' is not an integer >= 0");
-    if (fields[1].find('"') != std::string_view::npos)
-      return FileError(path, place, "quoted labels are not supported");
-    p.label = std::string(fields[1]);
-    if (!ParseDouble(fields[2], &p.x) || !ParseDouble(fields[3], &p.y))
-      return FileError(path, place, "x or y is not a number");
-    if (std::isinf(p.x) || std::isinf(p.y)) return FileError(path, place, "x or y is infinite");
-    const bool missing = std::isnan(p.x) || std::isnan(p.y);
-    if (columns == 5) {
-      if (!ParseDouble(fields[4], &p.confidence) || !(p.confidence >= 0 && p.confidence <= 1))
-        return FileError(path, place, "confidence '" + std::string(fields[4]) + "' is not a number in [0, 1]");
-    }
-    if (columns == 6) {
-      if (fields[4] != "0" && fields[4] != "1")
-        return FileError(path, place, "visible '" + std::string(fields[4]) + "' is not 0 or 1");
-      p.visible = fields[4] == "1";
-      if (!ParseDouble(fields[5], &p.visible_fraction) || !(p.visible_fraction >= 0 && p.visible_fraction <= 1))
-        return FileError(path, place,
-                         "visible_fraction '" + std::string(fields[5]) + "' is not a number in [0, 1]");
-      if (missing && p.visible) return FileError(path, place, "a visible marker without a finite x, y");
-    } else if (missing) {
-      return FileError(path, place, "x or y is NaN");
-    }
-    out.points.push_back(std::move(p));
+    if (fields.size() != 4 && fields.size() != 5)
+      return status_ = FileError(path, "line " + std::to_string(line_no_),
+                                 "without a header a line must have 4 or 5 columns (frame,label,x,y[,confidence]), "
+                                 "not " + std::to_string(fields.size()));
+    columns_ = static_cast<int>(fields.size());
+    if (!Parse(line, &pending_point_)) return status_;
+    pending_ = true;
+    return status_;
   }
-  if (columns == 0) return FileError(path, "", "no header and no points");
+  if (status_.ok()) status_ = FileError(path, "", "no header and no points");
+  return status_;
+}
+
+bool Points2dReader::ReadLine(std::string* line) {
+  line->clear();
+  if (file_ == nullptr) return false;
+  char* data = line_buffer_.release();
+  const ssize_t n = ::getline(&data, &line_capacity_, file_);
+  line_buffer_.reset(data);
+  if (n < 0) {
+    if (std::ferror(file_))
+      status_ = FileError(path_, "line " + std::to_string(line_no_ + 1), std::string("read failed: ") + std::strerror(errno));
+    return false;
+  }
+  ++line_no_;
+  std::string_view text(data, static_cast<size_t>(n));
+  if (!text.empty() && text.back() == '\n') text.remove_suffix(1);
+  *line = std::string(Trim(text));
+  return true;
+}
+
+bool Points2dReader::Next(Point2d* point) {
+  if (!status_.ok()) return false;
+  if (pending_) {
+    pending_ = false;
+    *point = std::move(pending_point_);
+    return true;
+  }
+  while (ReadLine(&buffer_)) {
+    if (buffer_.empty()) continue;
+    return Parse(buffer_, point);
+  }
+  return false;
+}
+
+bool Points2dReader::Parse(const std::string& text, Point2d* out) {
+  std::vector<std::string_view> fields;
+  Split(text, &fields);
+  const std::string place = "line " + std::to_string(line_no_);
+  auto fail = [&](const std::string& why) {
+    status_ = FileError(path_, place, why);
+    return false;
+  };
+  if (static_cast<int>(fields.size()) != columns_)
+    return fail(std::to_string(fields.size()) + " columns, expected " + std::to_string(columns_));
+  Point2d p;
+  if (!ParseInt(fields[0], &p.frame) || p.frame < 0)
+    return fail("frame '" + std::string(fields[0]) + "' is not an integer >= 0");
+  if (fields[1].find('"') != std::string_view::npos) return fail("quoted labels are not supported");
+  p.label = std::string(fields[1]);
+  if (!ParseDouble(fields[2], &p.x) || !ParseDouble(fields[3], &p.y)) return fail("x or y is not a number");
+  if (std::isinf(p.x) || std::isinf(p.y)) return fail("x or y is infinite");
+  const bool missing = std::isnan(p.x) || std::isnan(p.y);
+  if (columns_ == 5) {
+    if (!ParseDouble(fields[4], &p.confidence) || !(p.confidence >= 0 && p.confidence <= 1))
+      return fail("confidence '" + std::string(fields[4]) + "' is not a number in [0, 1]");
+  }
+  if (columns_ == 6) {
+    if (fields[4] != "0" && fields[4] != "1") return fail("visible '" + std::string(fields[4]) + "' is not 0 or 1");
+    p.visible = fields[4] == "1";
+    if (!ParseDouble(fields[5], &p.visible_fraction) || !(p.visible_fraction >= 0 && p.visible_fraction <= 1))
+      return fail("visible_fraction '" + std::string(fields[5]) + "' is not a number in [0, 1]");
+    if (missing && p.visible) return fail("a visible marker without a finite x, y");
+  } else if (missing) {
+    return fail("x or y is NaN");
+  }
+  *out = std::move(p);
+  return true;
+}
+
+Status ReadPoints2dCsv(const std::string& path, Points2d* points) {
+  Points2dReader reader;
+  MOCAP_RETURN_IF_ERROR(reader.Open(path));
+  Points2d out;
+  out.kind = reader.kind();
+  out.has_confidence = reader.has_confidence();
+  Point2d p;
+  while (reader.Next(&p)) out.points.push_back(std::move(p));
+  MOCAP_RETURN_IF_ERROR(reader.status());
   *points = std::move(out);
   return Status::Ok();
 }

@@ -14,6 +14,9 @@
 // whole read with "PATH: line N: CAUSE".
 #pragma once
 
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -40,6 +43,37 @@ struct Points2d {
 
 // Reads either kind; the header (or, without one, the column count) says which.
 Status ReadPoints2dCsv(const std::string& path, Points2d* points);
+
+// The same reading one line at a time, for files too large to hold: memory
+// stays at one line. Open reads up to the first point (the header, if any,
+// sets kind() and has_confidence()); Next returns false at the end of the file
+// or on a bad line (then status() names "PATH: line N: CAUSE").
+class Points2dReader {
+ public:
+  Status Open(const std::string& path);
+  bool Next(Point2d* point);
+  const Status& status() const { return status_; }
+  Points2d::Kind kind() const { return kind_; }
+  bool has_confidence() const { return columns_ == 5; }
+  int line() const { return line_no_; }  // of the last point read
+  const std::string& path() const { return path_; }
+
+ private:
+  bool ReadLine(std::string* line);  // the next line, trimmed; false at the end or on a read error
+  bool Parse(const std::string& line, Point2d* point);  // one data line; false (status_ set) when bad
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> owner_{nullptr, &std::fclose};
+  Status status_ = Status::Ok();
+  Points2d::Kind kind_ = Points2d::Kind::kPoints;
+  int columns_ = 0;
+  int line_no_ = 0;
+  bool pending_ = false;  // the first data line, read by Open, is in pending_point_
+  Point2d pending_point_;
+  std::string buffer_;
+  std::unique_ptr<char, void (*)(void*)> line_buffer_{nullptr, &std::free};  // getline's
+  size_t line_capacity_ = 0;
+};
 // Writes `points` in its kind's layout with a header line, atomically; numbers
 // with 6 decimals. Refuses labels with a comma, quote or line break and
 // non-finite numbers (NaN x, y only in an invisible truth row).

@@ -67,9 +67,8 @@ std::string TrackSummary::OneLine() const {
   return buf;
 }
 
-Status DetectFootageBlobs(const std::string& footage_dir, const CameraRig& rig, const BlobOptions& options,
-                          double min_quality, int threads, const TrackProgress& progress, std::vector<FrameBlobs>* frames,
-                          double* frame_rate, int* blob_count) {
+Status FootageBlobChunks::Open(const std::string& footage_dir, const CameraRig& rig, const BlobOptions& options,
+                               double min_quality, int threads) {
   std::string why;
   if (!options.IsValid(&why)) return Status::Error("blob options: " + why);
   std::vector<CameraFootage> footage;
@@ -85,97 +84,176 @@ Status DetectFootageBlobs(const std::string& footage_dir, const CameraRig& rig, 
   for (int c = 0; c < n; ++c)
     if (footage_of_camera[c] < 0)
       return FileError(footage_dir, "", "no footage for camera '" + rig.cameras[c].name + "'");
-  std::vector<FrameSource> sources(n);
+  sources_.clear();
+  sources_.resize(n);
   for (int c = 0; c < n; ++c) {
-    MOCAP_RETURN_IF_ERROR(sources[c].Open(footage[footage_of_camera[c]].path));
+    MOCAP_RETURN_IF_ERROR(sources_[c].Open(footage[footage_of_camera[c]].path));
     const Camera& cam = rig.cameras[c];
-    if (sources[c].width() != cam.width || sources[c].height() != cam.height)
-      return FileError(sources[c].path(), "frame 0",
-                       std::to_string(sources[c].width()) + "x" + std::to_string(sources[c].height()) +
+    if (sources_[c].width() != cam.width || sources_[c].height() != cam.height)
+      return FileError(sources_[c].path(), "frame 0",
+                       std::to_string(sources_[c].width()) + "x" + std::to_string(sources_[c].height()) +
                            " pixels, but camera " + cam.name + " is calibrated at " + std::to_string(cam.width) +
                            "x" + std::to_string(cam.height));
-    if (sources[c].frame_count() != sources[0].frame_count())
-      return FileError(sources[c].path(), "",
-                       std::to_string(sources[c].frame_count()) + " frames, but " + sources[0].path() + " has " +
-                           std::to_string(sources[0].frame_count()) + ": every camera needs the same frames");
+    if (sources_[c].frame_count() != sources_[0].frame_count())
+      return FileError(sources_[c].path(), "",
+                       std::to_string(sources_[c].frame_count()) + " frames, but " + sources_[0].path() + " has " +
+                           std::to_string(sources_[0].frame_count()) + ": every camera needs the same frames");
   }
-  const int num_frames = sources[0].frame_count();
-  if (num_frames <= 0) return FileError(sources[0].path(), "", "no frames");
-  *frame_rate = VideoRate(sources[0].path());
-  frames->assign(num_frames, FrameBlobs(n));
+  num_frames_ = sources_[0].frame_count();
+  if (num_frames_ <= 0) return FileError(sources_[0].path(), "", "no frames");
+  frame_rate_ = VideoRate(sources_[0].path());
+  detectors_.clear();
+  detectors_.resize(n);
+  for (BlobDetector& d : detectors_) MOCAP_RETURN_IF_ERROR(d.Create(options));
+  options_ = options;
+  min_quality_ = min_quality;
+  threads_ = std::max(1, std::min(threads, n));
+  next_ = 0;
+  return Status::Ok();
+}
+
+Status FootageBlobChunks::Next(int max_frames, std::vector<FrameBlobs>* chunk) {
+  const int n = static_cast<int>(sources_.size());
+  const int count = std::max(0, std::min(max_frames, num_frames_ - next_));
+  chunk->assign(count, FrameBlobs(n));
+  if (count == 0) return Status::Ok();
   std::vector<Status> status(n, Status::Ok());
-  std::atomic<int> next_camera{0}, done{0};
-  std::mutex progress_mutex;
+  std::atomic<int> next_camera{0};
   std::atomic<long> blobs{0};
-  const int total = n * num_frames;
   auto work = [&]() {
-    BlobDetector detector;
     std::vector<uint8_t> grey;
     std::vector<Blob> found;
     for (int c = next_camera++; c < n; c = next_camera++) {
-      if (Status s = detector.Create(options); !s.ok()) {
-        status[c] = s;
-        return;
-      }
-      FrameSource& source = sources[c];
+      FrameSource& source = sources_[c];
       grey.resize(static_cast<size_t>(source.width()) * source.height());
-      for (int f = 0; f < num_frames; ++f) {
+      for (int f = 0; f < count; ++f) {
         Status s = source.Read(grey.data());
-        if (s.ok()) s = detector.Detect(grey.data(), source.width(), source.height(), source.width(), &found);
+        if (s.ok()) s = detectors_[c].Detect(grey.data(), source.width(), source.height(), source.width(), &found);
         if (!s.ok()) {
           status[c] = s;
           break;
         }
-        std::vector<Eigen::Vector2d>& out = (*frames)[f][c];
+        std::vector<Eigen::Vector2d>& out = (*chunk)[f][c];
         out.reserve(found.size());
         for (const Blob& b : found)
-          if (b.quality >= min_quality) out.emplace_back(b.x, b.y);
+          if (b.quality >= min_quality_) out.emplace_back(b.x, b.y);
         blobs += static_cast<long>(out.size());
-        const int d = ++done;
-        if (progress && (d % 64 == 0 || d == total)) {
-          std::lock_guard<std::mutex> lock(progress_mutex);
-          progress("detect", d, total);
-        }
       }
     }
   };
-  const int workers = std::max(1, std::min(threads, n));
-  if (workers == 1) {
+  if (threads_ == 1) {
     work();
   } else {
     std::vector<std::thread> pool;
-    for (int t = 0; t < workers; ++t) pool.emplace_back(work);
+    for (int t = 0; t < threads_; ++t) pool.emplace_back(work);
     for (std::thread& t : pool) t.join();
   }
   for (const Status& s : status) MOCAP_RETURN_IF_ERROR(s);
-  *blob_count = static_cast<int>(blobs);
+  next_ += count;
+  blob_count_ += blobs;
   return Status::Ok();
 }
 
-Status ReadPoints2dFolder(const std::string& dir, const CameraRig& rig, std::vector<FrameBlobs>* frames,
-                          int* blob_count) {
+Status Points2dBlobChunks::Open(const std::string& dir, const CameraRig& rig) {
   const int n = static_cast<int>(rig.cameras.size());
-  std::vector<Points2d> views(n);
-  int last = -1;
+  readers_.clear();
+  readers_.resize(n);
+  pending_.assign(n, Point2d());
+  has_pending_.assign(n, false);
+  last_frame_.assign(n, -1);
+  dir_ = dir;
+  next_ = 0;
+  blob_count_ = 0;
+  bool any = false;
   for (int c = 0; c < n; ++c) {
     const std::string path = dir + "/" + rig.cameras[c].name + ".csv";
     std::error_code ec;
     if (!std::filesystem::exists(path, ec))
       return FileError(path, "", "no 2D points for camera '" + rig.cameras[c].name + "'");
-    MOCAP_RETURN_IF_ERROR(ReadPoints2dCsv(path, &views[c]));
-    for (const Point2d& p : views[c].points) last = std::max(last, p.frame);
-    if (last >= 1000000) return FileError(path, "", "frame numbers beyond 1e6");
+    MOCAP_RETURN_IF_ERROR(readers_[c].Open(path));
+    MOCAP_RETURN_IF_ERROR(Advance(c));
+    any = any || has_pending_[c];
   }
-  if (last < 0) return FileError(dir, "", "no 2D points in any camera's file");
-  frames->assign(last + 1, FrameBlobs(n));
-  int count = 0;
-  for (int c = 0; c < n; ++c)
-    for (const Point2d& p : views[c].points) {
-      if (!p.visible || !std::isfinite(p.x) || !std::isfinite(p.y)) continue;
-      (*frames)[p.frame][c].emplace_back(p.x, p.y);
-      ++count;
+  if (!any) return FileError(dir, "", "no 2D points in any camera's file");
+  return Status::Ok();
+}
+
+Status Points2dBlobChunks::Advance(int c) {
+  Points2dReader& r = readers_[c];
+  has_pending_[c] = r.Next(&pending_[c]);
+  MOCAP_RETURN_IF_ERROR(r.status());
+  if (!has_pending_[c]) return Status::Ok();
+  const int frame = pending_[c].frame;
+  if (frame >= 1000000) return FileError(r.path(), "line " + std::to_string(r.line()), "frame numbers beyond 1e6");
+  if (frame < last_frame_[c])
+    return FileError(r.path(), "line " + std::to_string(r.line()),
+                     "frame " + std::to_string(frame) + " comes after frame " + std::to_string(last_frame_[c]) +
+                         ": the rows must be in frame order");
+  last_frame_[c] = frame;
+  return Status::Ok();
+}
+
+Status Points2dBlobChunks::Next(int max_frames, std::vector<FrameBlobs>* chunk) {
+  const int n = static_cast<int>(readers_.size());
+  bool more = false;
+  for (int c = 0; c < n; ++c) more = more || has_pending_[c];
+  // Frames run up to the largest frame number of any file; a chunk ends at
+  // max_frames or where every file has ended.
+  const int end = more ? next_ + max_frames : next_;
+  chunk->assign(std::max(0, end - next_), FrameBlobs(n));
+  int used = 0;
+  for (int c = 0; c < n; ++c) {
+    while (has_pending_[c] && pending_[c].frame < end) {
+      const Point2d& p = pending_[c];
+      if (p.visible && std::isfinite(p.x) && std::isfinite(p.y)) {
+        (*chunk)[p.frame - next_][c].emplace_back(p.x, p.y);
+        ++blob_count_;
+      }
+      used = std::max(used, p.frame - next_ + 1);
+      MOCAP_RETURN_IF_ERROR(Advance(c));
     }
-  *blob_count = count;
+  }
+  bool remaining = false;
+  for (int c = 0; c < n; ++c) remaining = remaining || has_pending_[c];
+  if (!remaining) chunk->resize(used);  // the last chunk ends at the last frame of any file
+  next_ += static_cast<int>(chunk->size());
+  return Status::Ok();
+}
+
+namespace {
+
+// Reads every chunk of `source` into one vector.
+Status ReadAllChunks(BlobChunkSource* source, std::vector<FrameBlobs>* frames) {
+  frames->clear();
+  std::vector<FrameBlobs> chunk;
+  for (;;) {
+    MOCAP_RETURN_IF_ERROR(source->Next(kTrackChunkFrames, &chunk));
+    if (chunk.empty()) return Status::Ok();
+    for (FrameBlobs& f : chunk) frames->push_back(std::move(f));
+  }
+}
+
+}  // namespace
+
+Status DetectFootageBlobs(const std::string& footage_dir, const CameraRig& rig, const BlobOptions& options,
+                          double min_quality, int threads, const TrackProgress& progress, std::vector<FrameBlobs>* frames,
+                          double* frame_rate, int* blob_count) {
+  FootageBlobChunks source;
+  MOCAP_RETURN_IF_ERROR(source.Open(footage_dir, rig, options, min_quality, threads));
+  if (progress) progress("detect", 0, source.num_frames());
+  MOCAP_RETURN_IF_ERROR(ReadAllChunks(&source, frames));
+  if (progress) progress("detect", source.num_frames(), source.num_frames());
+  *frame_rate = source.frame_rate();
+  *blob_count = static_cast<int>(source.blob_count());
+  return Status::Ok();
+}
+
+Status ReadPoints2dFolder(const std::string& dir, const CameraRig& rig, std::vector<FrameBlobs>* frames,
+                          int* blob_count) {
+  Points2dBlobChunks source;
+  MOCAP_RETURN_IF_ERROR(source.Open(dir, rig));
+  MOCAP_RETURN_IF_ERROR(ReadAllChunks(&source, frames));
+  *blob_count = static_cast<int>(source.blob_count());
   return Status::Ok();
 }
 
@@ -194,22 +272,32 @@ Status TrackBlobs(const std::vector<FrameBlobs>& frames, const CameraRig& rig, c
     for (const FrameBlobs& f : frames)
       for (const std::vector<Eigen::Vector2d>& c : f) s.blobs += static_cast<int>(c.size());
 
-  auto start = std::chrono::steady_clock::now();
+  const auto start = std::chrono::steady_clock::now();
   if (progress) progress("match", 0, s.frames);
   MatchingOptions matching = options.matching;
   matching.threads = options.threads;
   PointCloudSequence clouds;
+  if (Status st = MatchPointClouds(rig, frames, options.frame_rate, 0, matching, &clouds, &s.matching); !st.ok()) {
+    *summary = s;
+    summary->failed_stage = "match";
+    return st;
+  }
+  s.match_seconds = Seconds(start);
+  if (progress) progress("match", s.frames, s.frames);
+  *summary = s;
+  return TrackClouds(clouds, skeleton, marker_set, options, progress, markers, summary);
+}
+
+Status TrackClouds(const PointCloudSequence& clouds, const Skeleton& skeleton, const MarkerSet& marker_set,
+                   const TrackOptions& options, const TrackProgress& progress, MarkerTrajectories* markers,
+                   TrackSummary* summary) {
+  TrackSummary s = *summary;
   auto failed = [&](const char* stage, const Status& st) {
     *summary = s;  // what ran, for the report
     summary->failed_stage = stage;
     return st;
   };
-  if (Status st = MatchPointClouds(rig, frames, options.frame_rate, 0, matching, &clouds, &s.matching); !st.ok())
-    return failed("match", st);
-  s.match_seconds = Seconds(start);
-  if (progress) progress("match", s.frames, s.frames);
-
-  start = std::chrono::steady_clock::now();
+  auto start = std::chrono::steady_clock::now();
   if (progress) progress("label", 0, s.frames);
   MarkerTrajectories labelled;
   if (s.matching.points == 0)
@@ -247,27 +335,85 @@ Status TrackTake(const std::string& take_dir, const std::string& points2d_dir, c
   if (!options.IsValid(&why)) return Status::Error("track options: " + why);
   MOCAP_RETURN_IF_ERROR(rig.Validate());
   TrackSummary s;
-  std::vector<FrameBlobs> frames;
   double rate = options.frame_rate;
-  const auto start = std::chrono::steady_clock::now();
+  FootageBlobChunks footage;
+  Points2dBlobChunks points;
+  BlobChunkSource* source = nullptr;
+  int expected_frames = 0;  // for the progress display; 0 when unknown (2D CSVs)
   if (!points2d_dir.empty()) {
     s.source = points2d_dir;
-    MOCAP_RETURN_IF_ERROR(ReadPoints2dFolder(points2d_dir, rig, &frames, &s.blobs));
-    if (!(rate > 0))
-      return FileError(points2d_dir, "", "2D point files carry no frame rate: give it (--fps)");
+    MOCAP_RETURN_IF_ERROR(points.Open(points2d_dir, rig));
+    if (!(rate > 0)) return FileError(points2d_dir, "", "2D point files carry no frame rate: give it (--fps)");
+    source = &points;
   } else {
     s.source = take_dir + "/videos";
-    double video_rate = 0;
-    MOCAP_RETURN_IF_ERROR(
-        DetectFootageBlobs(s.source, rig, options.blobs, options.min_blob_quality, options.threads, progress, &frames, &video_rate, &s.blobs));
-    if (!(rate > 0)) rate = video_rate;
+    MOCAP_RETURN_IF_ERROR(footage.Open(s.source, rig, options.blobs, options.min_blob_quality, options.threads));
+    if (!(rate > 0)) rate = footage.frame_rate();
     if (!(rate > 0)) return FileError(s.source, "", "the footage carries no frame rate (PNG folders): give it (--fps)");
+    source = &footage;
+    expected_frames = footage.num_frames();
   }
-  s.detect_seconds = Seconds(start);
+  s.cameras = static_cast<int>(rig.cameras.size());
+  s.frame_rate = rate;
+
+  // Chunk k is matched while chunk k + 1 is read (decoded and detected): the
+  // footage is never held whole, and one matcher sees every frame in order,
+  // so the continuity rule links across chunks and the result does not depend
+  // on the thread count.
+  MultiViewMatcher matcher;
+  MOCAP_RETURN_IF_ERROR(matcher.Create(rig, options.matching));
+  PointCloudSequence clouds;
+  clouds.frame_rate = rate;
+  std::vector<FrameBlobs> current, next;
+  double read_seconds = 0;
+  auto read = [&](std::vector<FrameBlobs>* chunk) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Status st = source->Next(kTrackChunkFrames, chunk);
+    read_seconds += Seconds(t0);
+    return st;
+  };
+  MOCAP_RETURN_IF_ERROR(read(&current));
+  if (current.empty()) return FileError(s.source, "", "no frames");
+  double match_seconds = 0;
+  while (!current.empty()) {
+    Status next_status = Status::Ok();
+    std::thread reader([&]() { next_status = read(&next); });
+    const auto t0 = std::chrono::steady_clock::now();
+    Status match_status = Status::Ok();
+    for (const FrameBlobs& f : current) {
+      clouds.frames.emplace_back();
+      match_status = matcher.Match(f, &clouds.frames.back());
+      if (!match_status.ok()) {
+        match_status = Status::Error("frame " + std::to_string(clouds.num_frames() - 1) + ": " + match_status.message());
+        break;
+      }
+    }
+    match_seconds += Seconds(t0);
+    reader.join();
+    if (!match_status.ok()) {
+      s.frames = clouds.num_frames();
+      *summary = s;
+      summary->failed_stage = "match";
+      return match_status;
+    }
+    MOCAP_RETURN_IF_ERROR(next_status);
+    if (progress) {
+      const int done = clouds.num_frames();
+      progress("detect + match", done, std::max(expected_frames, done));
+    }
+    std::swap(current, next);
+  }
+  s.frames = clouds.num_frames();
+  s.blobs = static_cast<int>(source == &points ? points.blob_count() : footage.blob_count());
+  s.matching = MatchingSummary();
+  s.matching.cameras.assign(rig.cameras.size(), CameraMatchStats());
+  s.matching.Add(matcher.summary());
+  s.detect_seconds = read_seconds;
+  s.match_seconds = match_seconds;
   TrackOptions o = options;
   o.frame_rate = rate;
   *summary = s;
-  return TrackBlobs(frames, rig, skeleton, marker_set, o, progress, markers, summary);
+  return TrackClouds(clouds, skeleton, marker_set, o, progress, markers, summary);
 }
 
 }  // namespace mocap

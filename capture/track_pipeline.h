@@ -20,10 +20,12 @@
 
 #include "capture/blobs.h"
 #include "capture/filter.h"
+#include "capture/frame_source.h"
 #include "capture/gap_fill.h"
 #include "capture/labelling.h"
 #include "capture/matching.h"
 #include "capture/point_cloud.h"
+#include "capture/points2d.h"
 #include "data/camera_rig.h"
 #include "data/marker_set.h"
 #include "data/marker_trajectories.h"
@@ -70,6 +72,61 @@ struct TrackSummary {
 // done / total for a stage ("detect", "match", "label", "fill").
 using TrackProgress = std::function<void(const std::string& stage, int done, int total)>;
 
+// Frames of 2D blobs delivered a chunk at a time, so a long take is never held
+// whole: TrackTake keeps only the chunk being matched and the one being read.
+constexpr int kTrackChunkFrames = 256;
+
+class BlobChunkSource {
+ public:
+  virtual ~BlobChunkSource() = default;
+  // The next up to max_frames frames, chunk[i][c] in rig order; empty at the end.
+  virtual Status Next(int max_frames, std::vector<FrameBlobs>* chunk) = 0;
+  virtual long blob_count() const = 0;  // delivered so far
+};
+
+// Every camera's footage in a folder (capture/frame_source.h layout), decoded
+// and detected chunk by chunk, cameras in parallel (threads). Open checks the
+// footage against the rig (names, sizes, equal frame counts).
+class FootageBlobChunks : public BlobChunkSource {
+ public:
+  Status Open(const std::string& footage_dir, const CameraRig& rig, const BlobOptions& options, double min_quality,
+              int threads);
+  Status Next(int max_frames, std::vector<FrameBlobs>* chunk) override;
+  long blob_count() const override { return blob_count_; }
+  int num_frames() const { return num_frames_; }
+  double frame_rate() const { return frame_rate_; }  // the first video's container rate; 0 for PNG folders
+
+ private:
+  std::vector<FrameSource> sources_;
+  std::vector<BlobDetector> detectors_;
+  BlobOptions options_;
+  double min_quality_ = 0;
+  int threads_ = 1, num_frames_ = 0, next_ = 0;
+  double frame_rate_ = 0;
+  long blob_count_ = 0;
+};
+
+// DIR/<camera name>.csv for every rig camera (capture/points2d.h; labels
+// ignored, studio truth rows with visible = 0 skipped), read a line at a time:
+// each file's rows must be in frame order. Frames run from 0 to the largest
+// frame number in any file (at most 1e6).
+class Points2dBlobChunks : public BlobChunkSource {
+ public:
+  Status Open(const std::string& dir, const CameraRig& rig);
+  Status Next(int max_frames, std::vector<FrameBlobs>* chunk) override;
+  long blob_count() const override { return blob_count_; }
+
+ private:
+  Status Advance(int camera);  // reads the camera's next row into pending_
+  std::string dir_;
+  std::vector<Points2dReader> readers_;
+  std::vector<Point2d> pending_;
+  std::vector<bool> has_pending_;
+  std::vector<int> last_frame_;
+  int next_ = 0;
+  long blob_count_ = 0;
+};
+
 // Blobs of every camera's footage in `footage_dir` (capture/frame_source.h
 // layout), frames[f][c] in rig order, blobs of quality >= min_quality. *frame_rate receives the first video's
 // container rate (0 for PNG folders).
@@ -77,11 +134,15 @@ Status DetectFootageBlobs(const std::string& footage_dir, const CameraRig& rig, 
                           double min_quality, int threads, const TrackProgress& progress, std::vector<FrameBlobs>* frames,
                           double* frame_rate, int* blob_count);
 
-// 2D points of DIR/<camera name>.csv for every rig camera (capture/points2d.h;
-// labels ignored, studio truth rows with visible = 0 skipped), frames[f][c];
-// frames run from 0 to the largest frame number in any file (at most 1e6).
+// The same as Points2dBlobChunks, every frame at once: frames[f][c].
 Status ReadPoints2dFolder(const std::string& dir, const CameraRig& rig, std::vector<FrameBlobs>* frames,
                           int* blob_count);
+
+// Labelling -> gap fill -> filter, on matched points; summary holds what ran
+// before (TrackBlobs, TrackTake fill it in).
+Status TrackClouds(const PointCloudSequence& clouds, const Skeleton& skeleton, const MarkerSet& marker_set,
+                   const TrackOptions& options, const TrackProgress& progress, MarkerTrajectories* markers,
+                   TrackSummary* summary);
 
 // Matching -> labelling -> gap fill -> filter, on blobs already in memory.
 // Fails with one line on invalid options, a rig that does not validate, or a
@@ -91,8 +152,9 @@ Status TrackBlobs(const std::vector<FrameBlobs>& frames, const CameraRig& rig, c
                   const MarkerSet& marker_set, const TrackOptions& options, const TrackProgress& progress,
                   MarkerTrajectories* markers, TrackSummary* summary);
 
-// The whole take: DetectFootageBlobs(TAKE/videos) or, with points2d_dir not
-// empty, ReadPoints2dFolder(points2d_dir); then TrackBlobs.
+// The whole take: the footage of TAKE/videos or, with points2d_dir not empty,
+// the 2D CSVs there, streamed chunk by chunk through one matcher (memory: the
+// matched 3D points, not the footage or the blobs); then TrackClouds.
 Status TrackTake(const std::string& take_dir, const std::string& points2d_dir, const CameraRig& rig,
                  const Skeleton& skeleton, const MarkerSet& marker_set, const TrackOptions& options,
                  const TrackProgress& progress, MarkerTrajectories* markers, TrackSummary* summary);

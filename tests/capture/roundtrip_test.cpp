@@ -195,6 +195,72 @@ TEST(Roundtrip, InvalidOptionsAndInputsAreRefused) {
   EXPECT_NE(s.message().find("10 frames"), std::string::npos) << s.message();
 }
 
+// Streaming: the take's truth 2D points, ping-ponged to 700 frames (almost
+// three chunks of kTrackChunkFrames), through TrackTake (read a line at a time,
+// matched chunk by chunk while the next is read) give exactly what the
+// whole-take path gives (every frame read first, then one matcher in order).
+TEST(TrackStreamed, ChunkedEqualsWholeAndRowsMustBeInFrameOrder) {
+  const Take& t = StudioTake();
+  ASSERT_TRUE(t.status.ok()) << t.status.message();
+  const std::string dir = testing::TempDir() + "/points2d";
+  fs::create_directories(dir);
+  constexpr int kFrames = 700;
+  static_assert(kFrames > 2 * kTrackChunkFrames);
+  for (size_t c = 0; c < t.rig.cameras.size(); ++c) {
+    std::vector<std::vector<Point2d>> by_frame;
+    for (const Point2d& p : t.truth2d[c].points) {
+      if (!p.visible) continue;
+      if (p.frame >= static_cast<int>(by_frame.size())) by_frame.resize(p.frame + 1);
+      by_frame[p.frame].push_back(p);
+    }
+    ASSERT_GT(by_frame.size(), 10u);
+    const int period = 2 * (static_cast<int>(by_frame.size()) - 1);
+    Points2d tiled;
+    for (int f = 0; f < kFrames - static_cast<int>(c); ++f) {  // files of different lengths
+      const int q = f % period, from = q < static_cast<int>(by_frame.size()) ? q : period - q;
+      for (Point2d p : by_frame[from]) {
+        p.frame = f;
+        tiled.points.push_back(p);
+      }
+    }
+    ASSERT_TRUE(WritePoints2dCsv(dir + "/" + t.rig.cameras[c].name + ".csv", tiled).ok());
+  }
+  TrackOptions o = Options();
+  o.threads = 1;  // the whole-take matcher then sees every frame in order too
+  MarkerTrajectories streamed, whole;
+  TrackSummary streamed_summary, whole_summary;
+  Status s = TrackTake(t.dir, dir, t.rig, t.skeleton, t.marker_set, Options(), {}, &streamed, &streamed_summary);
+  ASSERT_TRUE(s.ok()) << s.message();
+  std::vector<FrameBlobs> frames;
+  ASSERT_TRUE(ReadPoints2dFolder(dir, t.rig, &frames, &whole_summary.blobs).ok());
+  ASSERT_EQ(frames.size(), static_cast<size_t>(kFrames));
+  s = TrackBlobs(frames, t.rig, t.skeleton, t.marker_set, o, {}, &whole, &whole_summary);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(streamed_summary.frames, kFrames);
+  EXPECT_EQ(streamed_summary.blobs, whole_summary.blobs);
+  EXPECT_EQ(streamed_summary.matching.points, whole_summary.matching.points);
+  ASSERT_EQ(streamed.num_frames, whole.num_frames);
+  ASSERT_EQ(streamed.labels, whole.labels);
+  int differ = 0, valid = 0;
+  for (int f = 0; f < whole.num_frames; ++f)
+    for (int m = 0; m < whole.num_markers(); ++m) {
+      valid += whole.valid(f, m);
+      differ += streamed.valid(f, m) != whole.valid(f, m) ||
+                (whole.valid(f, m) && streamed.position(f, m) != whole.position(f, m));
+    }
+  EXPECT_EQ(differ, 0) << "of " << valid << " valid samples";
+  EXPECT_GT(valid, kFrames * 30);
+
+  // A file whose rows go back in time is refused, naming the line.
+  std::string text = testing::ReadBytes(dir + "/cam02.csv");
+  text += "3,,10.0,20.0\n";
+  testing::WriteBytes(dir + "/cam02.csv", text);
+  s = TrackTake(t.dir, dir, t.rig, t.skeleton, t.marker_set, Options(), {}, &streamed, &streamed_summary);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find(dir + "/cam02.csv: line "), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("frame 3 comes after frame 698"), std::string::npos) << s.message();
+}
+
 // The footage itself, 8 cameras: blobs detected in the rendered videos.
 // DISABLED (issue 4 open): matching alone meets the bounds here (0 ghost
 // points, 2692/2692 visible markers found, 0.331 mm RMS), but the automatic
