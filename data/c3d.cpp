@@ -451,6 +451,13 @@ Status ParseC3d(const std::string& name, const uint8_t* data, size_t size, C3dFi
                            Number(static_cast<double>(frames) * static_cast<double>(frame_bytes)) + " bytes, but " +
                            std::to_string(after) + " follow (file truncated or counts wrong)");
   }
+  // With nothing stored per frame the file cannot back a frame count, and a
+  // lying one would make every reader of the result loop over empty frames
+  // (fuzzing found 855 million in a 676-byte file): at most the 16-bit header's range.
+  if (frame_bytes == 0 && frames > 65535)
+    return FileError(name, "POINT:FRAMES",
+                     std::to_string(frames) + " frames but no point or analog data to hold them (at most 65535 "
+                     "frames without data)");
 
   // Only now, so that a lying count is reported as not fitting the file.
   if (first + frames > static_cast<uint64_t>(std::numeric_limits<int>::max()))

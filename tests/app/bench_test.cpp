@@ -171,8 +171,10 @@ TEST(BenchCli, TextTableAndJsonFile) {
     EXPECT_GE(c3d.value("ours_peak_mb", -1.0), 0.99 * file_mib) << c3d.dump();
     EXPECT_LT(c3d.value("ours_peak_mb", -1.0), 64.0) << c3d.dump();
   }
-  if (rows.count("render/clear-readback"))
-    EXPECT_GE(rows.at("render/clear-readback").value("ours_peak_mb", -1.0), 1.25) << rows.at("render/clear-readback").dump();
+  if (rows.count("render/clear-readback")) {
+    const nlohmann::json& render = rows.at("render/clear-readback");
+    EXPECT_GE(render.value("ours_peak_mb", -1.0), 1.25) << render.dump();
+  }
   EXPECT_FALSE(j["realtime"].value("ok", true));
   EXPECT_FALSE(j["realtime"].value("missing", "").empty());
   EXPECT_GT(j["machine"].value("cores", 0), 0);

@@ -1,13 +1,14 @@
 // Inputs the fuzzers (fuzz/*_fuzz.cpp, scripts/fuzz) once crashed on, replayed
 // through the same readers: each must be refused with one line. The files
 // live in tests/data/fuzz_regressions/<target>/ and seed the fuzz corpora too;
-// their first byte is the target's selector (see the fuzz target).
+// their first byte is the target's selector where the fuzz target has one.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "data/board.h"
+#include "data/c3d.h"
 #include "data/camera_files.h"
 #include "data/model_files.h"
 #include "data/mot.h"
@@ -76,6 +77,18 @@ TEST(FuzzRegression, OpenSimFiles) {
         ExpectOneLineRefusal(ParseMot("fuzz.mot", text, &table), f);
       }
     }
+  }
+}
+
+// Whole C3D files (no selector byte): frame counts in the hundreds of millions
+// with no point or analog data, which took the reader minutes of empty loops.
+TEST(FuzzRegression, C3dFramesWithoutData) {
+  for (const std::string& f : Inputs("c3d_fuzz")) {
+    const std::string bytes = Slurp(f);
+    C3dFile file;
+    const Status s = ParseC3d("fuzz.c3d", reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &file);
+    ExpectOneLineRefusal(s, f);
+    EXPECT_NE(s.message().find("no point or analog data"), std::string::npos) << f << ": " << s.message();
   }
 }
 
