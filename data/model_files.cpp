@@ -50,12 +50,28 @@ Status ParseJson(const std::string& name, const std::string& text, json* doc) {
   return Status::Ok();
 }
 
+// doc[key] as a string, `fallback` when absent; "" and false when it is there
+// but not a string (json::value would throw: found by fuzz/model_json_fuzz).
+bool StringField(const json& doc, const char* key, const std::string& fallback, std::string* out) {
+  if (!doc.contains(key)) {
+    *out = fallback;
+    return true;
+  }
+  if (!doc[key].is_string()) {
+    out->clear();
+    return false;
+  }
+  *out = doc[key].get<std::string>();
+  return true;
+}
+
 }  // namespace
 
 Status ParseSkeletonJson(const std::string& name, const std::string& text, Skeleton* skeleton) {
   json doc;
   MOCAP_RETURN_IF_ERROR(ParseJson(name, text, &doc));
-  if (doc.value("format", "") != "mocap-skeleton")
+  std::string format;
+  if (!StringField(doc, "format", "", &format) || format != "mocap-skeleton")
     return FileError(name, "\"format\"", "expected \"mocap-skeleton\"");
   if (!doc.contains("joints") || !doc["joints"].is_array())
     return FileError(name, "", "missing the \"joints\" array");
@@ -88,7 +104,8 @@ Status ParseSkeletonJson(const std::string& name, const std::string& text, Skele
       if (!joint.rest_rotation.coeffs().allFinite() || std::abs(joint.rest_rotation.norm() - 1.0) > 1e-6)
         return FileError(name, where, "\"rotation\" must be a unit quaternion");
     }
-    const std::string type = jj.value("type", "ball");
+    std::string type;
+    if (!StringField(jj, "type", "ball", &type)) return FileError(name, where, "\"type\" must be a string");
     if (!ParseJointType(type, &joint.type))
       return FileError(name, where, "unknown type '" + type + "' (free, ball, hinge, fixed)");
     if (!GetVec3(jj, "axis", &joint.axis, &why, joint.type == JointType::kHinge))
@@ -146,12 +163,13 @@ Status ParseMarkerSetJson(const std::string& name, const std::string& text, cons
                           MarkerSet* markers) {
   json doc;
   MOCAP_RETURN_IF_ERROR(ParseJson(name, text, &doc));
-  if (doc.value("format", "") != "mocap-markerset")
+  std::string format;
+  if (!StringField(doc, "format", "", &format) || format != "mocap-markerset")
     return FileError(name, "\"format\"", "expected \"mocap-markerset\"");
   if (!doc.contains("markers") || !doc["markers"].is_array())
     return FileError(name, "", "missing the \"markers\" array");
   MarkerSet out;
-  out.name = doc.value("name", "");
+  if (!StringField(doc, "name", "", &out.name)) return FileError(name, "\"name\"", "must be a string");
   const json& list = doc["markers"];
   for (size_t i = 0; i < list.size(); ++i) {
     const json& mj = list[i];
