@@ -9,10 +9,12 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "app/commands.h"
 #include "app/report.h"
@@ -230,6 +232,13 @@ void RegisterSolve(CLI::App& app, int* exit_code) {
   cmd->add_option("--smoother", c->solve.smoother_weight,
                   "Whole-clip smoother weight, m per rad/s^2 of joint acceleration (default 2e-6; 0 = off)")
       ->check(CLI::NonNegativeNumber);
+  c->solve.smoother_threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 256u));
+  cmd->add_option("--smoother-window", c->solve.smoother_window,
+                  "Clips longer than this many frames are smoothed in overlapping windows (default 600, at least 160; memory "
+                  "stays at one window per thread)")
+      ->check(CLI::Range(160, 1000000));
+  cmd->add_option("--threads", c->solve.smoother_threads, "Windows smoothed at once (default: all cores)")
+      ->check(CLI::Range(1, 256));
   cmd->add_flag("--verbose", c->solve.verbose, "Let Ceres log to stderr");
   cmd->add_option("--model", c->model_path,
                   "OpenSim model (.osim): solve with OpenSim-style IK on it instead (writes .mot)");

@@ -1,8 +1,11 @@
 #include "solve/smoother.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <memory>
+#include <thread>
+#include <utility>
 
 #include "data/rotation.h"
 #include "solve/marker_cost.h"
@@ -60,15 +63,25 @@ struct NearCost {
   }
 };
 
-}  // namespace
 
-int SmoothMotion(const Subject& subject, const MarkerTrajectories& markers, const std::vector<int>& file_to_subject,
-                 const SolveOptions& options, Motion* motion) {
+// The refined poses of one window of frames [begin, end): rotations [f][j]
+// and root translations, f counted from begin.
+struct WindowResult {
+  std::vector<Eigen::Quaterniond> rotations;
+  std::vector<Eigen::Vector3d> translations;
+  int iterations = 0;
+  bool usable = false;
+};
+
+// One sparse problem over frames [begin, end) of `initial` (the per-frame solution).
+WindowResult SmoothWindow(const Subject& subject, const MarkerTrajectories& markers,
+                          const std::vector<int>& file_to_subject, const SolveOptions& options, const Motion& initial,
+                          int begin, int end) {
   const Skeleton& sk = subject.skeleton;
   const int nj = sk.num_joints();
   const int nm = static_cast<int>(subject.markers.markers.size());
-  const int nf = motion->num_frames;
-  if (nf < 3 || !(options.smoother_weight > 0)) return 0;
+  const int nf = end - begin;
+  WindowResult result;
 
   // Per frame: a PoseState around that frame's per-frame solution.
   std::vector<PoseState> states(nf);
@@ -80,16 +93,17 @@ int SmoothMotion(const Subject& subject, const MarkerTrajectories& markers, cons
     if (size[j] > 0) offset[j] = total;
     total += size[j];
   }
-  for (int f = 0; f < nf; ++f) {
-    PoseState& s = states[f];
+  for (int k = 0; k < nf; ++k) {
+    const int f = begin + k;
+    PoseState& s = states[k];
     s.size = size;
     s.offset = offset;
     s.ref.resize(nj);
     s.params.assign(total, 0.0);
-    for (int i = 0; i < 3; ++i) s.params[i] = motion->translation(f, 0)[i];
+    for (int i = 0; i < 3; ++i) s.params[i] = initial.translation(f, 0)[i];
     for (int j = 0; j < nj; ++j) {
-      s.ref[j] = motion->rotation(f, j);
-      if (size[j] == 1) s.params[offset[j]] = HingeAngle(sk.joints[j], motion->rotation(f, j));
+      s.ref[j] = initial.rotation(f, j);
+      if (size[j] == 1) s.params[offset[j]] = HingeAngle(sk.joints[j], initial.rotation(f, j));
     }
   }
   std::vector<Eigen::Vector3d> measured(static_cast<size_t>(nf) * nm);
@@ -105,28 +119,29 @@ int SmoothMotion(const Subject& subject, const MarkerTrajectories& markers, cons
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(po);
   ceres::CauchyLoss loss(options.robust_scale);
-  for (int f = 0; f < nf; ++f) {
-    PoseState& s = states[f];
+  for (int k = 0; k < nf; ++k) {
+    const int f = begin + k;
+    PoseState& s = states[k];
     for (int i = 0; i < markers.num_markers(); ++i) {
       const int m = file_to_subject[i];
       if (m < 0 || !markers.valid(f, i)) continue;
-      const size_t k = static_cast<size_t>(f) * nm + m;
-      measured[k] = markers.position(f, i);
+      const size_t idx = static_cast<size_t>(k) * nm + m;
+      measured[idx] = markers.position(f, i);
       double c = 1.0;
       if (!markers.uncertainty.empty()) {
         const double sigma = markers.uncertainty[markers.Index(f, i)];
         if (std::isfinite(sigma) && sigma > options.reference_sigma) c = options.reference_sigma / sigma;
       }
-      scale[k] = std::sqrt(subject.markers.markers[m].weight) * c;
+      scale[idx] = std::sqrt(subject.markers.markers[m].weight) * c;
       std::vector<double*> blocks{s.params.data()};
       for (int j : chain[m])
         if (size[j] > 0) blocks.push_back(s.params.data() + offset[j]);
       problem.AddResidualBlock(
-          new MarkerCost(&sk, chain[m], &s, subject.markers.markers[m].offset, &measured[k], &scale[k]), &loss,
+          new MarkerCost(&sk, chain[m], &s, subject.markers.markers[m].offset, &measured[idx], &scale[idx]), &loss,
           blocks);
     }
   }
-  const double dt = 1.0 / motion->frame_rate;
+  const double dt = 1.0 / initial.frame_rate;
   const double accel_scale = options.smoother_weight / (dt * dt);
   constexpr double kNear = 1e-6;
   for (int f = 0; f < nf; ++f) {
@@ -172,17 +187,101 @@ int SmoothMotion(const Subject& subject, const MarkerTrajectories& markers, cons
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-  if (!summary.IsSolutionUsable()) return 0;  // keep the per-frame solution
+  result.iterations = static_cast<int>(summary.iterations.size());
+  result.usable = summary.IsSolutionUsable();
+  if (!result.usable) return result;  // the caller keeps the per-frame solution
 
+  result.rotations.resize(static_cast<size_t>(nf) * nj);
+  result.translations.resize(nf);
   for (int f = 0; f < nf; ++f) {
     const PoseState& s = states[f];
     for (int j = 0; j < nj; ++j) {
       const double* b = size[j] > 0 ? s.params.data() + offset[j] : nullptr;
-      motion->rotation(f, j) = Canonical(LocalRotation(sk.joints[j], s.ref[j], b).normalized());
+      result.rotations[static_cast<size_t>(f) * nj + j] = Canonical(LocalRotation(sk.joints[j], s.ref[j], b).normalized());
     }
-    motion->translation(f, 0) = Eigen::Vector3d(s.params[0], s.params[1], s.params[2]);
+    result.translations[f] = Eigen::Vector3d(s.params[0], s.params[1], s.params[2]);
   }
-  return static_cast<int>(summary.iterations.size());
+  return result;
+}
+
+}  // namespace
+
+int SmoothMotion(const Subject& subject, const MarkerTrajectories& markers, const std::vector<int>& file_to_subject,
+                 const SolveOptions& options, Motion* motion) {
+  const int nj = subject.skeleton.num_joints();
+  const int nf = motion->num_frames;
+  if (nf < 3 || !(options.smoother_weight > 0)) return 0;
+  // Windows [begin, end): one for a clip that fits, else a step of window - overlap.
+  std::vector<std::pair<int, int>> windows;
+  const int window = std::max(options.smoother_window, 2 * options.smoother_overlap);
+  const int step = window - options.smoother_overlap;
+  if (nf <= window) {
+    windows.emplace_back(0, nf);
+  } else {
+    for (int begin = 0;; begin += step) {
+      const int end = std::min(nf, begin + window);
+      // A last window shorter than the overlap would be all blend: let the one before reach the end.
+      if (nf - end < options.smoother_overlap) {
+        windows.emplace_back(begin, nf);
+        break;
+      }
+      windows.emplace_back(begin, end);
+    }
+  }
+  const Motion initial = windows.size() == 1 ? Motion() : *motion;  // windows read the per-frame solution
+  const Motion& from = windows.size() == 1 ? *motion : initial;
+  const int n = static_cast<int>(windows.size());
+  std::vector<WindowResult> results(n);
+  std::atomic<int> next{0};
+  // Each window's result is its frames' poses (the size of the output); the
+  // Ceres problems, the large part, exist one per thread at a time.
+  auto work = [&]() {
+    for (int w = next++; w < n; w = next++)
+      results[w] = SmoothWindow(subject, markers, file_to_subject, options, from, windows[w].first, windows[w].second);
+  };
+  const int threads = std::max(1, std::min(options.smoother_threads, n));
+  if (threads == 1) {
+    work();
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t) pool.emplace_back(work);
+    for (std::thread& t : pool) t.join();
+  }
+
+  // Frame f's pose from window w (the per-frame one when w's solve failed).
+  auto rotation = [&](int w, int f, int j) {
+    const WindowResult& r = results[w];
+    return r.usable ? r.rotations[static_cast<size_t>(f - windows[w].first) * nj + j] : from.rotation(f, j);
+  };
+  auto translation = [&](int w, int f) {
+    const WindowResult& r = results[w];
+    return r.usable ? r.translations[f - windows[w].first] : from.translation(f, 0);
+  };
+  int iterations = 0;
+  for (int w = 0; w < n; ++w) {
+    iterations = std::max(iterations, results[w].iterations);
+    const auto [begin, end] = windows[w];
+    // Frames this window owns alone: from its start (or the previous overlap's
+    // end) to the next window's start.
+    const int own_begin = w == 0 ? begin : windows[w - 1].second;
+    const int own_end = w + 1 < n ? windows[w + 1].first : end;
+    for (int f = own_begin; f < own_end; ++f) {
+      for (int j = 0; j < nj; ++j) motion->rotation(f, j) = rotation(w, f, j);
+      motion->translation(f, 0) = translation(w, f);
+    }
+    if (w + 1 == n) break;
+    // The overlap with the next window: this one's first quarter kept, the
+    // next one's last quarter, a linear blend across the middle half.
+    const int o_begin = windows[w + 1].first, o_end = end, length = o_end - o_begin;
+    const double lo = o_begin + 0.25 * length, hi = o_begin + 0.75 * length;
+    for (int f = o_begin; f < o_end; ++f) {
+      const double t = std::clamp((f + 0.5 - lo) / (hi - lo), 0.0, 1.0);
+      for (int j = 0; j < nj; ++j)
+        motion->rotation(f, j) = Canonical(rotation(w, f, j).slerp(t, rotation(w + 1, f, j)).normalized());
+      motion->translation(f, 0) = (1 - t) * translation(w, f) + t * translation(w + 1, f);
+    }
+  }
+  return iterations;
 }
 
 }  // namespace mocap::solve_internal

@@ -20,7 +20,9 @@ namespace mocap::solve_internal {
 // Log(q_f^-1 q_f+1) - Log(q_f-1^-1 q_f), over dt^2; rotations are
 // parameterised as in the per-frame solve (q_f = R_f Exp(delta_f) around the
 // per-frame solution R_f), so no flip can enter. `file_to_subject` maps each
-// file marker to its subject marker (-1: none). Returns the LM iterations.
+// file marker to its subject marker (-1: none). Clips longer than
+// options.smoother_window are smoothed in overlapping windows (solve/solve.h).
+// Returns the LM iterations (the most any window took).
 int SmoothMotion(const Subject& subject, const MarkerTrajectories& markers, const std::vector<int>& file_to_subject,
                  const SolveOptions& options, Motion* motion);
 

@@ -37,6 +37,9 @@ bool SolveOptions::IsValid(std::string* error) const {
   if (!(struggle_threshold > 0)) return fail("struggle_threshold must be > 0");
   if (!(smoother_weight >= 0) || !std::isfinite(smoother_weight)) return fail("smoother_weight must be >= 0");
   if (smoother_iterations < 1) return fail("smoother_iterations must be >= 1");
+  if (smoother_overlap < 8) return fail("smoother_overlap must be >= 8 frames");
+  if (smoother_window < 2 * smoother_overlap) return fail("smoother_window must be >= 2 x smoother_overlap");
+  if (smoother_threads < 1 || smoother_threads > 256) return fail("smoother_threads must be in 1..256");
   if (!(reinit_threshold >= 0) || !std::isfinite(reinit_threshold)) return fail("reinit_threshold must be >= 0");
   if (min_markers < 1) return fail("min_markers must be >= 1");
   return true;

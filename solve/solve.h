@@ -76,6 +76,15 @@ struct SolveOptions {
   // m/s^2), so the weight is m per rad/s^2. 0 = per-frame solve only.
   double smoother_weight = 2e-6;
   int smoother_iterations = 20;
+  // Clips longer than smoother_window frames are smoothed in windows of that
+  // many frames overlapping by smoother_overlap, each its own problem from the
+  // per-frame solution, blended across the middle half of each overlap (the
+  // quarter at each end, where a window's boundary frames lack one side of
+  // their acceleration terms, is not used). Memory then stays at one window per
+  // thread whatever the clip's length; smoother_threads windows run at once.
+  int smoother_window = 600;
+  int smoother_overlap = 80;
+  int smoother_threads = 1;
   // m; a warm-started frame whose worst marker is above this is solved again
   // from the previous pose and from a fresh start (the lower cost wins); 0 = never.
   double reinit_threshold = 0.05;

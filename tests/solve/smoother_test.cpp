@@ -114,6 +114,60 @@ TEST(Smoother, SwapStaysLocal) {
   EXPECT_LT(max, 2.0);
 }
 
+// A clip longer than the smoother's window is smoothed in overlapping
+// windows: on a 4 mm-noise walk of 500 frames, windows of 160 frames (4 of
+// them, overlapping by 40) put every model marker within 1 mm of where the
+// one-problem solve puts it, on every frame, are as close to the truth, and
+// two threads give the same result as one. (Joint angles are not compared
+// directly: the spine/chest and neck/head twist splits and the clavicles carry
+// no marker, only the 1e-6 regulariser holds them, and the two solves leave
+// them degrees apart with the same fit.)
+TEST(Smoother, WindowsAgreeWithTheWholeClip) {
+  const Subject s = BuiltinSubject();
+  const Motion truth = TruthWalk(s.skeleton, 500, 2);
+  const MarkerTrajectories noisy = TruthMarkers(s, truth, 0.004, 3);
+  SolveOptions whole;
+  whole.smoother_window = 1000;
+  SolveOptions windowed;
+  windowed.smoother_window = 160;
+  windowed.smoother_overlap = 40;
+  Motion a, b, c;
+  SolveSummary sa, sb, sc;
+  ASSERT_TRUE(SolveMotion(s, noisy, whole, &a, &sa).ok());
+  ASSERT_TRUE(SolveMotion(s, noisy, windowed, &b, &sb).ok());
+  windowed.smoother_threads = 2;
+  ASSERT_TRUE(SolveMotion(s, noisy, windowed, &c, &sc).ok());
+  EXPECT_GT(sb.smoother_iterations, 0);
+  const MarkerTrajectories ma = TruthMarkers(s, a), mb = TruthMarkers(s, b);
+  double worst = 0, sum2 = 0;
+  int worst_frame = -1;
+  for (size_t k = 0; k < ma.positions.size(); ++k) {
+    const double d = (ma.positions[k] - mb.positions[k]).norm();
+    sum2 += d * d;
+    if (d > worst) worst = d, worst_frame = static_cast<int>(k / ma.num_markers());
+  }
+  std::printf("windows of 160 vs the whole clip: model markers within %.3f mm (frame %d), RMS %.4f mm\n", 1e3 * worst,
+              worst_frame, 1e3 * std::sqrt(sum2 / ma.positions.size()));
+  EXPECT_LT(worst, 0.001);
+  double rms = 0, max = 0, truth_whole = 0, truth_windowed = 0;
+  Compare(s.skeleton, truth, a, &truth_whole, &max);
+  Compare(s.skeleton, truth, b, &truth_windowed, &max);
+  std::printf("against the truth: whole %.4f deg RMS, windowed %.4f deg RMS\n", truth_whole, truth_windowed);
+  EXPECT_LT(truth_windowed, truth_whole * 1.01);
+  Compare(s.skeleton, b, c, &rms, &max);
+  EXPECT_EQ(max, 0.0) << "threads changed the result";
+
+  SolveOptions bad;
+  bad.smoother_overlap = 4;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("smoother_overlap"), std::string::npos) << why;
+  bad = {};
+  bad.smoother_window = 50;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("smoother_window"), std::string::npos) << why;
+}
+
 // Vicon's Plug-in Gait static trial (pyCGM's sample, PiG marker names) with
 // its .vsk: the calibrated subject's leg length (PigLegLength) within 2% of
 // the .vsk's LeftLegLength / RightLegLength. FAILS today on the right side
