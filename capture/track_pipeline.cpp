@@ -105,7 +105,6 @@ Status FootageBlobChunks::Open(const std::string& footage_dir, const CameraRig& 
   detectors_.clear();
   detectors_.resize(n);
   for (BlobDetector& d : detectors_) MOCAP_RETURN_IF_ERROR(d.Create(options));
-  options_ = options;
   min_quality_ = min_quality;
   threads_ = std::max(1, std::min(threads, n));
   next_ = 0;
@@ -161,7 +160,6 @@ Status Points2dBlobChunks::Open(const std::string& dir, const CameraRig& rig) {
   pending_.assign(n, Point2d());
   has_pending_.assign(n, false);
   last_frame_.assign(n, -1);
-  dir_ = dir;
   next_ = 0;
   blob_count_ = 0;
   bool any = false;
@@ -195,8 +193,7 @@ Status Points2dBlobChunks::Advance(int c) {
 
 Status Points2dBlobChunks::Next(int max_frames, std::vector<FrameBlobs>* chunk) {
   const int n = static_cast<int>(readers_.size());
-  bool more = false;
-  for (int c = 0; c < n; ++c) more = more || has_pending_[c];
+  const bool more = std::find(has_pending_.begin(), has_pending_.end(), true) != has_pending_.end();
   // Frames run up to the largest frame number of any file; a chunk ends at
   // max_frames or where every file has ended.
   const int end = more ? next_ + max_frames : next_;
@@ -213,9 +210,8 @@ Status Points2dBlobChunks::Next(int max_frames, std::vector<FrameBlobs>* chunk) 
       MOCAP_RETURN_IF_ERROR(Advance(c));
     }
   }
-  bool remaining = false;
-  for (int c = 0; c < n; ++c) remaining = remaining || has_pending_[c];
-  if (!remaining) chunk->resize(used);  // the last chunk ends at the last frame of any file
+  if (std::find(has_pending_.begin(), has_pending_.end(), true) == has_pending_.end())
+    chunk->resize(used);  // the last chunk ends at the last frame of any file
   next_ += static_cast<int>(chunk->size());
   return Status::Ok();
 }
@@ -404,7 +400,7 @@ Status TrackTake(const std::string& take_dir, const std::string& points2d_dir, c
     std::swap(current, next);
   }
   s.frames = clouds.num_frames();
-  s.blobs = static_cast<int>(source == &points ? points.blob_count() : footage.blob_count());
+  s.blobs = static_cast<int>(source->blob_count());
   s.matching = MatchingSummary();
   s.matching.cameras.assign(rig.cameras.size(), CameraMatchStats());
   s.matching.Add(matcher.summary());

@@ -99,7 +99,6 @@ class FootageBlobChunks : public BlobChunkSource {
  private:
   std::vector<FrameSource> sources_;
   std::vector<BlobDetector> detectors_;
-  BlobOptions options_;
   double min_quality_ = 0;
   int threads_ = 1, num_frames_ = 0, next_ = 0;
   double frame_rate_ = 0;
@@ -118,7 +117,6 @@ class Points2dBlobChunks : public BlobChunkSource {
 
  private:
   Status Advance(int camera);  // reads the camera's next row into pending_
-  std::string dir_;
   std::vector<Points2dReader> readers_;
   std::vector<Point2d> pending_;
   std::vector<bool> has_pending_;

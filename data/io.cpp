@@ -11,6 +11,8 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
+#include <set>
 
 namespace mocap {
 
@@ -72,9 +74,25 @@ void RemoveStaleTemporaries(const std::string& dir) {
   }
 }
 
+namespace {
+
+// RemoveStaleTemporaries once per folder per process: a folder written file by
+// file (the studio's PNG frames) is then not scanned again for every file.
+void RemoveStaleTemporariesOnce(const std::string& dir) {
+  static std::mutex mutex;
+  static std::set<std::string> swept;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!swept.insert(dir).second) return;
+  }
+  RemoveStaleTemporaries(dir);
+}
+
+}  // namespace
+
 Status WriteFileAtomic(const std::string& path, std::string_view bytes) {
   static std::atomic<int> counter{0};
-  RemoveStaleTemporaries(std::filesystem::path(path).parent_path().string());
+  RemoveStaleTemporariesOnce(std::filesystem::path(path).parent_path().string());
   const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) return FileError(path, "", std::string("cannot create: ") + std::strerror(errno));

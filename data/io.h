@@ -26,7 +26,8 @@ Status WriteFileAtomic(const std::string& path, std::string_view bytes);
 // carries ".tmp-<pid>" or "-tmp-<pid>" (the temporaries of WriteFileAtomic, the
 // video writers and the studio) for a pid that is no longer running. Called
 // before writing into a folder, so a run stopped by SIGINT or SIGKILL leaves
-// its debris only until the next run. Errors are ignored.
+// its debris only until the next run (WriteFileAtomic sweeps its target's
+// folder the first time it writes there). Errors are ignored.
 void RemoveStaleTemporaries(const std::string& dir);
 
 // Lower-case extension with the dot, of the last component ("walk.C3D" -> ".c3d").
