@@ -48,6 +48,7 @@
 #include <vector>
 
 #include "app/commands.h"
+#include "app/json_fields.h"
 #include "data/io.h"
 #include "data/model_files.h"
 
@@ -358,7 +359,7 @@ Json ReadJson(const std::string& path) {
 Json StageEntry(const Json& report, const std::string& stage) {
   if (!report.is_object() || !report.contains("stages") || !report["stages"].is_array()) return Json();
   for (const Json& s : report["stages"])
-    if (s.is_object() && s.value("stage", "") == stage) return s;
+    if (StringField(s, "stage") == stage) return s;
   return Json();
 }
 
@@ -426,7 +427,7 @@ Row SummariseTake(const std::string& dir, const Take& t, const std::map<std::str
     if (track.contains("per_marker") && track["per_marker"].is_array()) {
       double seen = 0;
       for (const Json& m : track["per_marker"])
-        if (m.is_object() && m.value("measured", 0.0) > 0) seen += 1;
+        if (NumberField(m, "measured", 0.0) > 0) seen += 1;
       r.markers = seen;
     }
     r.gaps_filled = Number(track, "gaps_filled");

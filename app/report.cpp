@@ -2,12 +2,13 @@
 
 #include <filesystem>
 
+#include "app/json_fields.h"
 #include "data/io.h"
 
 namespace mocap::app {
 
 Status UpdateReportStage(const std::string& path, const nlohmann::json& entry) {
-  const std::string stage = entry.value("stage", "");
+  const std::string stage = StringField(entry, "stage");
   nlohmann::json report = {{"stages", nlohmann::json::array()}};
   std::error_code ec;
   if (std::filesystem::exists(path, ec)) {
@@ -20,7 +21,7 @@ Status UpdateReportStage(const std::string& path, const nlohmann::json& entry) {
   }
   nlohmann::json stages = nlohmann::json::array();
   for (const nlohmann::json& s : report["stages"])
-    if (!(s.is_object() && s.value("stage", "") == stage)) stages.push_back(s);
+    if (StringField(s, "stage") != stage) stages.push_back(s);
   stages.push_back(entry);
   report["stages"] = stages;
   return WriteFileAtomic(path, report.dump(2) + "\n");

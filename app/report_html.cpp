@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/commands.h"
+#include "app/json_fields.h"
 #include "app/svg_plot.h"
 #include "data/animation.h"
 #include "data/formats.h"
@@ -53,7 +54,7 @@ std::string Cell(const std::string& text, const std::string& cls = "") {
 
 const Json* FindStage(const Json& report, const std::string& name) {
   for (const Json& s : report["stages"])
-    if (s.is_object() && s.value("stage", "") == name) return &s;
+    if (s.is_object() && StringField(s, "stage") == name) return &s;
   return nullptr;
 }
 
@@ -212,18 +213,16 @@ std::string CoverageSection(Page* page, const MarkerTrajectories& t, const Json*
     bars.series = {{"measured", {}, {}, "#3a9d5d"}, {"after gap filling", {}, {}, "#f0a030"}};
     for (const Json& m : (*track)["per_marker"]) {
       if (!m.is_object()) continue;
-      bars.categories.push_back(m.value("label", std::string()));
-      bars.series[0].y.push_back(m.value("measured", kNaN));
-      bars.series[1].y.push_back(m.value("valid_after_fill", kNaN));
+      bars.categories.push_back(StringField(m, "label"));
+      bars.series[0].y.push_back(NumberField(m, "measured", kNaN));
+      bars.series[1].y.push_back(NumberField(m, "valid_after_fill", kNaN));
     }
     h += page->Chart(RenderBarChart(bars));
-    h += "<p>track: " + XmlEscape(std::to_string(track->value("gaps_found", 0))) + " gaps found, " +
-         XmlEscape(std::to_string(track->value("gaps_filled", 0))) + " filled (spline " +
-         std::to_string(track->value("gaps_filled_spline", 0)) + ", rigid " +
-         std::to_string(track->value("gaps_filled_rigid", 0)) + ", pattern " +
-         std::to_string(track->value("gaps_filled_pattern", 0)) + "), " +
-         std::to_string(track->value("samples_filled", 0)) + " samples filled, " +
-         std::to_string(track->value("samples_left_missing", 0)) + " left missing.</p>\n";
+    auto count = [&](const char* key) { return Fmt(NumberField(*track, key, 0), 0); };
+    h += "<p>track: " + count("gaps_found") + " gaps found, " + count("gaps_filled") + " filled (spline " +
+         count("gaps_filled_spline") + ", rigid " + count("gaps_filled_rigid") + ", pattern " +
+         count("gaps_filled_pattern") + "), " + count("samples_filled") + " samples filled, " +
+         count("samples_left_missing") + " left missing.</p>\n";
   }
   return h;
 }
@@ -234,7 +233,7 @@ Status ReadSubjectFile(const std::string& path, Skeleton* skeleton, MarkerSet* m
   std::string text;
   MOCAP_RETURN_IF_ERROR(ReadFileText(path, &text, uint64_t{64} << 20));
   const Json j = Json::parse(text, nullptr, false);
-  if (!j.is_object() || j.value("format", "") != "mocap-subject" || !j.contains("skeleton") ||
+  if (!j.is_object() || StringField(j, "format") != "mocap-subject" || !j.contains("skeleton") ||
       !j.contains("markerset"))
     return FileError(path, "", "not a mocap-subject file (needs format, skeleton, markerset)");
   MOCAP_RETURN_IF_ERROR(ParseSkeletonJson(path + ": skeleton", j["skeleton"].dump(), skeleton));
@@ -499,9 +498,10 @@ Status ComputeFeet(const Animation& anim, const Json& retarget, FootTrack* out) 
   if (retarget.contains("contacts") && retarget["contacts"].is_array())
     for (const Json& c : retarget["contacts"]) {
       if (!c.is_object()) continue;
-      const int side = c.value("foot", std::string()) == "right" ? 1 : 0;
-      const int a = c.value("first_frame", -1), b = c.value("last_frame", -1);
-      if (a < 0 || b < a || b >= nf) continue;
+      const int side = StringField(c, "foot") == "right" ? 1 : 0;
+      const double first = NumberField(c, "first_frame", -1), last = NumberField(c, "last_frame", -1);
+      if (!(first >= 0 && last >= first && last < nf)) continue;
+      const int a = static_cast<int>(first), b = static_cast<int>(last);
       out->contacts.push_back({side, {a, b}});
       for (int f = a; f <= b; ++f) {
         const double d = 1000 * (ankle[side][f] - ankle[side][a]).norm();
@@ -631,7 +631,7 @@ std::string StagesSection(const Json& report) {
   std::string h;
   for (const Json& s : report["stages"]) {
     if (!s.is_object()) continue;
-    h += "<details><summary>" + XmlEscape(s.value("stage", std::string("?"))) + ": " +
+    h += "<details><summary>" + XmlEscape(StringField(s, "stage", "?")) + ": " +
          XmlEscape(s.contains("status") && s["status"].is_string() ? s["status"].get<std::string>() : "?") +
          "</summary><table>\n";
     for (auto it = s.begin(); it != s.end(); ++it) {
@@ -755,12 +755,12 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
       LineSeries s{series, {}, {}, color};
       for (const Json& c : (*entry)["per_camera"]) {
         if (!c.is_object()) continue;
-        const std::string name = c.value("name", std::string("?"));
+        const std::string name = StringField(c, "name", "?");
         auto it = std::find(names.begin(), names.end(), name);
         const size_t k = it - names.begin();
         if (it == names.end()) names.push_back(name);
         if (s.y.size() <= k) s.y.resize(k + 1, kNaN);
-        s.y[k] = c.value("rms_px", c.value("reprojection_rms_px", kNaN));
+        s.y[k] = NumberField(c, "rms_px", NumberField(c, "reprojection_rms_px", kNaN));
       }
       bars.series.push_back(std::move(s));
       return true;

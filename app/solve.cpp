@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "app/commands.h"
+#include "app/json_fields.h"
 #include "app/report.h"
 #include "app/solve_opensim.h"
 #include "data/formats.h"
@@ -67,7 +68,7 @@ Status ReadSubject(const std::string& path, Subject* s) {
   } catch (const std::exception& e) {
     return FileError(path, "", std::string("not JSON: ") + e.what());
   }
-  if (!j.is_object() || j.value("format", "") != "mocap-subject" || !j.contains("skeleton") || !j.contains("markerset"))
+  if (!j.is_object() || StringField(j, "format") != "mocap-subject" || !j.contains("skeleton") || !j.contains("markerset"))
     return FileError(path, "", "not a mocap-subject file (needs format, skeleton, markerset)");
   MOCAP_RETURN_IF_ERROR(ParseSkeletonJson(path + ": skeleton", j["skeleton"].dump(), &s->skeleton));
   MOCAP_RETURN_IF_ERROR(ParseMarkerSetJson(path + ": markerset", j["markerset"].dump(), s->skeleton, &s->markers));

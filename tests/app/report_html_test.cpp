@@ -5,7 +5,9 @@
 // console errors.
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
+#include <vector>
 
 #include "data/formats.h"
 #include "tests/support/cli_runner.h"
@@ -237,6 +240,76 @@ TEST_F(ReportHtmlRun, MissingFilesBecomeNotAvailable) {
   EXPECT_NE(html.find("<section id=\"residuals\" class=\"na\">"), std::string::npos);
   EXPECT_NE(html.find("<section id=\"feet\">"), std::string::npos) << "retargeted.glb is still there";
   EXPECT_NE(html.find("truth: none"), std::string::npos);
+}
+
+// report.json is ours but users edit it: every field of the run's report, in
+// turn, given a value of another type (a number for a string, a string for a
+// number, an object for an array ...). `mocap report` must then still write the
+// page or refuse with one line naming report.json; never abort. A stage that
+// adds its entry to such a report keeps every other entry as it was.
+nlohmann::json OtherType(const nlohmann::json& v) {
+  if (v.is_string()) return 7;
+  if (v.is_number() || v.is_boolean()) return "seven";
+  if (v.is_array()) return nlohmann::json::object({{"x", 1}});
+  if (v.is_object()) return nlohmann::json::array({1, "x"});
+  return nlohmann::json::array();
+}
+
+// Every field path of `j`, arrays represented by their first element only.
+void FieldPaths(const nlohmann::json& j, const nlohmann::json::json_pointer& at,
+                std::vector<nlohmann::json::json_pointer>* out) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      out->push_back(at / it.key());
+      FieldPaths(it.value(), at / it.key(), out);
+    }
+  } else if (j.is_array() && !j.empty()) {
+    out->push_back(at / 0);
+    FieldPaths(j[0], at / 0, out);
+  }
+}
+
+TEST_F(ReportHtmlRun, HandEditedReportNeverAborts) {
+  std::ifstream in(Out() + "/report.json");
+  const nlohmann::json report = nlohmann::json::parse(in);
+  std::vector<nlohmann::json::json_pointer> paths;
+  FieldPaths(report, nlohmann::json::json_pointer(), &paths);
+  ASSERT_GT(paths.size(), 40u) << "the run's report has its stages' figures";
+  const std::string dir = testing::TempDir();
+  int written = 0, refused = 0;
+  for (const auto& p : paths) {
+    nlohmann::json edited = report;
+    edited[p] = OtherType(edited[p]);
+    std::ofstream(dir + "/report.json") << edited.dump();
+    const auto r = RunMocap({"report", dir, "--take", dir + "/no-take", "--stills", "0"});
+    ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 2) << p.to_string() << ": exit " << r.exit_code << "\n" << r.err;
+    if (r.exit_code == 2) {
+      ++refused;
+      EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << p.to_string() << ": " << r.err;
+      EXPECT_NE(r.err.find(dir + "/report.json"), std::string::npos) << p.to_string() << ": " << r.err;
+    } else {
+      ++written;
+      EXPECT_NE(Slurp(dir + "/report.html").find("</html>"), std::string::npos) << p.to_string();
+    }
+  }
+  std::printf("%zu edits: %d pages written, %d refused with their place\n", paths.size(), written, refused);
+  EXPECT_GT(written, refused) << "a wrong figure costs its own section, not the page";
+
+  // The solve adds its entry to a report whose other entries are broken.
+  nlohmann::json broken = report;
+  broken["stages"].push_back({{"stage", 5}, {"status", nullptr}});
+  broken["stages"].push_back("not an entry");
+  std::ofstream(dir + "/report.json") << broken.dump();
+  const auto r = RunMocap({"solve", Out() + "/markers.c3d", "--out", dir + "/solved.glb", "--report", dir + "/report.json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream again(dir + "/report.json");
+  const nlohmann::json after = nlohmann::json::parse(again);
+  nlohmann::json kept = nlohmann::json::array();
+  for (const auto& s : broken["stages"])
+    if (!(s.is_object() && s.contains("stage") && s["stage"] == "solve")) kept.push_back(s);
+  ASSERT_EQ(after["stages"].size(), kept.size() + 1);
+  for (size_t i = 0; i < kept.size(); ++i) EXPECT_EQ(after["stages"][i], kept[i]) << i;
+  EXPECT_EQ(after["stages"].back()["stage"], "solve");
 }
 
 // Runs headless Chromium on `url`; returns its exit status, stderr in *log and the DOM in *dom.
