@@ -99,6 +99,7 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     entry["max_penetration_mm"] = summary.max_penetration_mm;
     entry["max_deviation_outside_ik_deg"] = summary.max_deviation_outside_ik_deg;
     entry["max_pelvis_drop_mm"] = summary.max_pelvis_drop_mm;
+    entry["upright_turn_deg"] = summary.upright_turn_deg;
     entry["root_speed_ratio"] = summary.root_speed_ratio;
     const std::string report = (std::filesystem::path(path).parent_path() / "report.json").string();
     if (Status s = UpdateReportStage(report, entry); !s.ok()) return fail(s);

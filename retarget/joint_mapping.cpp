@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cctype>
-#include <map>
 #include <cmath>
+#include <map>
 #include <set>
 
 #include <Eigen/Geometry>
@@ -133,9 +133,9 @@ std::vector<int> Between(const Skeleton& s, int from, int to) {
 // their common ancestor, the head the highest leaf, the hands the two leaves
 // farthest from the vertical through the pelvis; forward is where the toes
 // point, left = up x forward.
-std::vector<BodyRole> ClassifyByShape(const Skeleton& s) {
+// Rest world positions of every joint.
+std::vector<Eigen::Vector3d> RestPositions(const Skeleton& s) {
   const int n = s.num_joints();
-  std::vector<BodyRole> roles(n, BodyRole::kNone);
   std::vector<Eigen::Vector3d> p(n);
   for (int j = 0; j < n; ++j) {
     const Joint& joint = s.joints[j];
@@ -150,6 +150,23 @@ std::vector<BodyRole> ClassifyByShape(const Skeleton& s) {
     for (auto it = chain.rbegin(); it != chain.rend(); ++it) r = r * s.joints[*it].rest_rotation;
     p[j] = p[joint.parent] + r * joint.rest_translation;
   }
+  return p;
+}
+
+// Roles from the rest shape with `up` as the rig's up: the two lowest leaves
+// are the feet, the highest the head, the two leaves furthest out sideways the
+// hands. *level: how far apart the feet stand in height, as a fraction of the
+// feet-to-head height (about 0 on the rig's true up; large on a wrong axis,
+// where a hand or the head comes out as a foot).
+std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<Eigen::Vector3d>& pos,
+                                           const Eigen::Vector3d& up, double* level) {
+  const int n = s.num_joints();
+  std::vector<BodyRole> roles(n, BodyRole::kNone);
+  *level = 1e300;
+  // Positions in a frame whose y is `up`.
+  const Eigen::Quaterniond to_y = Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitY());
+  std::vector<Eigen::Vector3d> p(n);
+  for (int j = 0; j < n; ++j) p[j] = to_y * pos[j];
   std::vector<int> leaves;
   for (int j = 0; j < n; ++j)
     if (s.Children(j).empty()) leaves.push_back(j);
@@ -159,6 +176,9 @@ std::vector<BodyRole> ClassifyByShape(const Skeleton& s) {
   const int foot_a = by_height[0], foot_b = by_height[1], head = by_height.back();
   const int pelvis = CommonAncestor(s, {foot_a, foot_b});
   if (pelvis < 0 || pelvis == foot_a || pelvis == foot_b || !IsAncestor(s, pelvis, head)) return roles;
+  const double tall = p[head].y() - std::min(p[foot_a].y(), p[foot_b].y());
+  if (!(tall > 1e-6) || p[pelvis].y() <= std::max(p[foot_a].y(), p[foot_b].y()) || p[pelvis].y() >= p[head].y())
+    return roles;
   std::vector<int> rest_leaves;
   for (int j : leaves)
     if (j != foot_a && j != foot_b && j != head) rest_leaves.push_back(j);
@@ -214,7 +234,35 @@ std::vector<BodyRole> ClassifyByShape(const Skeleton& s) {
       if (best > 0) roles[path[best - 1]] = is_left ? BodyRole::kClavicleL : BodyRole::kClavicleR;
     }
   }
+  *level = std::abs(p[foot_a].y() - p[foot_b].y()) / tall;
   return roles;
+}
+
+// Roles from the rest shape. The rig's up is world +Y when the shape fits it;
+// otherwise the world axis it fits best, so rigs exported Z up, or lying down,
+// are recognised as well. A fit: feet level (within a tenth of the height) and
+// the pelvis between them and the head. A T-pose's hands are level along its
+// forward axis too, so of the axes that fit, the tallest wins (+Y unless
+// another is a quarter taller).
+std::vector<BodyRole> ClassifyByShape(const Skeleton& s) {
+  const std::vector<Eigen::Vector3d> p = RestPositions(s);
+  std::vector<BodyRole> best(s.num_joints(), BodyRole::kNone);
+  double best_tall = 0;
+  for (int axis : {1, 0, 2})
+    for (double sign : {1.0, -1.0}) {
+      Eigen::Vector3d up = Eigen::Vector3d::Zero();
+      up[axis] = sign;
+      double level = 0;
+      std::vector<BodyRole> r = ClassifyByShapeAlong(s, p, up, &level);
+      if (FindRole(r, BodyRole::kPelvis) < 0 || level >= 0.1) continue;
+      double lo = 1e300, hi = -1e300;
+      for (int j = 0; j < s.num_joints(); ++j)
+        if (r[j] == BodyRole::kHead || r[j] == BodyRole::kFootL || r[j] == BodyRole::kFootR)
+          lo = std::min(lo, p[j].dot(up)), hi = std::max(hi, p[j].dot(up));
+      const double tall = hi - lo;
+      if (best_tall == 0 ? tall > 0 : tall > 1.25 * best_tall) best = std::move(r), best_tall = tall;
+    }
+  return best;
 }
 
 }  // namespace
@@ -337,6 +385,33 @@ std::vector<BodyRole> ClassifyChains(const Skeleton& skeleton, std::vector<BodyR
     }
   }
   return roles;
+}
+
+Eigen::Quaterniond UprightRotation(const Skeleton& skeleton, const std::vector<BodyRole>& roles) {
+  const std::vector<Eigen::Vector3d> p = RestPositions(skeleton);
+  const int pelvis = FindRole(roles, BodyRole::kPelvis);
+  if (pelvis < 0) return Eigen::Quaterniond::Identity();
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  for (BodyRole top : {BodyRole::kHead, BodyRole::kChest}) {
+    const int j = FindRole(roles, top);
+    if (j >= 0 && (p[j] - p[pelvis]).norm() > 1e-6) {
+      up = p[j] - p[pelvis];
+      break;
+    }
+  }
+  if (up.norm() == 0) {
+    const int fl = FindRole(roles, BodyRole::kFootL), fr = FindRole(roles, BodyRole::kFootR);
+    if (fl >= 0 && fr >= 0) up = p[pelvis] - 0.5 * (p[fl] + p[fr]);
+  }
+  if (up.norm() < 1e-6) return Eigen::Quaterniond::Identity();
+  int axis = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::abs(up[a]) > std::abs(up[axis])) axis = a;
+  if (axis == 1 && up.y() > 0) return Eigen::Quaterniond::Identity();
+  if (axis == 1) return Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()));  // upside down
+  Eigen::Vector3d from = Eigen::Vector3d::Zero();
+  from[axis] = up[axis] > 0 ? 1 : -1;
+  return Eigen::Quaterniond::FromTwoVectors(from, Eigen::Vector3d::UnitY());  // a quarter turn
 }
 
 Status MapJoints(const Skeleton& source, const Skeleton& target,

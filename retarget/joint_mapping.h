@@ -25,6 +25,7 @@
 // at most one target joint.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <string>
 #include <utility>
 #include <vector>
@@ -49,6 +50,12 @@ std::vector<BodyRole> ClassifyJoints(const Skeleton& skeleton);
 
 // The joint of `role`, or -1 (the first of a chain for kSpine/kNeck).
 int FindRole(const std::vector<BodyRole>& roles, BodyRole role);
+
+// The turn that stands `skeleton` upright in the common frame (Y up): the
+// identity when its pelvis-to-head line (else feet-to-pelvis) is nearest +Y;
+// for a rig exported Z up, lying down or upside down, the quarter or half turn
+// that brings the world axis nearest that line onto +Y. `roles`: ClassifyJoints.
+Eigen::Quaterniond UprightRotation(const Skeleton& skeleton, const std::vector<BodyRole>& roles);
 
 // For every target joint, the source joint that drives it, or -1. `overrides`
 // (target name, source name; exact names) replace the automatic choice; an

@@ -125,12 +125,20 @@ std::string RetargetSummary::OneLine() const {
   return buf;
 }
 
-Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const Skeleton& target,
+Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const Skeleton& target_rig,
                       const RetargetOptions& options, Motion* target_motion, RetargetSummary* summary) {
   std::string why;
   if (!options.IsValid(&why)) return Status::Error("retarget: options: " + why);
   if (Status s = source.Validate(); !s.ok()) return Status::Error("retarget: source skeleton: " + s.message());
-  if (Status s = target.Validate(); !s.ok()) return Status::Error("retarget: target skeleton: " + s.message());
+  if (Status s = target_rig.Validate(); !s.ok()) return Status::Error("retarget: target skeleton: " + s.message());
+  // Stand the target upright: its roots turned, everything below follows.
+  Skeleton target = target_rig;
+  const Quat upright = UprightRotation(target, ClassifyJoints(target));
+  for (Joint& j : target.joints)
+    if (j.parent < 0) {
+      j.rest_rotation = (upright * j.rest_rotation).normalized();
+      j.rest_translation = upright * j.rest_translation;
+    }
   if (Status s = source_motion.Validate(source); !s.ok()) return Status::Error("retarget: source motion: " + s.message());
   if (source_motion.num_frames < 1) return Status::Error("retarget: source motion has no frames");
 
@@ -530,6 +538,7 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
   }
 
   // Summary from the output's own FK.
+  sum.upright_turn_deg = Eigen::AngleAxisd(upright).angle() * 180 / M_PI;
   sum.num_mapped = 0;
   for (int j = 0; j < nt; ++j) {
     sum.joint_map.emplace_back(target.joints[j].name, m[j] >= 0 ? source.joints[m[j]].name : std::string());

@@ -40,6 +40,11 @@
 //    Where a goal is beyond the leg's reach the pelvis is lowered (smoothed,
 //    iterated until all goals are in reach; RetargetSummary::max_pelvis_drop_mm).
 //
+// 0. A target rig whose rest does not stand along +Y (exported Z up, lying on
+//    its back) is first stood upright by a quarter or half turn of its root
+//    (UprightRotation, retarget/joint_mapping.h): the output's root rotation
+//    carries that turn, so the character stands in the world.
+//
 // Units: metres, radians, seconds. Frames: world right-handed, Y up.
 // Failure: a Status (one line) when the options, skeletons or motion are invalid,
 // or no joint can be mapped to the target's pelvis; *target_motion is untouched then.
@@ -91,6 +96,7 @@ struct RetargetSummary {
   double max_deviation_outside_ik_deg = 0;  // world rotation of mapped joints outside the leg chains vs the source's
   double max_pelvis_drop_mm = 0;           // lowering of the pelvis where a locked foot was out of reach
   double root_speed_ratio = 0;             // target mean horizontal root speed / source's
+  double upright_turn_deg = 0;             // turn that stood the target's rest upright (90: a Z-up export)
   std::string OneLine() const;
 };
 

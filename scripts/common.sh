@@ -14,7 +14,7 @@ BUILD_PACKAGES=(
 )
 # What only the tests use: headless Chromium opens report.html; Snakemake runs
 # `mocap batch` (slurm-wlm + munge: its test on a real one-node Slurm).
-TEST_PACKAGES=(chromium snakemake slurm-wlm munge)
+TEST_PACKAGES=(chromium snakemake slurm-wlm munge blender)
 
 log() { printf 'mocap: %s\n' "$*" >&2; }
 

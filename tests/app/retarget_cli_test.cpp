@@ -1,15 +1,19 @@
 // `mocap rig` and `mocap retarget` end to end: presets written and valid for the
 // Khronos validator, the CMU walk retargeted with report.json, bad inputs
-// refused with exit 2 and one line.
+// refused with exit 2 and one line, the result opened by Blender.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "data/formats.h"
 #include "data/gltf.h"
@@ -167,6 +171,69 @@ TEST(RetargetCli, WalkOntoPresetWritesMeshAnimationAndReport) {
   Animation bvh;
   ASSERT_TRUE(ReadAnimationFile(dir + "/walk.bvh", &bvh).ok());
   EXPECT_EQ(bvh.motion.num_frames, 994);
+}
+
+// Blender (Debian's 3.4, its own glTF importer) opens the CMU walk retargeted
+// onto RiggedFigure, a rig it has not seen that Blender itself exported lying
+// along +Z in glTF's Y-up world: one armature with the rig's 19 bones, the
+// skinned mesh, one action as long as the clip, and every bone's head where
+// our own reading of the file puts it (Blender's axes: x, -z, y). The
+// character stands in Blender: head above pelvis, the feet on the floor.
+TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
+  if (std::system("blender --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "blender absent (apt-get install blender)";
+  MOCAP_SHARED_OR_SKIP(rig, "gltf/RiggedFigure_blender_reexport.glb");
+  const std::string dir = TempDir();
+  const auto r = RunMocap({"retarget", Clip(), "--to", rig, "--out", dir + "/walk.glb"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Animation ours;
+  ASSERT_TRUE(ReadAnimationFile(dir + "/walk.glb", &ours).ok());
+  ASSERT_EQ(ours.motion.num_frames, 994);
+  const double rate = ours.motion.frame_rate;
+  const std::vector<int> frames = {0, 24, 60, 120, 198};  // Blender's frames at 24 fps: t = frame / 24
+  std::string list;
+  for (int f : frames) list += (list.empty() ? "" : ",") + std::to_string(f);
+  const std::string out = dir + "/blender.txt";
+  const std::string cmd = "blender -b --factory-startup -noaudio --python '" + SourceFile("tests/tools/blender_pose.py") +
+                          "' -- '" + dir + "/walk.glb' " + list + " > '" + out + "' 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream in(out);
+  std::string line, json;
+  while (std::getline(in, line))
+    if (line.rfind("JSON:", 0) == 0) json = line.substr(5);
+  ASSERT_FALSE(json.empty()) << "Blender printed no result; its log: " << out;
+  const nlohmann::json b = nlohmann::json::parse(json);
+  ASSERT_EQ(b["armatures"], 1);
+  EXPECT_EQ(b["bones"].size(), 19u);
+  EXPECT_EQ(b["skinned_meshes"].size(), 1u);
+  ASSERT_EQ(b["actions"].size(), 1u);
+  const double fps = b["fps"];
+  // The action spans the clip: 993 frames at 120 fps is 8.275 s.
+  EXPECT_NEAR((b["actions"][0]["range"][1].get<double>() - b["actions"][0]["range"][0].get<double>()) / fps,
+              (ours.motion.num_frames - 1) / rate, 1.5 / fps);
+  double worst = 0, lowest_foot = 1e9, least_upright = 1e9;
+  for (int f : frames) {
+    const double t = f / fps;
+    const int k = static_cast<int>(std::lround(t * rate));
+    ASSERT_NEAR(k / rate, t, 1e-9) << "a Blender frame falls on a key";
+    std::vector<Rigid3d> w;
+    ForwardKinematics(ours.skeleton, ours.motion, k, &w);
+    const nlohmann::json& heads = b["heads"][std::to_string(f)];
+    for (int j = 0; j < ours.skeleton.num_joints(); ++j) {
+      const std::string& name = ours.skeleton.joints[j].name;
+      ASSERT_TRUE(heads.contains(name)) << name;
+      const Eigen::Vector3d p(heads[name][0].get<double>(), heads[name][2].get<double>(), -heads[name][1].get<double>());
+      worst = std::max(worst, (p - w[j].translation).norm());
+    }
+    auto z = [&](const char* bone) { return heads[bone][2].get<double>(); };
+    lowest_foot = std::min({lowest_foot, z("leg_joint_L_5"), z("leg_joint_R_5"), z("leg_joint_L_3"), z("leg_joint_R_3")});
+    least_upright = std::min(least_upright, z("neck_joint_2") - z("torso_joint_1"));
+  }
+  EXPECT_LT(worst, 1e-4) << "bone heads in Blender vs our FK of the file (m)";
+  EXPECT_GT(least_upright, 0.25) << "head above the pelvis in Blender (m)";
+  EXPECT_GE(lowest_foot, 0.0);
+  EXPECT_LT(lowest_foot, 0.1) << "a foot on the floor in Blender (m)";
+  std::printf("Blender: 19 bones, heads within %.2g m of our FK, head %.3f m above the pelvis, lowest foot joint %.3f m\n",
+              worst, least_upright, lowest_foot);
 }
 
 }  // namespace

@@ -93,6 +93,11 @@ RigNames NamesFor(const std::string& rig) {
         {"leg_joint_R_1", "leg_joint_R_2", "leg_joint_R_3", "leg_joint_R_5"},
         {"torso_joint_3", "Skeleton_neck_joint_2", "Skeleton_arm_joint_L__4_", "Skeleton_arm_joint_L__3_",
          "Skeleton_arm_joint_L__2_", "Skeleton_arm_joint_R", "Skeleton_arm_joint_R__2_", "Skeleton_arm_joint_R__3_"});
+  else if (rig == "riggedfigure")  // numbered outwards from the body (the MANIFEST's node positions)
+    set({"leg_joint_L_1", "leg_joint_L_2", "leg_joint_L_3", "leg_joint_L_5"},
+        {"leg_joint_R_1", "leg_joint_R_2", "leg_joint_R_3", "leg_joint_R_5"},
+        {"torso_joint_3", "neck_joint_2", "arm_joint_L_1", "arm_joint_L_2", "arm_joint_L_3", "arm_joint_R_1",
+         "arm_joint_R_2", "arm_joint_R_3"});
   return n;
 }
 
@@ -230,6 +235,10 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
   if (rig_name == "cesium") {
     MOCAP_SHARED_OR_SKIP(path, "gltf/CesiumMan.glb");
     ASSERT_TRUE(ReadAnimationFile(path, &rig).ok());
+  } else if (rig_name == "riggedfigure") {
+    // Blender's re-export stands it along +Z in glTF's Y-up world (lying on its back).
+    MOCAP_SHARED_OR_SKIP(path, "gltf/RiggedFigure_blender_reexport.glb");
+    ASSERT_TRUE(ReadAnimationFile(path, &rig).ok());
   } else {
     ASSERT_TRUE(BuildRigPreset(rig_name, 0, &rig).ok());
   }
@@ -268,6 +277,19 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
   ASSERT_GT(skate_n, 0);
   EXPECT_LE(skate_sum / skate_n, 1.0) << rig_name << " mean skate (mm)";
   EXPECT_LE(skate_max, 3.0) << rig_name << " max skate (mm)";
+
+  // The character stands: its head above its pelvis by most of the rest
+  // distance between them, every frame (a rig exported Z up is stood upright).
+  {
+    std::vector<Rigid3d> rest;
+    RestPose(ts, &rest);
+    const int head = J(ts, names.upper[1].first), pelvis = FindRole(ClassifyJoints(ts), BodyRole::kPelvis);
+    ASSERT_GE(pelvis, 0);
+    const double apart = (rest[head].translation - rest[pelvis].translation).norm();
+    double least = 1e9;
+    for (int f = 0; f < frames; ++f) least = std::min(least, wt[f][head].translation.y() - wt[f][pelvis].translation.y());
+    EXPECT_GT(least, 0.5 * apart) << rig_name << ": head above the pelvis (m)";
+  }
 
   // No joint under the floor.
   double lowest = 1e9;
@@ -351,7 +373,47 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
               worst_jump, worst_dev, path_t / path_s, ratio, source_jump, worst_added);
 }
 
-INSTANTIATE_TEST_SUITE_P(Rigs, RetargetOntoRig, ::testing::Values("tall", "child", "stocky", "longarms", "pman", "cesium"));
+INSTANTIATE_TEST_SUITE_P(Rigs, RetargetOntoRig, ::testing::Values("tall", "child", "stocky", "longarms", "pman", "cesium",
+                                                                  "riggedfigure"));
+
+// A rig exported Z up, lying face down, on its side or upside down (its roots
+// turned) is stood upright first: the result is the upright rig's, whether the
+// rig is recognised by its joint names or (names stripped) by its shape.
+TEST(Retarget, TurnedRigIsStoodUpright) {
+  const Animation& src = CmuWalk();
+  Animation preset;
+  ASSERT_TRUE(BuildRigPreset("tall", 0, &preset).ok());
+  Skeleton nameless = preset.skeleton;
+  for (int j = 0; j < nameless.num_joints(); ++j) nameless.joints[j].name = "node" + std::to_string(j);
+  const std::pair<double, Eigen::Vector3d> turns[] = {{M_PI / 2, Eigen::Vector3d::UnitX()},   // Y up -> Z up
+                                                      {-M_PI / 2, Eigen::Vector3d::UnitX()},  // face down
+                                                      {M_PI / 2, Eigen::Vector3d::UnitZ()},   // on its side
+                                                      {M_PI, Eigen::Vector3d::UnitZ()}};      // upside down
+  for (const Skeleton* upright : {&preset.skeleton, &nameless}) {
+    Motion expected;
+    RetargetSummary se;
+    ASSERT_TRUE(RetargetMotion(src.skeleton, src.motion, *upright, RetargetOptions(), &expected, &se).ok());
+    EXPECT_EQ(se.upright_turn_deg, 0.0);
+    const auto we = Fk(*upright, expected);
+    for (const auto& [angle, axis] : turns) {
+      Skeleton turned = *upright;
+      const Eigen::Quaterniond q(Eigen::AngleAxisd(angle, axis));
+      for (Joint& j : turned.joints)
+        if (j.parent < 0) j.rest_rotation = q * j.rest_rotation, j.rest_translation = q * j.rest_translation;
+      Motion out;
+      RetargetSummary sum;
+      ASSERT_TRUE(RetargetMotion(src.skeleton, src.motion, turned, RetargetOptions(), &out, &sum).ok());
+      EXPECT_NEAR(sum.upright_turn_deg, std::abs(Deg(angle)), 1e-9);
+      EXPECT_EQ(sum.joint_map, se.joint_map);
+      const auto wo = Fk(turned, out);
+      double worst = 0;
+      for (int f = 0; f < out.num_frames; ++f)
+        for (int j = 0; j < turned.num_joints(); ++j)
+          worst = std::max(worst, (wo[f][j].translation - we[f][j].translation).norm());
+      EXPECT_LT(worst, 1e-9) << (upright == &nameless ? "by shape, " : "by name, ") << Deg(angle) << " degrees";
+    }
+  }
+}
 
 TEST(Retarget, RaisedFloorShiftsTheResult) {
   // The same walk on a floor at y = 0.5 (source and target) is the flat result shifted by 0.5 m.
