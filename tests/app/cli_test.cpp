@@ -126,6 +126,9 @@ TEST(Cli, ConvertRefusesCrossKindAndUnknownFormats) {
 // The bad-input matrix: each malformed file gives exit 2, one line on stderr
 // naming the file, and leaves an existing output untouched with no temporary beside it.
 TEST(Cli, BadInputsExitTwoAndLoseNothing) {
+  // A GLB header (version 2, 32 bytes) whose JSON chunk claims 65535 bytes and holds 2.
+  static constexpr char kLyingChunk[] = "glTF\x02\x00\x00\x00\x20\x00\x00\x00\xff\xff\x00\x00JSON{}";
+  static_assert(sizeof kLyingChunk - 1 == 22);
   const std::string dir = testing::TempDir();
   std::vector<std::pair<std::string, std::string>> bad = {
       {"empty.c3d", ""},
@@ -138,7 +141,7 @@ TEST(Cli, BadInputsExitTwoAndLoseNothing) {
       {"nan.bvh",
        "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n End Site\n {\n OFFSET 0 1 0\n }\n}\n"
        "MOTION\nFrames: 1\nFrame Time: 0.1\nnan\n"},
-      {"chunk.glb", std::string("glTF\x02\x00\x00\x00\x20\x00\x00\x00\xff\xff\x00\x00JSON{}", 26)},
+      {"chunk.glb", std::string(kLyingChunk, sizeof kLyingChunk - 1)},
       {"not.glb", "hello"},
       {"cams.toml", "[cam_01]\nname = \"c\"\n"},
   };
