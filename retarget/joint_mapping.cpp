@@ -128,11 +128,6 @@ std::vector<int> Between(const Skeleton& s, int from, int to) {
   return out;
 }
 
-// Roles from the shape of the rest pose alone, for rigs whose names say nothing
-// (CesiumMan's "leg_joint_L_1"): the feet are the two lowest leaves, the pelvis
-// their common ancestor, the head the highest leaf, the hands the two leaves
-// farthest from the vertical through the pelvis; forward is where the toes
-// point, left = up x forward.
 // Rest world positions of every joint.
 std::vector<Eigen::Vector3d> RestPositions(const Skeleton& s) {
   const int n = s.num_joints();
@@ -153,9 +148,11 @@ std::vector<Eigen::Vector3d> RestPositions(const Skeleton& s) {
   return p;
 }
 
-// Roles from the rest shape with `up` as the rig's up: the two lowest leaves
-// are the feet, the highest the head, the two leaves furthest out sideways the
-// hands. *level: how far apart the feet stand in height, as a fraction of the
+// Roles from the shape of the rest pose alone, for rigs whose names say nothing
+// (CesiumMan's "leg_joint_L_1"), with `up` as the rig's up: the feet are the
+// two lowest leaves, the pelvis their common ancestor, the head the highest
+// leaf, the hands the two leaves farthest from the line through the pelvis
+// along `up`; forward is where the toes point, left = up x forward. *level: how far apart the feet stand in height, as a fraction of the
 // feet-to-head height (about 0 on the rig's true up; large on a wrong axis,
 // where a hand or the head comes out as a foot).
 std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<Eigen::Vector3d>& pos,
