@@ -48,6 +48,9 @@ find_package(apriltag 3.3 REQUIRED)
 # playback/: OSMesa has no CMake config, only a pkg-config file.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+# `mocap play --window`: SDL2 (libsdl2-dev) opens the window; without it the
+# build still works and --window says it is not built.
+find_package(SDL2 CONFIG QUIET)
 
 add_subdirectory(data)
 add_subdirectory(capture)

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <thread>
 
 #include "app/commands.h"
 #include "app/report.h"
@@ -27,6 +28,7 @@
 #include "playback/gl_context.h"
 #include "playback/torus_scene.h"
 #include "playback/torus_video.h"
+#include "playback/window.h"
 #include "retarget/retarget.h"
 
 namespace mocap::app {
@@ -95,13 +97,17 @@ double PlantedFootError(const Skeleton& s, const Motion& m, const GroundSurface&
   return worst;
 }
 
-int Run(const PlayArgs& a) {
+int Run(const PlayArgs& a, bool seconds_given) {
+  if (a.window && !PlaybackWindow::Available())
+    return ReportError("play: --window: this build has no window support (configure with libsdl2-dev installed); "
+                       "render offscreen with --out VIDEO.mp4");
   if (a.window) {
-    if (!std::getenv("DISPLAY") || !*std::getenv("DISPLAY"))
+    const char* x11 = std::getenv("DISPLAY");
+    const char* wayland = std::getenv("WAYLAND_DISPLAY");
+    if ((!x11 || !*x11) && (!wayland || !*wayland))
       return ReportError("play: --window: no display (DISPLAY is not set); render offscreen with --out VIDEO.mp4");
-    return ReportError("play: --window: windowed playback is not built; render offscreen with --out VIDEO.mp4");
   }
-  if (a.out.empty()) return ReportError("play: --out is required (no display here: offscreen only)");
+  if (a.out.empty() && !a.window) return ReportError("play: --out is required (or --window where a display exists)");
   int w = 0, h = 0;
   char x = 0, extra = 0;
   if (std::sscanf(a.size.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w < 16 ||
@@ -157,17 +163,54 @@ int Run(const PlayArgs& a) {
     if (!st.ok()) return ReportError(st.message());
 
     TorusFrameWriter writer;
-    st = writer.Open(a.out, w, h, a.fps);
-    if (!st.ok()) return ReportError(st.message());
+    if (!a.out.empty()) {
+      st = writer.Open(a.out, w, h, a.fps);
+      if (!st.ok()) return ReportError(st.message());
+    }
+    PlaybackWindow window;
+    if (a.window) {
+      st = window.Open("mocap play: " + a.motion, w, h);
+      if (!st.ok()) return ReportError("play: --window: " + st.message());
+      std::printf("play: window %dx%d: click the floor to jump there, C switches camera, space pauses, Esc quits\n", w,
+                  h);
+      std::fflush(stdout);
+    }
+    // A window without --seconds plays until it is closed.
+    const bool until_closed = a.window && !seconds_given;
     const int frames = static_cast<int>(std::lround(a.seconds * a.fps));
     std::vector<unsigned char> rgba(static_cast<size_t>(w) * h * 4);
     const auto t0 = std::chrono::steady_clock::now();
-    for (int f = 0; f < frames && st.ok(); ++f) {
-      if (f > 0) player.Advance(1.0 / a.fps);
+    const auto frame_period = std::chrono::duration<double>(1.0 / a.fps);
+    int shown = 0, clicks = 0;
+    bool paused = false;
+    for (int f = 0; st.ok() && (until_closed || shown < frames); ++f) {
+      if (f > 0 && !paused) player.Advance(1.0 / a.fps);
       st = player.Render(rgba.data(), rgba.size());
-      if (st.ok()) st = writer.Write(rgba.data());
+      if (st.ok() && !a.out.empty() && !paused) st = writer.Write(rgba.data());
+      if (!paused) ++shown;
+      if (!st.ok() || !a.window) continue;
+      st = window.Present(rgba.data());
+      const WindowInput in = window.Poll();
+      for (const WindowInput::Click& c : in.clicks) {
+        ++clicks;
+        Eigen::Vector3d p;
+        const bool ok = player.JumpTowardsPixel(c.x, c.y, &p);
+        if (ok)
+          std::printf("play: click at (%d, %d), t=%.3f s: jump towards (%.3f, %.3f, %.3f)\n", c.x, c.y,
+                      player.time(), p.x(), p.y(), p.z());
+        else
+          std::printf("play: click at (%d, %d), t=%.3f s: no floor direction there\n", c.x, c.y, player.time());
+        std::fflush(stdout);
+      }
+      if (in.toggle_camera)
+        player.SetCamera(player.camera() == TorusCameraKind::kPov ? TorusCameraKind::kOrbit : TorusCameraKind::kPov);
+      if (in.toggle_pause) paused = !paused;
+      if (in.quit) break;
+      // Real time: each frame waits for its slot; a slow frame delays the rest (no frames are skipped).
+      const auto due = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(frame_period * (f + 1));
+      if (std::chrono::steady_clock::now() < due) std::this_thread::sleep_until(due);
     }
-    if (st.ok()) st = writer.Finish();
+    if (st.ok() && !a.out.empty()) st = writer.Finish();
     if (!st.ok()) return ReportError(st.message());
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const std::string codec = writer.codec();
@@ -176,7 +219,10 @@ int Run(const PlayArgs& a) {
                               {"status", "ok"},
                               {"motion", a.motion},
                               {"output", a.out},
-                              {"frames", frames},
+                              {"frames", shown},
+                              {"window", a.window},
+                              {"clicks", clicks},
+                              {"click_jumps", player.character().requested_jumps()},
                               {"width", w},
                               {"height", h},
                               {"fps", a.fps},
@@ -184,7 +230,7 @@ int Run(const PlayArgs& a) {
                               {"camera", a.camera},
                               {"jumps", player.character().jumps()},
                               {"render_seconds", secs},
-                              {"render_fps", secs > 0 ? frames / secs : 0.0},
+                              {"render_fps", secs > 0 ? shown / secs : 0.0},
                               {"feet_planted_max_mm", foot_mm},
                               {"planted_frames", planted},
                               {"torus_major_m", a.major},
@@ -192,8 +238,10 @@ int Run(const PlayArgs& a) {
                               {"foot_ik", ro.foot_ik}};
       if (Status rs_st = UpdateReportStage(a.report, entry); !rs_st.ok()) return ReportError(rs_st.message());
     }
-    std::printf("play: %s: %d frames %dx%d at %g fps (%s), camera %s, jumps %d\n", a.out.c_str(), frames, w, h, a.fps,
-                codec.c_str(), a.camera.c_str(), player.character().jumps());
+    std::printf("play: %s: %d frames %dx%d at %g fps (%s), camera %s, jumps %d (%d from clicks), %.1f frames/s\n",
+                a.out.empty() ? "window" : a.out.c_str(), shown, w, h, a.fps, a.out.empty() ? "shown" : codec.c_str(),
+                a.camera.c_str(), player.character().jumps(), player.character().requested_jumps(),
+                secs > 0 ? shown / secs : 0.0);
     std::printf("play: retarget: %s\n", rs.OneLine().c_str());
     std::printf("play: feet_planted_max_mm=%.3f over %d contact frames (torus %g/%g m, lane %g m, foot IK %s)\n",
                 foot_mm, planted, a.major, a.minor, a.lane, ro.foot_ik ? "on" : "off");
@@ -205,12 +253,13 @@ int Run(const PlayArgs& a) {
 }  // namespace
 
 void RegisterPlay(CLI::App& app, int* exit_code) {
-  CLI::App* cmd = app.add_subcommand("play", "Play a motion in the torus scene: offscreen to a video or PNG folder");
+  CLI::App* cmd =
+      app.add_subcommand("play", "Play a motion in the torus scene: offscreen to a video or PNG folder, or in a window");
   auto a = std::make_shared<PlayArgs>();
   cmd->add_option("MOTION", a->motion, "Motion: .bvh .glb .gltf, or builtin:pman-walk")->required();
-  cmd->add_option("--out", a->out, "Output: VIDEO.mp4 (H.264, else mp4v), .mkv (FFV1), .avi (MJPG), or a PNG folder");
+  cmd->add_option("--out", a->out, "Output (optional with --window): VIDEO.mp4 (H.264, else mp4v), .mkv (FFV1), .avi (MJPG), or a PNG folder");
   cmd->add_option("--size", a->size, "Image size WxH (default 640x360)");
-  cmd->add_option("--seconds", a->seconds, "Length in seconds (default 8)");
+  CLI::Option* seconds = cmd->add_option("--seconds", a->seconds, "Length in seconds (default 8; a window without it plays until closed)");
   cmd->add_option("--camera", a->camera, "pov (the character's view of the ball) or orbit (default pov)");
   cmd->add_option("--fps", a->fps, "Frames per second (default 30)");
   cmd->add_option("--msaa", a->msaa, "0 or 4 samples (default 0)");
@@ -223,9 +272,10 @@ void RegisterPlay(CLI::App& app, int* exit_code) {
       ->delimiter(',');
   cmd->add_flag("--no-jump", a->no_jump, "Never jump");
   cmd->add_flag("--no-foot-ik", a->no_foot_ik, "Skip the retarget's foot IK on the torus floor");
-  cmd->add_flag("--window", a->window, "Play in a window (needs a display)");
+  cmd->add_flag("--window", a->window,
+                "Play in a window as well (needs a display): click the floor to jump there, C camera, space pause, Esc quit");
   cmd->add_option("--report", a->report, "report.json to add the play entry to (default: none)");
-  cmd->callback([a, exit_code]() { *exit_code = Run(*a); });
+  cmd->callback([a, exit_code, seconds]() { *exit_code = Run(*a, seconds->count() > 0); });
 }
 
 }  // namespace mocap::app

@@ -169,7 +169,6 @@ bool TorusJumpOptions::IsValid(std::string* error) const {
   else if (!(settle_seconds > 0 && settle_seconds < 60)) e = "settle_seconds must be in (0, 60)";
   else if (!(cooldown_seconds >= settle_seconds && cooldown_seconds < 600)) e = "cooldown_seconds must be >= settle_seconds";
   else if (!(mass > 0 && mass < 1e4)) e = "mass must be in (0, 1e4) kg";
-  else if (!(body_extents.minCoeff() > 0 && body_extents.allFinite())) e = "body_extents must be positive";
   else if (!scripted_direction.allFinite()) e = "scripted_direction must be finite";
   if (error) *error = e;
   return e.empty();
@@ -185,14 +184,81 @@ Status TorusCharacter::Create(const Skeleton& skeleton, const Motion& motion, co
   motion_ = motion;
   options_ = options;
   ball_ = ball;
+  // Bones as uniform solid cylinders of the procedural body's radius.
+  segments_.clear();
+  std::vector<Rigid3d> rest;
+  RestPose(skeleton, &rest);
+  double volume = 0;
+  for (int j = 0; j < skeleton.num_joints(); ++j) {
+    const int parent = skeleton.joints[j].parent;
+    if (parent < 0) continue;
+    const double length = (rest[j].translation - rest[parent].translation).norm();
+    if (length < 0.005) continue;
+    const double radius = std::clamp(0.12 * length, 0.035, 0.065);
+    segments_.push_back({parent, j, M_PI * radius * radius * length, length});
+    volume += segments_.back().mass;
+  }
+  if (segments_.empty()) return Status::Error("TorusCharacter: the skeleton has no bone longer than 5 mm");
+  for (Segment& g : segments_) g.mass *= options.mass / volume;
   body_ = RigidBody();
   body_.mass = options.mass;
-  body_.inertia_body = BoxInertia(options.mass, options.body_extents);
-  in_flight_ = want_jump_ = false;
-  jumps_ = 0;
+  std::vector<Rigid3d> first;
+  ClipPose(0.0, &first);
+  body_.inertia_body = InertiaAboutCentreOfMass(first);
+  in_flight_ = want_jump_ = requested_ = false;
+  jumps_ = requested_jumps_ = 0;
   time_ = 0;
   land_time_ = -1e9;
   return Status::Ok();
+}
+
+Eigen::Vector3d TorusCharacter::CentreOfMass(const std::vector<Rigid3d>& w) const {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Segment& g : segments_) sum += g.mass * 0.5 * (w[g.from].translation + w[g.to].translation);
+  return sum / options_.mass;
+}
+
+Eigen::Matrix3d TorusCharacter::InertiaAboutCentreOfMass(const std::vector<Rigid3d>& w) const {
+  // Each cylinder: m L^2 / 12 (I - a a^T) about its midpoint (its thin-rod
+  // part; the radius term m r^2 / 4 (I + a a^T) beside it), then moved to the
+  // centre of mass by the parallel-axis theorem; expressed in the root's frame.
+  const Eigen::Vector3d c = CentreOfMass(w);
+  const Eigen::Matrix3d R = w[0].rotation.toRotationMatrix();
+  Eigen::Matrix3d I = Eigen::Matrix3d::Zero();
+  const Eigen::Matrix3d id = Eigen::Matrix3d::Identity();
+  for (const Segment& g : segments_) {
+    const Eigen::Vector3d axis = R.transpose() * (w[g.to].translation - w[g.from].translation);
+    const Eigen::Vector3d a = axis.norm() > 0 ? Eigen::Vector3d(axis.normalized()) : Eigen::Vector3d::UnitY();
+    const double radius = std::clamp(0.12 * g.length, 0.035, 0.065);
+    const Eigen::Vector3d r = R.transpose() * (0.5 * (w[g.from].translation + w[g.to].translation) - c);
+    I += g.mass * g.length * g.length / 12.0 * (id - a * a.transpose()) +
+         g.mass * radius * radius / 4.0 * (id + a * a.transpose()) + g.mass * (r.squaredNorm() * id - r * r.transpose());
+  }
+  return 0.5 * (I + I.transpose());
+}
+
+void TorusCharacter::ClipPose(double t, std::vector<Rigid3d>* world_from_joint) const {
+  std::vector<Eigen::Quaterniond> r;
+  std::vector<Eigen::Vector3d> p;
+  ClipLocal(t, &r, &p);
+  world_from_joint->resize(r.size());
+  ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
+}
+
+Eigen::Vector3d TorusCharacter::ClipCentreOfMass(double t) const {
+  std::vector<Rigid3d> w;
+  ClipPose(t, &w);
+  return CentreOfMass(w);
+}
+
+bool TorusCharacter::RequestJump(const Eigen::Vector3d& direction) {
+  if (!direction.allFinite()) return false;
+  Eigen::Vector3d d = direction;
+  d.y() = 0;  // within the floor's tangent plane at the bottom line (up = +Y), as the dodge
+  if (d.norm() < 1e-6) return false;
+  requested_direction_ = d.normalized();
+  requested_ = true;
+  return true;
 }
 
 void TorusCharacter::ClipLocal(double t, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p) const {
@@ -233,7 +299,13 @@ Rigid3d TorusCharacter::ClipRoot(double t) const {
 
 void TorusCharacter::Control(double t, double) {
   want_jump_ = false;
-  if (!options_.enabled || ball_ == nullptr || in_flight_) return;
+  if (in_flight_) return;
+  if (requested_) {  // a click: on the ground, jumps at once
+    jump_direction_ = requested_direction_;
+    want_jump_ = true;
+    return;
+  }
+  if (!options_.enabled || ball_ == nullptr) return;
   if (t - land_time_ < options_.cooldown_seconds) return;
   const Eigen::Vector3d root = ClipRoot(t).translation;
   const Eigen::Vector3d to_root = root - ball_->centre();
@@ -247,29 +319,37 @@ void TorusCharacter::Control(double t, double) {
 }
 
 void TorusCharacter::Animate(double t, double dt) {
-  time_ = t + dt;
+  time_ = t;  // Pose() below: the state at the step's start
   if (want_jump_ && !in_flight_) {
+    // From the pose as drawn now (still settling from a previous landing, it
+    // carries that offset and turn): no jump in the pose at take-off.
     const double T = options_.flight_seconds;
-    const Rigid3d start = ClipRoot(t);
-    const Eigen::Vector3d land = ClipRoot(t + T).translation + options_.jump_distance * jump_direction_;
-    // p(T) = p0 + v0 T + g T^2 / 2 = land.
-    const Eigen::Vector3d v0 = (land - start.translation) / T - 0.5 * kGravityVector * T;
-    body_.position = start.translation;
-    body_.orientation = start.rotation;
+    std::vector<Rigid3d> start;
+    Pose(&start);
+    const Eigen::Vector3d c0 = CentreOfMass(start);
+    const Eigen::Vector3d land = ClipCentreOfMass(t + T) + options_.jump_distance * jump_direction_;
+    // c(T) = c0 + v0 T + g T^2 / 2 = land.
+    const Eigen::Vector3d v0 = (land - c0) / T - 0.5 * kGravityVector * T;
+    body_.position = c0;
+    body_.orientation = start[0].rotation;
+    body_.inertia_body = InertiaAboutCentreOfMass(start);
     body_.SetVelocity(v0);
     body_.SetAngularVelocity(options_.spin * Eigen::Vector3d::UnitY());
-    launch_rotation_ = start.rotation;
+    launch_rotation_ = ClipRoot(t).rotation;
     launch_time_ = t;
     in_flight_ = true;
     want_jump_ = false;
+    if (requested_) ++requested_jumps_;
+    requested_ = false;
     ++jumps_;
   }
+  time_ = t + dt;
   if (in_flight_) {
     body_.Step(dt, body_.mass * kGravityVector);
     if (time_ >= launch_time_ + options_.flight_seconds - 1e-9) {
       in_flight_ = false;
       land_time_ = time_;
-      landed_offset_ = body_.position - ClipRoot(time_).translation;
+      landed_offset_ = body_.position - ClipCentreOfMass(time_);
       landed_turn_ = (body_.orientation * launch_rotation_.conjugate()).normalized();
     }
   }
@@ -279,15 +359,25 @@ void TorusCharacter::Pose(std::vector<Rigid3d>* world_from_joint) const {
   std::vector<Eigen::Quaterniond> r;
   std::vector<Eigen::Vector3d> p;
   ClipLocal(time_, &r, &p);
+  world_from_joint->resize(r.size());
+  // In flight: the clip's pose turned by the body's rotation since take-off,
+  // its centre of mass on the body's position. Settling: the turn and the
+  // centre of mass's offset from the clip's fade out together.
+  Eigen::Vector3d centre;
   if (in_flight_) {
-    p[0] = body_.position;
     r[0] = (body_.orientation * launch_rotation_.conjugate() * r[0]).normalized();
+    centre = body_.position;
   } else if (time_ - land_time_ < options_.settle_seconds) {
     const double w = 1.0 - (time_ - land_time_) / options_.settle_seconds;
-    p[0] += w * landed_offset_;
+    ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
+    centre = CentreOfMass(*world_from_joint) + w * landed_offset_;
     r[0] = (Eigen::Quaterniond::Identity().slerp(w, landed_turn_) * r[0]).normalized();
+  } else {
+    ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
+    return;
   }
-  world_from_joint->resize(r.size());
+  ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
+  p[0] += centre - CentreOfMass(*world_from_joint);  // FK is rigid in the root: this moves the centre of mass exactly
   ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
 }
 

@@ -113,15 +113,23 @@ Status WrapMotionOntoRing(const TorusFrame& torus, double u0, Motion* motion, do
 // The character: a clip already in the world (wrapped), plus a jump that
 // blends a rigid-body flight into it. When the ball's centre comes within
 // `trigger_distance` of the root (checked in Control, from the previous step's
-// state), a jump starts: the root, standing in for the centre of mass, leaves
-// on the ballistic path that reaches the landing point (the clip's root
-// `flight_seconds` later, moved `jump_distance` away from the ball within the
-// floor's tangent plane, or along `scripted_direction` when that is non-zero);
-// the body's rigid state (mass, box inertia, momentum, angular momentum with
-// the optional spin about the local up) is integrated per step, so in flight
-// the root follows the parabola and angular momentum is conserved. The offset
-// from the clip (position, and rotation about the root) fades out over
-// `settle_seconds` after landing.
+// state), or when RequestJump asks (a click in the window), a jump starts: the
+// body's centre of mass leaves on the ballistic path that reaches the landing
+// point (the clip's centre of mass `flight_seconds` later, moved `jump_distance`
+// away from the ball within the floor's tangent plane, along
+// `scripted_direction` when that is non-zero, or along the requested
+// direction). The body's rigid state (mass, the inertia tensor of the take-off
+// pose, momentum, angular momentum with the optional spin about the local up)
+// is integrated per step; in flight every pose is the clip's, turned by the
+// body's rotation since take-off and placed so that its centre of mass is the
+// body's position: the centre of mass follows the parabola exactly and the
+// angular momentum is conserved. After landing the offset from the clip (of
+// the centre of mass, and the turn) fades out over `settle_seconds`.
+//
+// Mass model: each bone (joint to child joint) is a solid cylinder of the
+// procedural body's capsule radius (clamp(0.12 length, 0.035, 0.065) m) and
+// uniform density, its mass at the bone's midpoint, scaled so all bones weigh
+// `mass`; bones shorter than 5 mm weigh nothing.
 struct TorusJumpOptions {
   double trigger_distance = 1.6;   // metres, ball centre to root
   double flight_seconds = 0.7;
@@ -130,7 +138,6 @@ struct TorusJumpOptions {
   double settle_seconds = 1.2;
   double cooldown_seconds = 2.0;   // after landing, before the next jump
   double mass = 70.0;              // kg
-  Eigen::Vector3d body_extents = Eigen::Vector3d(0.45, 1.7, 0.3);  // box for the inertia, metres
   Eigen::Vector3d scripted_direction = Eigen::Vector3d::Zero();     // world; zero = away from the ball
   bool enabled = true;
   bool IsValid(std::string* error) const;
@@ -147,6 +154,16 @@ class TorusCharacter : public SimObject {
   void Pose(std::vector<Rigid3d>* world_from_joint) const;
   // The clip's own root at time t (frames linearly interpolated, looped).
   Rigid3d ClipRoot(double t) const;
+  // The whole-body centre of mass of a pose (world_from_joint), and of the clip's own pose at time t.
+  Eigen::Vector3d CentreOfMass(const std::vector<Rigid3d>& world_from_joint) const;
+  Eigen::Vector3d ClipCentreOfMass(double t) const;
+  // The inertia tensor of a pose about its centre of mass, in the root joint's frame, kg m^2.
+  Eigen::Matrix3d InertiaAboutCentreOfMass(const std::vector<Rigid3d>& world_from_joint) const;
+  // Jump at the next step (when on the ground) along `direction` (world; its
+  // part in the floor's tangent plane); false when it has none there.
+  bool RequestJump(const Eigen::Vector3d& direction);
+  const Eigen::Vector3d& jump_direction() const { return jump_direction_; }
+  int requested_jumps() const { return requested_jumps_; }
   bool in_flight() const { return in_flight_; }
   int jumps() const { return jumps_; }
   const RigidBody& body() const { return body_; }
@@ -154,13 +171,20 @@ class TorusCharacter : public SimObject {
 
  private:
   void ClipLocal(double t, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p) const;
+  void ClipPose(double t, std::vector<Rigid3d>* world_from_joint) const;
+  struct Segment {
+    int from = 0, to = 0;
+    double mass = 0, length = 0;
+  };
   Skeleton skeleton_;
+  std::vector<Segment> segments_;
   Motion motion_;
   TorusJumpOptions options_;
   const RollingBall* ball_ = nullptr;
   RigidBody body_;
-  bool in_flight_ = false, want_jump_ = false;
-  int jumps_ = 0;
+  bool in_flight_ = false, want_jump_ = false, requested_ = false;
+  int jumps_ = 0, requested_jumps_ = 0;
+  Eigen::Vector3d requested_direction_ = Eigen::Vector3d::Zero();
   double time_ = 0, launch_time_ = 0, land_time_ = -1e9;
   Eigen::Quaterniond launch_rotation_ = Eigen::Quaterniond::Identity();
   Eigen::Vector3d landed_offset_ = Eigen::Vector3d::Zero();

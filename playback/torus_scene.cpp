@@ -366,6 +366,43 @@ Camera TorusPlayer::CurrentCamera() const {
   return LookAtCamera(eye, target, up, options_.width, options_.height, options_.hfov);
 }
 
+bool TorusPlayer::SurfacePointAt(double x, double y, Eigen::Vector3d* point) const {
+  const Camera cam = CurrentCamera();
+  if (!(x >= -0.5 && y >= -0.5 && x <= cam.width - 0.5 && y <= cam.height - 0.5)) return false;
+  const Eigen::Vector3d ray_cam = cam.K.inverse() * Eigen::Vector3d(x, y, 1.0);
+  const Eigen::Vector3d dir = (cam.cam_from_world.rotation.conjugate() * ray_cam).normalized();
+  const Eigen::Vector3d origin = cam.center_in_world();
+  const GroundSurface g = options_.scene.torus.Ground();
+  if (!(g.HeightAbove(origin) > 0)) return false;  // a camera outside the room sees nothing of its inside
+  // March in steps well under the tube's radius to the first exit, then bisect.
+  const double step = options_.scene.torus.minor / 16;
+  const double far = 4 * (options_.scene.torus.major + options_.scene.torus.minor);
+  double lo = 0, hi = -1;
+  for (double t = step; t <= far; t += step) {
+    if (g.HeightAbove(origin + t * dir) <= 0) {
+      hi = t;
+      break;
+    }
+    lo = t;
+  }
+  if (hi < 0) return false;
+  for (int i = 0; i < 100 && hi - lo > 1e-12; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (g.HeightAbove(origin + mid * dir) > 0 ? lo : hi) = mid;
+  }
+  *point = origin + 0.5 * (lo + hi) * dir;
+  return true;
+}
+
+bool TorusPlayer::JumpTowardsPixel(double x, double y, Eigen::Vector3d* point) {
+  Eigen::Vector3d p;
+  if (!SurfacePointAt(x, y, &p)) return false;
+  if (point) *point = p;
+  std::vector<Rigid3d> pose;
+  character_.Pose(&pose);
+  return character_.RequestJump(p - pose[0].translation);
+}
+
 Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
   GlCamera cam;
   MOCAP_RETURN_IF_ERROR(MakeGlCamera(CurrentCamera(), 0.03, 40.0, &cam));

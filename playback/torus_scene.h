@@ -135,6 +135,15 @@ class TorusPlayer {
   // Draws the current state; rgba holds width*height*4 bytes (top row first).
   Status Render(unsigned char* rgba, size_t bytes);
   Camera CurrentCamera() const;
+  void SetCamera(TorusCameraKind kind) { options_.camera = kind; }
+  TorusCameraKind camera() const { return options_.camera; }
+  // The point of the torus's inside seen at pixel (x, y) of the current
+  // camera (pixel centres at integers, top row 0), to 1e-9 m; false outside the image.
+  bool SurfacePointAt(double x, double y, Eigen::Vector3d* point) const;
+  // A click at pixel (x, y): the character jumps (at the next step, once on
+  // the ground) towards the surface point seen there, within the floor's
+  // tangent plane. False when there is no such direction (the point is straight above or below it).
+  bool JumpTowardsPixel(double x, double y, Eigen::Vector3d* point = nullptr);
   double time() const { return engine_.time(); }
   const RollingBall& ball() const { return ball_; }
   const TorusCharacter& character() const { return character_; }

@@ -10,11 +10,12 @@ BUILD_PACKAGES=(
   cmake ninja-build g++ pkg-config
   libeigen3-dev libopencv-dev libceres-dev libtinygltf-dev nlohmann-json3-dev libstb-dev
   libglm-dev libapriltag-dev libosmesa6-dev libcli11-dev libtomlplusplus-dev libpugixml-dev libtbb-dev
-  libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
+  libgtest-dev libgmock-dev libbenchmark-dev ffmpeg libsdl2-dev
 )
 # What only the tests use: headless Chromium opens report.html; Snakemake runs
-# `mocap batch` (slurm-wlm + munge: its test on a real one-node Slurm).
-TEST_PACKAGES=(chromium snakemake slurm-wlm munge blender)
+# `mocap batch` (slurm-wlm + munge: its test on a real one-node Slurm); Xvfb, xdotool
+# and ImageMagick's import drive `mocap play --window`.
+TEST_PACKAGES=(chromium snakemake slurm-wlm munge blender xvfb xdotool imagemagick)
 
 log() { printf 'mocap: %s\n' "$*" >&2; }
 

@@ -9,6 +9,9 @@
 #include <fstream>
 #include <iterator>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include "tests/support/cli_runner.h"
 #include "tests/support/test_paths.h"
 
@@ -89,6 +92,44 @@ TEST(Play, PlantedFeetFollowTheCurvedFloor) {
   ASSERT_GE(with_ik, 0);
   EXPECT_LT(with_ik, 5.0);
   EXPECT_GT(without_ik, 20.0);
+}
+
+// `mocap play --window` on a private Xvfb display, driven as a user would
+// (tests/tools/window_play.sh: xdotool clicks the floor, pauses with space,
+// ImageMagick's import takes a screenshot, Escape quits): the click makes a
+// jump, and the paused window shows exactly the last frame written to the
+// PNG folder beside it (the window presents the offscreen render).
+TEST(PlayWindow, ClickJumpsAndTheWindowShowsTheRenderedFrame) {
+  if (std::system("command -v Xvfb xdotool import > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "Xvfb, xdotool or import absent (apt-get install xvfb xdotool imagemagick)";
+  const std::string dir = testing::TempDir() + "/window";
+  const std::string cmd = "bash '" + testing::SourceFile("tests/tools/window_play.sh") + "' '" +
+                          testing::MocapBinary() + "' '" + dir + "' 160 150 --size 320x180 --camera orbit > '" +
+                          testing::TempDir() + "/window_rc.txt' 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(testing::TempDir() + "/window_rc.txt");
+  const std::string play = Slurp(dir + "/play.txt");
+  ASSERT_EQ(std::atoi(Slurp(testing::TempDir() + "/window_rc.txt").c_str()), 0) << play;
+  EXPECT_NE(play.find("click at (160, 150)"), std::string::npos) << play;
+  EXPECT_NE(play.find("jump towards"), std::string::npos) << play;
+  EXPECT_NE(play.find("(1 from clicks)"), std::string::npos) << play;
+  std::vector<std::string> frames;
+  for (const auto& e : fs::directory_iterator(dir + "/png")) frames.push_back(e.path().string());
+  ASSERT_GT(frames.size(), 30u) << play;
+  std::sort(frames.begin(), frames.end());
+  const cv::Mat screen = cv::imread(dir + "/screen.png", cv::IMREAD_COLOR);
+  const cv::Mat last = cv::imread(frames.back(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(screen.empty());
+  ASSERT_EQ(screen.size(), last.size());
+  cv::Mat diff;
+  cv::absdiff(screen, last, diff);
+  double worst = 0;
+  cv::minMaxLoc(diff.reshape(1), nullptr, &worst);
+  EXPECT_EQ(worst, 0.0) << "the window differs from " << frames.back();
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(screen, mean, stddev);
+  EXPECT_GT(stddev[0] + stddev[1] + stddev[2], 20.0);  // a scene, not a blank window
+  std::printf("[ figures  ] %zu frames written; window = last frame, worst channel difference %.0f\n", frames.size(),
+              worst);
 }
 
 }  // namespace

@@ -126,9 +126,10 @@ TEST(TorusPhysics, RollingBallContactPointDoesNotSlip) {
   std::printf("[ figures  ] contact point speed %.3g m/s (centre %.3g m/s)\n", worst, fastest);
 }
 
-// The character jumps when the ball comes; in flight the root is on the
-// closed-form parabola and the angular momentum (with spin) is constant; it
-// lands at the computed point.
+// The character jumps when the ball comes; in flight the body's centre of
+// mass is on the closed-form parabola, every drawn pose has its centre of mass
+// there, the angular momentum (with spin) is constant; it lands at the
+// computed point.
 TEST(TorusPhysics, CharacterJumpsBallisticallyAndKeepsItsSpin) {
   TorusFrame t;
   Skeleton s;
@@ -149,7 +150,7 @@ TEST(TorusPhysics, CharacterJumpsBallisticallyAndKeepsItsSpin) {
   e.Add(&ball);
   bool was_flying = false;
   Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), v0 = p0, L0 = p0;
-  double t0 = 0, worst_path = 0, worst_L = 0;
+  double t0 = 0, worst_path = 0, worst_L = 0, worst_pose = 0;
   int flights = 0;
   while (e.time() < 7.5) {
     e.Advance(1.0 / 240);
@@ -167,10 +168,10 @@ TEST(TorusPhysics, CharacterJumpsBallisticallyAndKeepsItsSpin) {
       worst_L = std::max(worst_L, (ch.body().angular_momentum - L0).norm());
       std::vector<Rigid3d> pose;
       ch.Pose(&pose);
-      EXPECT_LT((pose[0].translation - ch.body().position).norm(), 1e-12);
+      worst_pose = std::max(worst_pose, (ch.CentreOfMass(pose) - ch.body().position).norm());
     } else if (was_flying) {
-      // Landed: `jump_distance` from where the clip's root is now, sideways.
-      const Eigen::Vector3d off = ch.body().position - ch.ClipRoot(e.time()).translation;
+      // Landed: `jump_distance` from where the clip's centre of mass is now, sideways.
+      const Eigen::Vector3d off = ch.body().position - ch.ClipCentreOfMass(e.time());
       EXPECT_NEAR(off.norm(), j.jump_distance, 0.02);
       EXPECT_NEAR(off.y(), 0.0, 0.02);
     }
@@ -180,6 +181,45 @@ TEST(TorusPhysics, CharacterJumpsBallisticallyAndKeepsItsSpin) {
   EXPECT_EQ(flights, ch.jumps());
   EXPECT_LT(worst_path, 1e-9);
   EXPECT_LT(worst_L, 1e-9);
+  EXPECT_LT(worst_pose, 1e-9);
+  // The centre of mass is not the root: the model puts it where the bones are.
+  std::vector<Rigid3d> pose;
+  ch.Pose(&pose);
+  EXPECT_GT((ch.CentreOfMass(pose) - pose[0].translation).norm(), 0.01);
+}
+
+// The mass model by hand: two 1 m bones, one up and one forward, both of the
+// capsule's largest radius, so equal masses at their midpoints; the inertia
+// of the pair about their centre of mass from the cylinder and parallel-axis
+// formulas.
+TEST(TorusPhysics, CentreOfMassAndInertiaByHand) {
+  Skeleton s;
+  s.joints.resize(3);
+  s.joints[0].name = "root";
+  s.joints[1].name = "a";
+  s.joints[1].parent = 0;
+  s.joints[1].rest_translation = Eigen::Vector3d(0, 1, 0);
+  s.joints[2].name = "b";
+  s.joints[2].parent = 1;
+  s.joints[2].rest_translation = Eigen::Vector3d(0, 0, 1);
+  Motion m;
+  m.InitRest(s, 1, 30);
+  TorusJumpOptions o;
+  o.mass = 10;
+  TorusCharacter ch;
+  ASSERT_TRUE(ch.Create(s, m, o, nullptr).ok());
+  std::vector<Rigid3d> pose;
+  ch.Pose(&pose);
+  const Eigen::Vector3d c = ch.CentreOfMass(pose);
+  EXPECT_LT((c - Eigen::Vector3d(0, 0.75, 0.25)).norm(), 1e-12);
+  // Each 5 kg, r = 0.065: rod part m/12, radius part m r^2 / 4; midpoints
+  // (0, .5, 0) and (0, 1, .5) are (0, -.25, -.25) and (0, .25, .25) from c.
+  const double rod = 5.0 / 12.0, rad = 5.0 * 0.065 * 0.065 / 4.0, par = 2 * 5.0 * 0.125;
+  Eigen::Matrix3d expected;
+  expected << 2 * rod + 2 * rad + par, 0, 0,            //
+      0, rod + 3 * rad + 2 * 5.0 * 0.0625, -par / 2.0,  // y: bone b's rod part, both radius parts
+      0, -par / 2.0, rod + 3 * rad + 2 * 5.0 * 0.0625;
+  EXPECT_LT((ch.InertiaAboutCentreOfMass(pose) - expected).norm(), 1e-12) << ch.InertiaAboutCentreOfMass(pose);
 }
 
 }  // namespace

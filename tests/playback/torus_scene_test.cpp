@@ -138,5 +138,79 @@ TEST(TorusScene, PovCameraLooksAtTheBallAndFramesAreDeterministic) {
   EXPECT_TRUE(a == b);
 }
 
+// A click: floor points chosen here (on the torus's own surface, a metre or
+// two around the character) are projected by the current camera; the point
+// seen at that pixel is the chosen one, and a click there makes the
+// character jump towards it: its centre of mass lands `jump_distance` from
+// the clip's along the point's direction in the floor plane.
+TEST(TorusScene, ClickOnTheFloorJumpsTowardsIt) {
+  ASSERT_NE(testing::TestGlContext(), nullptr);
+  Skeleton s;
+  Motion m;
+  PmanWalkOptions w;
+  w.seconds = 6;
+  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
+  TorusPlayerOptions po;
+  po.width = 320;
+  po.height = 180;
+  po.camera = TorusCameraKind::kOrbit;
+  po.jump.enabled = false;  // only clicks jump
+  ASSERT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
+  TorusPlayer player;
+  ASSERT_TRUE(player.Create(po, s, m).ok());
+  player.Advance(0.5);
+  const TorusFrame& t = po.scene.torus;
+  int checked = 0;
+  double worst = 0;
+  Eigen::Vector2d click_pixel(-1, -1);
+  Eigen::Vector3d click_point;
+  for (const TorusCameraKind kind : {TorusCameraKind::kPov, TorusCameraKind::kOrbit}) {
+    player.SetCamera(kind);
+    const Camera cam = player.CurrentCamera();
+    const GroundSurface g = t.Ground();
+    const Eigen::Vector3d eye = cam.center_in_world();
+    for (double u = -M_PI; u <= M_PI; u += 0.05)
+      for (double v = -2.0; v <= 2.0; v += 0.25) {
+        const Eigen::Vector3d q = t.Surface(u, v);
+        Eigen::Vector2d px;
+        if (!cam.Project(q, &px) || px.x() < 0 || px.y() < 0 || px.x() > cam.width - 1 || px.y() > cam.height - 1)
+          continue;
+        if ((cam.cam_from_world * q).z() <= 0) continue;
+        bool visible = true;  // the sight line stays inside the tube up to q
+        for (int k = 1; k < 1000 && visible; ++k) visible = g.HeightAbove(eye + (q - eye) * (k / 1000.0)) > 0;
+        if (!visible) continue;
+        Eigen::Vector3d seen;
+        ASSERT_TRUE(player.SurfacePointAt(px.x(), px.y(), &seen));
+        worst = std::max(worst, (seen - q).norm());
+        ++checked;
+        if (kind == TorusCameraKind::kOrbit && click_pixel.x() < 0 && std::abs(v) < 0.3 && (q - eye).norm() < 4.0) {
+          click_pixel = px;
+          click_point = q;
+        }
+      }
+  }
+  EXPECT_GT(checked, 40);
+  EXPECT_LT(worst, 1e-6) << "over " << checked << " points";
+  Eigen::Vector3d none;
+  EXPECT_FALSE(player.SurfacePointAt(-5, 10, &none));
+  ASSERT_GE(click_pixel.x(), 0) << "the chosen click point is in the orbit camera's view";
+
+  std::vector<Rigid3d> pose;
+  player.character().Pose(&pose);
+  Eigen::Vector3d expected = click_point - pose[0].translation;
+  expected.y() = 0;
+  expected.normalize();
+  Eigen::Vector3d seen;
+  ASSERT_TRUE(player.JumpTowardsPixel(click_pixel.x(), click_pixel.y(), &seen));
+  EXPECT_LT((seen - click_point).norm(), 1e-6);
+  player.Advance(1.0 / 60);
+  ASSERT_TRUE(player.character().in_flight());
+  EXPECT_EQ(player.character().requested_jumps(), 1);
+  while (player.character().in_flight()) player.Advance(1.0 / 240);
+  const Eigen::Vector3d off = player.character().body().position - player.character().ClipCentreOfMass(player.time());
+  EXPECT_NEAR(off.norm(), po.jump.jump_distance, 0.02);
+  EXPECT_GT(off.normalized().dot(expected), std::cos(2.0 * M_PI / 180)) << off.transpose() << " vs " << expected.transpose();
+}
+
 }  // namespace
 }  // namespace mocap
