@@ -107,14 +107,17 @@ Status GpuMesh::Upload(const SkinnedMesh& mesh, int num_skeleton_joints) {
 }
 
 Status GpuMesh::Upload(const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
-                       const std::vector<uint32_t>& indices) {
+                       const std::vector<uint32_t>& indices, const std::vector<Eigen::Vector2f>& texcoords) {
   if (!normals.empty() && normals.size() != positions.size())
     return Status::Error("mesh upload: " + std::to_string(normals.size()) + " normals for " +
+                         std::to_string(positions.size()) + " positions");
+  if (!texcoords.empty() && texcoords.size() != positions.size())
+    return Status::Error("mesh upload: " + std::to_string(texcoords.size()) + " texcoords for " +
                          std::to_string(positions.size()) + " positions");
   for (uint32_t i : indices)
     if (i >= positions.size()) return Status::Error("mesh upload: index " + std::to_string(i) + " out of range");
   if (indices.size() % 3 != 0) return Status::Error("mesh upload: index count is not a multiple of 3");
-  return UploadArrays(positions, normals, {}, {}, {}, indices);
+  return UploadArrays(positions, normals, texcoords, {}, {}, indices);
 }
 
 void GpuMesh::Bind() const {
@@ -130,6 +133,14 @@ void GpuMesh::Bind() const {
 void GpuMesh::Draw() const {
   Bind();
   gl::DrawElements(GL_TRIANGLES, num_indices_, GL_UNSIGNED_INT, nullptr);
+  gl::BindVertexArray(0);
+}
+
+void GpuMesh::DrawRange(int first_index, int count) const {
+  if (first_index < 0 || count <= 0 || first_index + count > num_indices_) return;
+  Bind();
+  gl::DrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT,
+                   reinterpret_cast<const void*>(static_cast<uintptr_t>(first_index) * sizeof(uint32_t)));
   gl::BindVertexArray(0);
 }
 

@@ -24,14 +24,16 @@ class GpuMesh {
   // A skinned mesh: validated against the skeleton's joint count first. Joint
   // indices of zero-weight influences are zeroed so no shader reads past the array.
   Status Upload(const SkinnedMesh& mesh, int num_skeleton_joints);
-  // A rigid mesh (drawn with every vertex bound to joint 0 at weight 1).
+  // A rigid mesh (drawn with every vertex bound to joint 0 at weight 1);
+  // texcoords: empty, or one per position.
   Status Upload(const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
-                const std::vector<uint32_t>& indices);
+                const std::vector<uint32_t>& indices, const std::vector<Eigen::Vector2f>& texcoords = {});
 
   // Binds the vertex array and sets constants for absent attributes (they are
   // context state, not vertex-array state).
   void Bind() const;
   void Draw() const;                         // Bind + glDrawElements
+  void DrawRange(int first_index, int count) const;  // Bind + glDrawElements of indices [first, first + count)
   void DrawInstanced(int instances) const;   // Bind + glDrawElementsInstanced
 
   unsigned vertex_array() const { return vao_.id(); }

@@ -12,11 +12,14 @@ namespace {
 const char* kVertex = R"(#version 330 core
 layout(location = 0) in vec3 a_position;
 layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec2 a_uv;
 uniform mat4 u_model, u_view, u_projection;
 out vec3 v_world;
 out vec3 v_normal;
 out vec3 v_object;
+out vec2 v_uv;
 void main() {
+  v_uv = a_uv;
   vec4 w = u_model * vec4(a_position, 1.0);
   v_world = w.xyz;
   v_normal = mat3(u_model) * a_normal;
@@ -29,6 +32,7 @@ const char* kFragment = R"(#version 330 core
 in vec3 v_world;
 in vec3 v_normal;
 in vec3 v_object;
+in vec2 v_uv;                  // room: the torus's (u, v), interpolated from the grid
 uniform int u_mode;            // 0 room, 1 ball, 2 emissive
 uniform vec3 u_eye;
 uniform vec3 u_light_pos[2];
@@ -37,10 +41,13 @@ uniform vec4 u_terms;          // ambient, diffuse, specular, shininess
 uniform float u_attenuation;
 uniform float u_pattern;
 uniform vec3 u_albedo_a, u_albedo_b, u_color;
-uniform vec3 u_torus;          // major, minor, unused
 out vec4 frag;
 
-float Hash(vec3 p) { return fract(sin(dot(p, vec3(127.1, 311.7, 74.7))) * 43758.5453); }
+float Hash(vec3 p) {            // arithmetic hash (no sin: llvmpipe's sin is a long polynomial)
+  p = fract(p * 0.1031);
+  p += dot(p, p.zyx + 31.32);
+  return fract((p.x + p.y) * p.z);
+}
 float Noise(vec3 p) {          // trilinear value noise, smoothstep-faded
   vec3 i = floor(p), f = fract(p);
   f = f * f * (3.0 - 2.0 * f);
@@ -48,11 +55,8 @@ float Noise(vec3 p) {          // trilinear value noise, smoothstep-faded
   float n001 = Hash(i + vec3(0, 0, 1)), n101 = Hash(i + vec3(1, 0, 1)), n011 = Hash(i + vec3(0, 1, 1)), n111 = Hash(i + vec3(1, 1, 1));
   return mix(mix(mix(n000, n100, f.x), mix(n010, n110, f.x), f.y), mix(mix(n001, n101, f.x), mix(n011, n111, f.x), f.y), f.z);
 }
-vec3 RoomAlbedo(vec3 p) {
-  float u = atan(p.z, -p.x);
-  vec2 d = vec2(length(p.xz) - u_torus.x, p.y - u_torus.y);
-  float v = atan(d.x, -d.y);
-  vec2 tile = vec2(u * 64.0, v * 12.0) / 6.28318530718;
+vec3 RoomAlbedo(vec3 p, vec2 uv) {
+  vec2 tile = uv * vec2(64.0, 12.0) / 6.28318530718;
   vec2 edge = abs(fract(tile) - 0.5);
   float checker = mod(floor(tile.x) + floor(tile.y), 2.0);
   vec3 c = mix(u_albedo_a, u_albedo_b, checker);
@@ -67,7 +71,7 @@ vec3 BallAlbedo(vec3 o) {
 }
 void main() {
   if (u_mode == 2) { frag = vec4(u_color, 1.0); return; }
-  vec3 albedo = u_mode == 0 ? RoomAlbedo(v_world) : BallAlbedo(normalize(v_object));
+  vec3 albedo = u_mode == 0 ? RoomAlbedo(v_world, v_uv) : BallAlbedo(normalize(v_object));
   vec3 N = normalize(v_normal), V = normalize(u_eye - v_world);
   vec3 c = u_terms.x * albedo;
   for (int i = 0; i < 2; ++i) {
@@ -120,6 +124,7 @@ Status TorusScene::Create(const TorusSceneOptions& options) {
   MOCAP_RETURN_IF_ERROR(ShaderProgram::Build("torus scene", kVertex, kFragment, &program_));
   const auto& t = options.torus;
   std::vector<Eigen::Vector3f> p, n;
+  std::vector<Eigen::Vector2f> uv;
   std::vector<uint32_t> idx;
   const int nu = options.ring_segments, nv = options.tube_segments;
   for (int i = 0; i <= nu; ++i) {
@@ -128,14 +133,36 @@ Status TorusScene::Create(const TorusSceneOptions& options) {
       const double v = 2 * M_PI * j / nv;
       p.push_back(t.Surface(u, v).cast<float>());
       n.push_back((-t.TubeDirection(u, v)).cast<float>());
+      uv.emplace_back(static_cast<float>(u), static_cast<float>(v));
     }
   }
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      const uint32_t a = i * (nv + 1) + j, b = a + nv + 1;
-      idx.insert(idx.end(), {a, b, a + 1, a + 1, b, b + 1});
+  // Indices patch by patch (ring-major, as before within a patch), each
+  // patch with the bounding sphere of its vertices.
+  const int pu = 4, pv = std::max(1, nv / 4);
+  patches_.clear();
+  for (int i0 = 0; i0 < nu; i0 += pu)
+    for (int j0 = 0; j0 < nv; j0 += pv) {
+      Patch patch;
+      patch.first_index = static_cast<int>(idx.size());
+      Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+      for (int i = i0; i < std::min(nu, i0 + pu); ++i)
+        for (int j = j0; j < std::min(nv, j0 + pv); ++j) {
+          const uint32_t a = i * (nv + 1) + j, b = a + nv + 1;
+          idx.insert(idx.end(), {a, b, a + 1, a + 1, b, b + 1});
+          for (const uint32_t k : {a, b, a + 1, b + 1}) {
+            lo = lo.cwiseMin(p[k]);
+            hi = hi.cwiseMax(p[k]);
+          }
+        }
+      patch.count = static_cast<int>(idx.size()) - patch.first_index;
+      patch.centre = 0.5f * (lo + hi);
+      for (int i = i0; i <= std::min(nu, i0 + pu); ++i)
+        for (int j = j0; j <= std::min(nv, j0 + pv); ++j)
+          patch.radius = std::max(patch.radius, (p[i * (nv + 1) + j] - patch.centre).norm());
+      patch.radius *= 1.0001f;
+      patches_.push_back(patch);
     }
-  MOCAP_RETURN_IF_ERROR(room_.Upload(p, n, idx));
+  MOCAP_RETURN_IF_ERROR(room_.Upload(p, n, idx, uv));
   p.clear();
   n.clear();
   idx.clear();
@@ -151,7 +178,6 @@ Status TorusScene::Create(const TorusSceneOptions& options) {
   loc_pattern_ = program_.Location("u_pattern");
   loc_albedo_a_ = program_.Location("u_albedo_a");
   loc_albedo_b_ = program_.Location("u_albedo_b");
-  loc_torus_ = program_.Location("u_torus");
   loc_color_ = program_.Location("u_color");
   loc_light_pos_[0] = program_.Location("u_light_pos[0]");
   loc_light_pos_[1] = program_.Location("u_light_pos[1]");
@@ -175,8 +201,6 @@ void TorusScene::Setup(const GlCamera& camera, const Eigen::Matrix4f& model, int
   ShaderProgram::Set(loc_pattern_, s.pattern);
   ShaderProgram::Set(loc_albedo_a_, s.albedo_a);
   ShaderProgram::Set(loc_albedo_b_, s.albedo_b);
-  ShaderProgram::Set(loc_torus_, Eigen::Vector3f(static_cast<float>(options_.torus.major),
-                                                 static_cast<float>(options_.torus.minor), 0.0f));
   for (int i = 0; i < 2; ++i) {
     ShaderProgram::Set(loc_light_pos_[i], lights[i].position);
     ShaderProgram::Set(loc_light_color_[i], lights[i].color);
@@ -185,7 +209,40 @@ void TorusScene::Setup(const GlCamera& camera, const Eigen::Matrix4f& model, int
 
 void TorusScene::DrawRoom(const GlCamera& camera, const std::array<TorusLight, 2>& lights) {
   Setup(camera, Eigen::Matrix4f::Identity(), 0, lights);
-  room_.Draw();
+  if (!options_.cull_room) {
+    room_.Draw();
+    patches_drawn_ = room_patches();
+    return;
+  }
+  // The frustum's six planes from clip = P V (Gribb & Hartmann): row3 +- row_k,
+  // normalised so a sphere is outside when its centre is more than its radius behind one.
+  const Eigen::Matrix4f m = camera.projection * camera.view;
+  Eigen::Vector4f planes[6];
+  for (int k = 0; k < 3; ++k) {
+    planes[2 * k] = m.row(3) + m.row(k);
+    planes[2 * k + 1] = m.row(3) - m.row(k);
+  }
+  for (Eigen::Vector4f& pl : planes) pl /= pl.head<3>().norm();
+  patches_drawn_ = 0;
+  int run_first = -1, run_count = 0;  // consecutive visible patches go in one draw
+  for (const Patch& patch : patches_) {
+    bool inside = true;
+    for (const Eigen::Vector4f& pl : planes)
+      if (pl.head<3>().dot(patch.centre) + pl.w() < -patch.radius) {
+        inside = false;
+        break;
+      }
+    if (!inside) continue;
+    ++patches_drawn_;
+    if (run_first >= 0 && run_first + run_count == patch.first_index) {
+      run_count += patch.count;
+    } else {
+      if (run_first >= 0) room_.DrawRange(run_first, run_count);
+      run_first = patch.first_index;
+      run_count = patch.count;
+    }
+  }
+  if (run_first >= 0) room_.DrawRange(run_first, run_count);
 }
 
 void TorusScene::DrawBall(const GlCamera& camera, const Eigen::Vector3d& centre, const Eigen::Quaterniond& q,
@@ -240,7 +297,7 @@ Camera LookAtCamera(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, c
 
 // ---------------------------------------------------------------- OrbitPath
 
-Status OrbitPath::Create(const TorusFrame& torus, double period, double look_down) {
+Status OrbitPath::Create(const TorusFrame& torus, double period, double look_down, double u0) {
   if (!(period > 0.5 && period < 1e4)) return Status::Error("OrbitPath: period must be in (0.5, 1e4) s");
   torus_ = torus;
   period_ = period;
@@ -253,7 +310,8 @@ Status OrbitPath::Create(const TorusFrame& torus, double period, double look_dow
   for (int k = -1; k <= n + 1; ++k) {
     times.push_back(period * k / n);
     Eigen::VectorXd key(3);
-    key << 2 * M_PI * k / n, 0.45 * std::sin(2 * M_PI * 2 * k / n), torus.minor * (0.5 + 0.1 * std::cos(2 * M_PI * 3 * k / n));
+    key << u0 + 2 * M_PI * k / n, 0.45 * std::sin(2 * M_PI * 2 * k / n),
+        torus.minor * (0.16 + 0.05 * std::cos(2 * M_PI * 3 * k / n));
     keys.push_back(key);
   }
   return path_.Fit(times, keys);
@@ -302,6 +360,10 @@ bool TorusPlayerOptions::IsValid(std::string* error) const {
   } else if (!jump.IsValid(&e)) {
   } else if (!(hfov > 0.1 && hfov < 3.0)) {
     e = "hfov must be in (0.1, 3) rad";
+  } else if (!(orbit_period > 0.5 && orbit_period < 1e4)) {
+    e = "orbit_period must be in (0.5, 1e4) s";
+  } else if (!std::isfinite(orbit_behind)) {
+    e = "orbit_behind must be finite";
   } else if (!(light_restitution >= 0 && light_restitution <= 1)) {
     e = "light_restitution must be in [0, 1]";
   } else {
@@ -326,7 +388,8 @@ Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& sk
                                                  options.light_velocities[i], options.light_restitution);
   MOCAP_RETURN_IF_ERROR(ball_.Create(options.scene.torus, options.ball));
   MOCAP_RETURN_IF_ERROR(character_.Create(skeleton, motion, options.jump, &ball_));
-  MOCAP_RETURN_IF_ERROR(orbit_.Create(options.scene.torus));
+  MOCAP_RETURN_IF_ERROR(
+      orbit_.Create(options.scene.torus, options.orbit_period, 0.35, options.character_u0 - options.orbit_behind));
   engine_.Add(lights_[0].get());
   engine_.Add(lights_[1].get());
   engine_.Add(&ball_);
@@ -414,7 +477,8 @@ Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
     lights[i].radius = static_cast<float>(lights_[i]->radius());
   }
   target_.Begin(Eigen::Vector4f(0.02f, 0.02f, 0.03f, 1));
-  scene_.DrawRoom(cam, lights);
+  // Nearest first: the ball, the light markers and the character, then the
+  // room, whose costly fragments behind them the depth test drops early.
   scene_.DrawBall(cam, ball_.centre(), ball_.orientation(), ball_.radius(), lights);
   scene_.DrawLightMarkers(cam, lights);
   character_.Pose(&pose_);
@@ -424,7 +488,9 @@ Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
   shading.light_in_world = to_light.normalized();
   shading.ambient = 0.35f;
   shading.diffuse = 0.65f;
-  MOCAP_RETURN_IF_ERROR(renderer_.DrawSkinned(cam, body_, skin_, shading));
+  // The point of view is the character's own: its body is not drawn there.
+  if (options_.camera != TorusCameraKind::kPov) MOCAP_RETURN_IF_ERROR(renderer_.DrawSkinned(cam, body_, skin_, shading));
+  scene_.DrawRoom(cam, lights);
   return target_.ReadRgba(rgba, bytes);
 }
 

@@ -53,6 +53,9 @@ struct TorusShadingOptions {
 struct TorusSceneOptions {
   TorusFrame torus;
   int ring_segments = 256, tube_segments = 96;  // room tessellation, >= 8 each
+  // The room is drawn in patches (4 ring x 24 tube segments at the defaults);
+  // those whose bounding sphere lies outside the view frustum are skipped.
+  bool cull_room = true;
   TorusShadingOptions shading;
   bool IsValid(std::string* error) const;
 };
@@ -65,14 +68,24 @@ class TorusScene {
                 double radius, const std::array<TorusLight, 2>& lights);
   void DrawLightMarkers(const GlCamera& camera, const std::array<TorusLight, 2>& lights);
   const TorusSceneOptions& options() const { return options_; }
+  // Room patches drawn by the last DrawRoom, and in all.
+  int room_patches_drawn() const { return patches_drawn_; }
+  int room_patches() const { return static_cast<int>(patches_.size()); }
 
  private:
+  struct Patch {
+    int first_index = 0, count = 0;
+    Eigen::Vector3f centre = Eigen::Vector3f::Zero();
+    float radius = 0;
+  };
+  std::vector<Patch> patches_;
+  int patches_drawn_ = 0;
   void Setup(const GlCamera& camera, const Eigen::Matrix4f& model, int mode, const std::array<TorusLight, 2>& lights);
   TorusSceneOptions options_;
   ShaderProgram program_;
   GpuMesh room_, sphere_;
   int loc_model_ = -1, loc_view_ = -1, loc_projection_ = -1, loc_mode_ = -1, loc_eye_ = -1, loc_terms_ = -1,
-      loc_attenuation_ = -1, loc_pattern_ = -1, loc_albedo_a_ = -1, loc_albedo_b_ = -1, loc_torus_ = -1,
+      loc_attenuation_ = -1, loc_pattern_ = -1, loc_albedo_a_ = -1, loc_albedo_b_ = -1,
       loc_color_ = -1;
   int loc_light_pos_[2] = {-1, -1}, loc_light_color_[2] = {-1, -1};
 };
@@ -89,12 +102,14 @@ Camera LookAtCamera(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, c
 
 // The orbit camera's flight: a C2 cubic spline through keys in (u, v, r)
 // (ring angle, tube angle, distance from the centre line), one lap per
-// `period` seconds (looped); orientation from the path's tangent, tipped by
-// `look_down` towards the tube's floor, with the explicit up = towards the
-// centre line.
+// `period` seconds (looped) from ring angle `u0` at t = 0, weaving across the
+// tube and breathing in r, always above head height (r <= 0.21 minor: the
+// camera stays within 0.21 minor of the centre line);
+// orientation from the path's tangent, tipped by `look_down` towards the
+// tube's floor, with the explicit up = towards the centre line.
 class OrbitPath {
  public:
-  Status Create(const TorusFrame& torus, double period = 16.0, double look_down = 0.35);
+  Status Create(const TorusFrame& torus, double period = 16.0, double look_down = 0.35, double u0 = 0.0);
   Eigen::Vector3d Position(double t) const;
   Eigen::Vector3d Tangent(double t) const;  // unit
   Camera CameraAt(double t, int width, int height, double hfov) const;
@@ -118,6 +133,10 @@ struct TorusPlayerOptions {
   RollingBallOptions ball;
   TorusJumpOptions jump;
   double character_u0 = 0.0;            // where the clip starts on the ring (WrapMotionOntoRing is the caller's)
+  // The orbit camera: one lap per orbit_period s, starting orbit_behind rad
+  // of ring behind the character, so a walker at ~1.2 m/s stays in its view
+  // for the first laps' seconds.
+  double orbit_period = 30.0, orbit_behind = 0.45;
   std::array<Eigen::Vector3d, 2> light_positions{Eigen::Vector3d(-5.4, 3.2, 1.0), Eigen::Vector3d(-4.0, 2.0, -3.9)};
   std::array<Eigen::Vector3d, 2> light_velocities{Eigen::Vector3d(0.6, 0.0, 1.1), Eigen::Vector3d(-0.9, 1.5, 0.4)};
   double light_restitution = 1.0;
@@ -148,6 +167,7 @@ class TorusPlayer {
   const RollingBall& ball() const { return ball_; }
   const TorusCharacter& character() const { return character_; }
   const BouncingLight& light(int i) const { return *lights_[i]; }
+  const TorusScene& scene() const { return scene_; }
 
  private:
   TorusPlayerOptions options_;

@@ -7,8 +7,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "data/pman.h"
+#include "tests/support/test_paths.h"
 #include "tests/support/gl_test_context.h"
 
 namespace mocap {
@@ -210,6 +216,138 @@ TEST(TorusScene, ClickOnTheFloorJumpsTowardsIt) {
   const Eigen::Vector3d off = player.character().body().position - player.character().ClipCentreOfMass(player.time());
   EXPECT_NEAR(off.norm(), po.jump.jump_distance, 0.02);
   EXPECT_GT(off.normalized().dot(expected), std::cos(2.0 * M_PI / 180)) << off.transpose() << " vs " << expected.transpose();
+}
+
+// Frames of the pman walk in the torus from both cameras, `frames` steps of 1/10 s.
+std::vector<std::vector<unsigned char>> TorusFrames(TorusPlayerOptions po, int frames, int* drawn, int* patches) {
+  Skeleton s;
+  Motion m;
+  PmanWalkOptions w;
+  w.seconds = 4;
+  EXPECT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
+  EXPECT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
+  std::vector<std::vector<unsigned char>> out;
+  for (const TorusCameraKind kind : {TorusCameraKind::kPov, TorusCameraKind::kOrbit}) {
+    po.camera = kind;
+    TorusPlayer player;
+    EXPECT_TRUE(player.Create(po, s, m).ok());
+    std::vector<unsigned char> rgba(static_cast<size_t>(po.width) * po.height * 4);
+    for (int f = 0; f < frames; ++f) {
+      player.Advance(1.0 / 10);
+      EXPECT_TRUE(player.Render(rgba.data(), rgba.size()).ok());
+      out.push_back(rgba);
+      if (drawn) *drawn += player.scene().room_patches_drawn();
+      if (patches) *patches += player.scene().room_patches();
+    }
+  }
+  return out;
+}
+
+// The room is drawn in patches and those outside the view frustum are
+// skipped: that changes no pixel of any frame, and does skip most patches.
+TEST(TorusScene, RoomCullingChangesNoPixel) {
+  ASSERT_NE(testing::TestGlContext(), nullptr);
+  TorusPlayerOptions po;
+  po.width = 320;
+  po.height = 180;
+  int drawn = 0, patches = 0;
+  const auto culled = TorusFrames(po, 25, &drawn, &patches);
+  po.scene.cull_room = false;
+  const auto all = TorusFrames(po, 25, nullptr, nullptr);
+  ASSERT_EQ(culled.size(), all.size());
+  int different = 0;
+  for (size_t i = 0; i < culled.size(); ++i) different += culled[i] != all[i];
+  EXPECT_EQ(different, 0) << "of " << culled.size() << " frames";
+  EXPECT_LT(drawn, patches / 2);
+  std::printf("[ figures  ] %zu frames identical with culling; %.1f %% of the room's patches drawn\n", culled.size(),
+              100.0 * drawn / patches);
+}
+
+// Golden frames: the scene after 2.5 s from both cameras at 320x180 against
+// PNGs in tests/playback/golden/ (written by this test with MOCAP_UPDATE_GOLDEN=1
+// and looked at by eye). Another Mesa or CPU may round differently: each
+// frame's mean |difference| within 1/255 and 99.5 % of its pixels within 12/255.
+TEST(TorusScene, GoldenFrames) {
+  ASSERT_NE(testing::TestGlContext(), nullptr);
+  TorusPlayerOptions po;
+  po.width = 320;
+  po.height = 180;
+  const auto frames = TorusFrames(po, 25, nullptr, nullptr);
+  const bool update = std::getenv("MOCAP_UPDATE_GOLDEN") != nullptr;
+  const char* names[2] = {"torus_pov.png", "torus_orbit.png"};
+  for (int k = 0; k < 2; ++k) {
+    const std::vector<unsigned char>& rgba = frames[25 * k + 24];
+    cv::Mat rgb;
+    cv::cvtColor(cv::Mat(po.height, po.width, CV_8UC4, const_cast<unsigned char*>(rgba.data())), rgb,
+                 cv::COLOR_RGBA2BGR);
+    const std::string path = testing::TestFile(std::string("playback/golden/") + names[k]);
+    if (update) ASSERT_TRUE(cv::imwrite(path, rgb));
+    const cv::Mat golden = cv::imread(path, cv::IMREAD_COLOR);
+    ASSERT_FALSE(golden.empty()) << path;
+    ASSERT_EQ(golden.size(), rgb.size());
+    cv::Mat diff;
+    cv::absdiff(golden, rgb, diff);
+    const double mean = cv::mean(diff.reshape(1))[0];
+    const int off = cv::countNonZero(diff.reshape(1) > 12);
+    EXPECT_LE(mean, 1.0) << names[k];
+    EXPECT_LE(off, 0.005 * diff.total() * 3) << names[k];
+    std::printf("[ figures  ] %s: mean |difference| %.3f / 255, %d channel values beyond 12\n", names[k], mean, off);
+  }
+}
+
+// The orbit camera: its view direction is the path's tangent tipped by
+// look_down towards the floor, its image up is the explicit up (towards the
+// centre line), it stays above head height, and the walking character starts
+// in its view.
+TEST(TorusScene, OrbitCameraFollowsItsPathAndSeesTheWalker) {
+  const TorusFrame t;
+  OrbitPath orbit;
+  ASSERT_TRUE(orbit.Create(t, 30.0, 0.35, -0.45).ok());
+  const GroundSurface g = t.Ground();
+  double worst_forward = 0, worst_up = 0, lowest = 1e9;
+  for (double time = 0; time < 60; time += 0.37) {
+    const Camera cam = orbit.CameraAt(time, 320, 180, 1.3);
+    const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
+    const Eigen::Vector3d eye = orbit.Position(time);
+    EXPECT_LT((world_from_cam.translation - eye).norm(), 1e-9);
+    const Eigen::Vector3d d = -g.Up(eye);  // towards the floor under the camera
+    const Eigen::Vector3d forward = (orbit.Tangent(time) + 0.35 * d).normalized();
+    worst_forward = std::max(worst_forward, (world_from_cam.rotation * Eigen::Vector3d::UnitZ() - forward).norm());
+    // OpenCV camera: image up is -y; it lies in the plane of forward and the explicit up -d.
+    const Eigen::Vector3d image_up = world_from_cam.rotation * -Eigen::Vector3d::UnitY();
+    worst_up = std::max(worst_up, std::abs(image_up.dot(forward.cross(-d).normalized())));
+    EXPECT_GT(image_up.dot(-d), 0);
+    lowest = std::min(lowest, g.HeightAbove(eye));
+  }
+  EXPECT_LT(worst_forward, 1e-6);
+  EXPECT_LT(worst_up, 1e-6);
+  EXPECT_GT(lowest, 1.9);  // the walker's head is at 1.8 m at most
+
+  ASSERT_NE(testing::TestGlContext(), nullptr);
+  Skeleton s;
+  Motion m;
+  PmanWalkOptions w;
+  w.seconds = 6;
+  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
+  TorusPlayerOptions po;
+  po.width = 320;
+  po.height = 180;
+  po.camera = TorusCameraKind::kOrbit;
+  po.jump.enabled = false;
+  ASSERT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
+  TorusPlayer player;
+  ASSERT_TRUE(player.Create(po, s, m).ok());
+  int seen = 0, steps = 0;
+  for (; player.time() < 5.0; ++steps) {
+    player.Advance(0.25);
+    std::vector<Rigid3d> pose;
+    player.character().Pose(&pose);
+    Eigen::Vector2d px;
+    const Camera cam = player.CurrentCamera();
+    seen += cam.Project(pose[0].translation, &px) && (cam.cam_from_world * pose[0].translation).z() > 0 &&
+            px.x() >= 0 && px.y() >= 0 && px.x() < 320 && px.y() < 180;
+  }
+  EXPECT_EQ(seen, steps) << "the walker's root in the orbit camera's image for the first 5 s";
 }
 
 }  // namespace
