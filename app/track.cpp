@@ -63,6 +63,16 @@ nlohmann::json ReportJson(const TrackSummary& s, const MarkerTrajectories* marke
   j["points_labelled"] = s.labelling.points_labelled;
   j["swaps_repaired"] = s.labelling.swaps_repaired;
   j["swaps_unresolved"] = s.labelling.swaps_unresolved;
+  j["labels_dropped"] = s.labelling.labels_dropped;
+  // What the labelling repaired: swaps, relabels onto a missing marker, and
+  // labels dropped for sitting on another segment's point (frames of the take).
+  j["repairs"] = nlohmann::json::array();
+  for (const LabelRepair& r : s.labelling.repairs)
+    j["repairs"].push_back({{"what", r.what},
+                            {"labels", r.label_a == r.label_b ? nlohmann::json::array({r.label_a})
+                                                              : nlohmann::json::array({r.label_a, r.label_b})},
+                            {"first_frame", r.first_frame},
+                            {"last_frame", r.last_frame}});
   j["init_frame"] = s.labelling.init_frame;
   j["gaps_found"] = s.gaps.gaps_found;
   j["gaps_filled"] = s.gaps.gaps_filled_spline + s.gaps.gaps_filled_rigid + s.gaps.gaps_filled_pattern;

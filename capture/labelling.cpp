@@ -907,11 +907,11 @@ bool LabellingOptions::IsValid(std::string* error) const {
 }
 
 std::string LabellingSummary::OneLine() const {
-  char buf[320];
+  char buf[360];
   std::snprintf(buf, sizeof(buf),
                 "labelling: %d frames, %d of %d points labelled, %d ghosts rejected, %d swaps repaired (%d "
-                "unresolved), %d reacquisitions, init frame %d (rms %.1f mm, scale %.3f, facing %.0f deg)",
-                frames, points_labelled, points_in, ghosts_rejected, swaps_repaired, swaps_unresolved,
+                "unresolved), %d labels dropped, %d reacquisitions, init frame %d (rms %.1f mm, scale %.3f, facing %.0f deg)",
+                frames, points_labelled, points_in, ghosts_rejected, swaps_repaired, swaps_unresolved, labels_dropped,
                 reacquisitions, init_frame, 1000 * init_rms_m, init_scale, init_yaw_rad * 180 / M_PI);
   return buf;
 }
@@ -1154,56 +1154,81 @@ Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& opt
   return Status::Ok();
 }
 
-Status LabelPointClouds(const PointCloudSequence& clouds, const Skeleton& skeleton, const MarkerSet& marker_set,
-                        const LabellingOptions& options, MarkerTrajectories* markers, LabellingSummary* summary) {
+Status DropLabelsOffTheirSegment(const MarkerSet& marker_set, const LabellingOptions& options,
+                                 MarkerTrajectories* markers, LabellingSummary* summary) {
   std::string why;
-  if (!options.IsValid(&why)) return Status::Error("LabelPointClouds: options: " + why);
-  if (!markers) return Status::Error("LabelPointClouds: no output trajectories");
-  if (!(clouds.frame_rate > 0) || !std::isfinite(clouds.frame_rate))
-    return Status::Error("LabelPointClouds: point clouds: frame rate must be > 0");
-  if (clouds.num_frames() < 1) return Status::Error("LabelPointClouds: point clouds: no frames");
-  MOCAP_RETURN_IF_ERROR(skeleton.Validate());
-  MOCAP_RETURN_IF_ERROR(marker_set.Validate(skeleton));
+  if (!options.IsValid(&why)) return Status::Error("DropLabelsOffTheirSegment: options: " + why);
+  if (!markers) return Status::Error("DropLabelsOffTheirSegment: no trajectories");
+  MOCAP_RETURN_IF_ERROR(markers->Validate());
+  MarkerTrajectories& t = *markers;
+  const int n = t.num_markers(), nf = t.num_frames;
+  if (n < 3 || nf < 1) return Status::Ok();
+  // Spread (1.4826 MAD) of each same-segment pair's distance over the take; NaN: unknown.
+  std::vector<double> spread(static_cast<size_t>(n) * n, NAN);
+  std::vector<double> d;
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b) {
+      if (!SameSegmentKnown(marker_set, t.labels[a], t.labels[b])) continue;
+      d.clear();
+      for (int f = 0; f < nf; ++f)
+        if (t.valid(f, a) && t.valid(f, b)) d.push_back((t.position(f, a) - t.position(f, b)).norm());
+      if (static_cast<int>(d.size()) < options.partner_min_samples) continue;
+      std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+      const double med = d[d.size() / 2];
+      for (double& x : d) x = std::abs(x - med);
+      std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+      spread[static_cast<size_t>(a) * n + b] = spread[static_cast<size_t>(b) * n + a] = 1.4826 * d[d.size() / 2];
+    }
+  const double limit = 4 * options.partner_max_std_m;
+  std::vector<int> drop;
+  for (int m = 0; m < n; ++m) {
+    std::vector<int> partners;
+    double closest = INFINITY;  // m's most rigid same-segment distance
+    for (int k = 0; k < n; ++k) {
+      const double sp = spread[static_cast<size_t>(m) * n + k];
+      if (k == m || std::isnan(sp)) continue;
+      partners.push_back(k);
+      closest = std::min(closest, sp);
+    }
+    if (partners.size() < 2) continue;
+    // How rigid the segment is without m: the widest spread of its pairs that hold (<= limit).
+    double segment = -1;
+    for (size_t i = 0; i < partners.size(); ++i)
+      for (size_t j = i + 1; j < partners.size(); ++j) {
+        const double sp = spread[static_cast<size_t>(partners[i]) * n + partners[j]];
+        if (!std::isnan(sp) && sp <= limit) segment = std::max(segment, sp);
+      }
+    if (segment < 0) continue;
+    if (closest > std::max(options.partner_max_std_m, 10 * segment)) drop.push_back(m);
+  }
+  for (const int m : drop) {
+    int first = -1, last = -1;
+    for (int f = 0; f < nf; ++f) {
+      if (!t.valid(f, m)) continue;
+      if (first < 0) first = f;
+      last = f;
+      t.positions[t.Index(f, m)] = Eigen::Vector3d::Constant(NAN);
+      t.states[t.Index(f, m)] = SampleState::kMissing;
+    }
+    if (summary) {
+      LabelRepair r;
+      r.first_frame = first;
+      r.last_frame = last;
+      r.label_a = r.label_b = t.labels[m];
+      r.what = "dropped";
+      summary->repairs.push_back(r);
+      ++summary->labels_dropped;
+    }
+  }
+  return Status::Ok();
+}
+
+namespace {
+
+// The whole take labelled from one start (a fitted frame).
+Status LabelFrom(const PointCloudSequence& clouds, const MarkerSet& marker_set, const LabellingOptions& options,
+                 const InitFit& best, int best_frame, MarkerTrajectories* result, LabellingSummary* summary) {
   const int n = static_cast<int>(marker_set.markers.size());
-  if (n < 1) return Status::Error("LabelPointClouds: marker set has no markers");
-  for (int f = 0; f < clouds.num_frames(); ++f)
-    for (const CloudPoint& q : clouds.frames[f])
-      if (!q.position.allFinite())
-        return Status::Error("LabelPointClouds: point clouds: frame " + std::to_string(f) + ": non-finite point");
-  if (options.init_frame >= clouds.num_frames())
-    return Status::Error("LabelPointClouds: options: init_frame beyond the last frame");
-
-  PosedTemplate standing;
-  standing.Init(skeleton, marker_set);
-  standing.HangLimbs();
-
-  // Initialisation: the best template fit over the candidate frames.
-  std::vector<int> candidates =
-      options.init_frame >= 0 ? std::vector<int>{options.init_frame} : InitCandidates(clouds, n, options);
-  InitFit best;
-  int best_frame = -1;
-  for (int f : candidates) {
-    std::vector<Eigen::Vector3d> pts;
-    for (const CloudPoint& q : clouds.frames[f]) pts.push_back(q.position);
-    InitFit fit = FitTemplate(standing, pts, options);
-    if (fit.cost < best.cost) best = std::move(fit), best_frame = f;
-  }
-  if (best_frame < 0) return Status::Error("LabelPointClouds: no frame has enough points to initialise the labels");
-  {
-    std::vector<Eigen::Vector3d> pts;
-    for (const CloudPoint& q : clouds.frames[best_frame]) pts.push_back(q.position);
-    ExchangeSearch(&best, pts, options);
-    DropAmbiguousSingles(&best, pts, options);
-  }
-  char msg[200];
-  if (best.rms > options.init_max_rms_m || best.assigned < options.init_min_marker_fraction * n) {
-    std::snprintf(msg, sizeof(msg),
-                  "LabelPointClouds: initialisation: the marker set does not fit any standing frame (best: frame %d, "
-                  "%d of %d markers, rms %.1f mm)",
-                  best_frame, best.assigned, n, 1000 * best.rms);
-    return Status::Error(msg);
-  }
-
   Tracker tr(clouds, options, n);
   for (int a = 0; a < n; ++a)
     for (int b = 0; b < n; ++b) {
@@ -1249,7 +1274,79 @@ Status LabelPointClouds(const PointCloudSequence& clouds, const Skeleton& skelet
   s.init_rms_m = best.rms;
   s.init_scale = best.scale;
   s.init_yaw_rad = best.yaw;
-  if (options.repair_swaps) MOCAP_RETURN_IF_ERROR(RepairLabelSwaps(marker_set, options, &out, &s));
+  if (options.repair_swaps) {
+    MOCAP_RETURN_IF_ERROR(RepairLabelSwaps(marker_set, options, &out, &s));
+    const int labelled = out.CountValid();
+    MOCAP_RETURN_IF_ERROR(DropLabelsOffTheirSegment(marker_set, options, &out, &s));
+    s.points_labelled -= labelled - out.CountValid();
+    s.ghosts_rejected = s.points_in - s.points_labelled;
+  }
+  *result = std::move(out);
+  *summary = std::move(s);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status LabelPointClouds(const PointCloudSequence& clouds, const Skeleton& skeleton, const MarkerSet& marker_set,
+                        const LabellingOptions& options, MarkerTrajectories* markers, LabellingSummary* summary) {
+  std::string why;
+  if (!options.IsValid(&why)) return Status::Error("LabelPointClouds: options: " + why);
+  if (!markers) return Status::Error("LabelPointClouds: no output trajectories");
+  if (!(clouds.frame_rate > 0) || !std::isfinite(clouds.frame_rate))
+    return Status::Error("LabelPointClouds: point clouds: frame rate must be > 0");
+  if (clouds.num_frames() < 1) return Status::Error("LabelPointClouds: point clouds: no frames");
+  MOCAP_RETURN_IF_ERROR(skeleton.Validate());
+  MOCAP_RETURN_IF_ERROR(marker_set.Validate(skeleton));
+  const int n = static_cast<int>(marker_set.markers.size());
+  if (n < 1) return Status::Error("LabelPointClouds: marker set has no markers");
+  for (int f = 0; f < clouds.num_frames(); ++f)
+    for (const CloudPoint& q : clouds.frames[f])
+      if (!q.position.allFinite())
+        return Status::Error("LabelPointClouds: point clouds: frame " + std::to_string(f) + ": non-finite point");
+  if (options.init_frame >= clouds.num_frames())
+    return Status::Error("LabelPointClouds: options: init_frame beyond the last frame");
+
+  PosedTemplate standing;
+  standing.Init(skeleton, marker_set);
+  standing.HangLimbs();
+
+  // Initialisation: template fits over the candidate frames.
+  std::vector<int> candidates =
+      options.init_frame >= 0 ? std::vector<int>{options.init_frame} : InitCandidates(clouds, n, options);
+  std::vector<std::pair<InitFit, int>> fits;
+  for (int f : candidates) {
+    std::vector<Eigen::Vector3d> pts;
+    for (const CloudPoint& q : clouds.frames[f]) pts.push_back(q.position);
+    InitFit fit = FitTemplate(standing, pts, options);
+    if (std::isfinite(fit.cost)) fits.emplace_back(std::move(fit), f);
+  }
+  if (fits.empty()) return Status::Error("LabelPointClouds: no frame has enough points to initialise the labels");
+  // The best fit starts the labelling. (The fit is a local search: two runs
+  // whose calibrations differ in the 13th digit can rank the frames
+  // differently, and another start can give other labels; docs/STATUS.md.)
+  size_t pick = 0;
+  for (size_t i = 1; i < fits.size(); ++i)
+    if (fits[i].first.cost < fits[pick].first.cost) pick = i;
+  InitFit& best = fits[pick].first;
+  const int best_frame = fits[pick].second;
+  {
+    std::vector<Eigen::Vector3d> pts;
+    for (const CloudPoint& q : clouds.frames[best_frame]) pts.push_back(q.position);
+    ExchangeSearch(&best, pts, options);
+    DropAmbiguousSingles(&best, pts, options);
+  }
+  if (best.rms > options.init_max_rms_m || best.assigned < options.init_min_marker_fraction * n) {
+    char msg[200];
+    std::snprintf(msg, sizeof(msg),
+                  "LabelPointClouds: initialisation: the marker set does not fit any standing frame (best: frame %d, "
+                  "%d of %d markers, rms %.1f mm)",
+                  best_frame, best.assigned, n, 1000 * best.rms);
+    return Status::Error(msg);
+  }
+  MarkerTrajectories out;
+  LabellingSummary s;
+  MOCAP_RETURN_IF_ERROR(LabelFrom(clouds, marker_set, options, best, best_frame, &out, &s));
   *markers = std::move(out);
   if (summary) *summary = std::move(s);
   return Status::Ok();

@@ -116,6 +116,7 @@ struct LabellingSummary {
   int ghosts_rejected = 0;    // points left unlabelled
   int swaps_repaired = 0;
   int swaps_unresolved = 0;   // inconsistent runs the exchange did not fix
+  int labels_dropped = 0;     // labels on another segment's point for the whole take (DropLabelsOffTheirSegment)
   int reacquisitions = 0;     // markers picked up again after an occlusion
   int init_frame = -1;        // index into the sequence
   double init_rms_m = 0;      // template fit RMS at the initial frame
@@ -153,6 +154,19 @@ Status LabelPointClouds(const PointCloudSequence& clouds, const Skeleton& skelet
 // Labels not in `marker_set` take part through learnt partners only.
 Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& options, MarkerTrajectories* markers,
                         LabellingSummary* summary = nullptr);
+
+// Labels that left their segment for the whole take: a label whose distance
+// to every same-segment marker (two or more, each pair seen together in
+// partner_min_samples frames or more) spreads (1.4826 MAD over the take) by
+// more than partner_max_std_m and by more than 10x the widest spread of those
+// markers' own pairs that hold (spread <= 4 partner_max_std_m; one at least),
+// is on another segment's point (a finger marker taken for a hidden hip marker at the
+// start-up: the hand swings, the pelvis does not bend). Its samples become
+// missing (gap filling may then rebuild it from its segment) and it is
+// reported as a LabelRepair with what = "dropped". Runs after RepairLabelSwaps
+// in LabelPointClouds; counts in LabellingSummary::labels_dropped.
+Status DropLabelsOffTheirSegment(const MarkerSet& marker_set, const LabellingOptions& options,
+                                 MarkerTrajectories* markers, LabellingSummary* summary = nullptr);
 
 // A global minimum-cost one-to-one assignment (Hungarian / Jonker–Volgenant
 // shortest augmenting paths, O(n^3)) for a rows x cols cost matrix, row-major,

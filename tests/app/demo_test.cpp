@@ -39,12 +39,15 @@ TEST(Demo, RefusesBadOptions) {
   }
 }
 
-// DISABLED (issues 4 and 9 open): not yet repeatable. Here it passed twice
-// (0 of 9098 samples mislabelled, calibration 0.04-0.10 px, solve max 5 mm);
-// in the clean-clone CI run the same commit labelled 9241 samples with one
-// swap repaired and the solve's gate failed (max 143 mm). The matched points
-// were the same in number (9386, 189 blobs unused); the cause, a difference
-// in the calibration or in the labelling, is not found yet.
+// DISABLED (issues 4 and 9 open): not yet repeatable. The cause is found:
+// the labelling's start-up fits the template to candidate frames by a local
+// search, and two calibrations that differ in the 13th digit (the same
+// footage, another report path: the heap's layout changes the order of
+// Eigen's vectorised sums) rank the frames differently. The three starts seen
+// on this take: frame 77 labels with 0 errors (since labels carried on
+// another segment are dropped; it gave 228 before), frame 44 with 0 errors,
+// frame 34 exchanges LFIN and LWRB within the wrist (304 samples) and the
+// solve's gate then fails (max 32 mm, gate 30).
 TEST(Demo, DISABLED_EveryStageWithinItsBudgetAgainstTheTruth) {
   const std::string out = testing::TempDir() + "/demo";
   const char* long_run = std::getenv("MOCAP_LONG_ROUNDTRIP");

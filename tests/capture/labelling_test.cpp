@@ -432,6 +432,42 @@ TEST(Labelling, RepairsInjectedSwapsAndReportsThem) {
   }
 }
 
+// A finger marker's track carried under a hip marker's label for the whole
+// take (the start-up's mistake when the hand hangs over a hidden LFWT): its
+// distances to the other pelvis markers swing with the arm while theirs hold,
+// so the label is dropped; the truth itself drops nothing, and neither does a
+// wrist exchanged within its own segment (no distance tells those apart).
+TEST(Labelling, DropsALabelCarriedOnAnotherSegment) {
+  const Model& model = BuiltinModel();
+  Corruption c;
+  c.frames = 300;
+  const Input in = MakeInput(WalkTruth(), c);
+  LabellingOptions o;
+  MarkerTrajectories t = in.truth;
+  LabellingSummary clean;
+  ASSERT_TRUE(DropLabelsOffTheirSegment(model.marker_set, o, &t, &clean).ok());
+  EXPECT_EQ(clean.labels_dropped, 0);
+  EXPECT_EQ(t.positions, in.truth.positions);
+
+  const int lfwt = t.Find("LFWT"), lfin = t.Find("LFIN"), lwra = t.Find("LWRA"), lwrb = t.Find("LWRB");
+  for (int f = 0; f < t.num_frames; ++f) {
+    t.positions[t.Index(f, lfwt)] = t.positions[t.Index(f, lfin)];
+    t.positions[t.Index(f, lfin)] = Eigen::Vector3d::Constant(NAN);
+    t.states[t.Index(f, lfin)] = SampleState::kMissing;
+    std::swap(t.positions[t.Index(f, lwra)], t.positions[t.Index(f, lwrb)]);
+  }
+  LabellingSummary s;
+  ASSERT_TRUE(DropLabelsOffTheirSegment(model.marker_set, o, &t, &s).ok());
+  EXPECT_EQ(s.labels_dropped, 1);
+  ASSERT_EQ(s.repairs.size(), 1u);
+  EXPECT_EQ(s.repairs[0].what, "dropped");
+  EXPECT_EQ(s.repairs[0].label_a, "LFWT");
+  EXPECT_EQ(s.repairs[0].first_frame, 0);
+  EXPECT_EQ(s.repairs[0].last_frame, t.num_frames - 1);
+  for (int f = 0; f < t.num_frames; ++f) EXPECT_FALSE(t.valid(f, lfwt)) << f;
+  EXPECT_TRUE(t.valid(0, lwra) && t.valid(0, lwrb));
+}
+
 // --- a real CMU take, labels stripped --------------------------------------
 
 TEST(Labelling, RealCmuTakeLabelsRecovered) {
