@@ -42,8 +42,8 @@ TEST(Demo, RefusesBadOptions) {
 // DISABLED (issues 4 and 9 open): not yet repeatable. The cause is found:
 // the labelling's start-up fits the template to candidate frames by a local
 // search, and two calibrations that differ in the 13th digit (the same
-// footage, another report path: the heap's layout changes the order of
-// Eigen's vectorised sums) rank the frames differently. The three starts seen
+// footage, another report path: likely the heap's layout changing the order
+// of Eigen's vectorised sums) rank the frames differently. The three starts seen
 // on this take: frame 77 labels with 0 errors (since labels carried on
 // another segment are dropped; it gave 228 before), frame 44 with 0 errors,
 // frame 34 exchanges LFIN and LWRB within the wrist (304 samples) and the
