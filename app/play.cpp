@@ -270,7 +270,7 @@ void RegisterPlay(CLI::App& app, int* exit_code) {
   cmd->add_option("--jump-spin", a->jump_spin, "Spin about the up axis at take-off, rad/s (default 0)");
   cmd->add_option("--jump-direction", a->jump_direction, "Scripted jump direction X,Y,Z (default: away from the ball)")
       ->delimiter(',');
-  cmd->add_flag("--no-jump", a->no_jump, "Never jump");
+  cmd->add_flag("--no-jump", a->no_jump, "No automatic jump out of the ball's way (a click in the window still jumps)");
   cmd->add_flag("--no-foot-ik", a->no_foot_ik, "Skip the retarget's foot IK on the torus floor");
   cmd->add_flag("--window", a->window,
                 "Play in a window as well (needs a display): click the floor to jump there, C camera, space pause, Esc quit");

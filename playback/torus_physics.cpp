@@ -195,7 +195,7 @@ Status TorusCharacter::Create(const Skeleton& skeleton, const Motion& motion, co
     const double length = (rest[j].translation - rest[parent].translation).norm();
     if (length < 0.005) continue;
     const double radius = std::clamp(0.12 * length, 0.035, 0.065);
-    segments_.push_back({parent, j, M_PI * radius * radius * length, length});
+    segments_.push_back({parent, j, M_PI * radius * radius * length, length, radius});
     volume += segments_.back().mass;
   }
   if (segments_.empty()) return Status::Error("TorusCharacter: the skeleton has no bone longer than 5 mm");
@@ -229,10 +229,9 @@ Eigen::Matrix3d TorusCharacter::InertiaAboutCentreOfMass(const std::vector<Rigid
   for (const Segment& g : segments_) {
     const Eigen::Vector3d axis = R.transpose() * (w[g.to].translation - w[g.from].translation);
     const Eigen::Vector3d a = axis.norm() > 0 ? Eigen::Vector3d(axis.normalized()) : Eigen::Vector3d::UnitY();
-    const double radius = std::clamp(0.12 * g.length, 0.035, 0.065);
     const Eigen::Vector3d r = R.transpose() * (0.5 * (w[g.from].translation + w[g.to].translation) - c);
     I += g.mass * g.length * g.length / 12.0 * (id - a * a.transpose()) +
-         g.mass * radius * radius / 4.0 * (id + a * a.transpose()) + g.mass * (r.squaredNorm() * id - r * r.transpose());
+         g.mass * g.radius * g.radius / 4.0 * (id + a * a.transpose()) + g.mass * (r.squaredNorm() * id - r * r.transpose());
   }
   return 0.5 * (I + I.transpose());
 }

@@ -174,7 +174,7 @@ class TorusCharacter : public SimObject {
   void ClipPose(double t, std::vector<Rigid3d>* world_from_joint) const;
   struct Segment {
     int from = 0, to = 0;
-    double mass = 0, length = 0;
+    double mass = 0, length = 0, radius = 0;
   };
   Skeleton skeleton_;
   std::vector<Segment> segments_;
