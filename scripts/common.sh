@@ -14,8 +14,9 @@ BUILD_PACKAGES=(
 )
 # What only the tests use: headless Chromium opens report.html; Snakemake runs
 # `mocap batch` (slurm-wlm + munge: its test on a real one-node Slurm); Xvfb, xdotool
-# and ImageMagick's import drive `mocap play --window`.
-TEST_PACKAGES=(chromium snakemake slurm-wlm munge blender xvfb xdotool imagemagick)
+# and ImageMagick's import drive `mocap play --window`; Blender (with NumPy, which its glTF
+# importer and tests/tools/blender_pose.py need) opens a retargeted rig.
+TEST_PACKAGES=(chromium snakemake slurm-wlm munge blender python3-numpy xvfb xdotool imagemagick)
 
 log() { printf 'mocap: %s\n' "$*" >&2; }
 
