@@ -42,6 +42,8 @@ Status MarkerSet::Validate(const Skeleton& skeleton) const {
       return Status::Error(where + ": segment '" + m.segment + "' is not a joint of the skeleton");
     if (!m.offset.allFinite()) return Status::Error(where + ": offset is not finite");
     if (!(m.weight > 0.0) || !std::isfinite(m.weight)) return Status::Error(where + ": weight must be positive");
+    if (!(m.offset_sigma >= 0.0) || !std::isfinite(m.offset_sigma))
+      return Status::Error(where + ": offset_sigma must be >= 0 (0: the calibration's default)");
   }
   return Status::Ok();
 }

@@ -16,6 +16,12 @@ struct MarkerDef {
   std::string segment;  // joint name in the skeleton
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // marker_in_segment, m
   double weight = 1.0;  // relative weight in the solve, > 0
+  // Spread of the subject calibration's prior on `offset`, m; 0: the
+  // calibration's default (SubjectCalibrationOptions::offset_prior_sigma). A
+  // marker on a bony landmark at a joint's level (a femoral epicondyle, a
+  // malleolus) sits a known distance from the joint centre and gets a few mm;
+  // one on soft tissue or a wand keeps the default.
+  double offset_sigma = 0.0;
   std::vector<std::string> aliases;  // other names the marker goes by (e.g. Plug-in Gait)
 };
 

@@ -186,6 +186,11 @@ Status ParseMarkerSetJson(const std::string& name, const std::string& text, cons
       if (!mj["weight"].is_number()) return FileError(name, place + " '" + m.name + "'", "\"weight\" must be a number");
       m.weight = mj["weight"].get<double>();
     }
+    if (mj.contains("offset_sigma")) {
+      if (!mj["offset_sigma"].is_number())
+        return FileError(name, place + " '" + m.name + "'", "\"offset_sigma\" must be a number");
+      m.offset_sigma = mj["offset_sigma"].get<double>();
+    }
     if (mj.contains("aliases")) {
       if (!mj["aliases"].is_array()) return FileError(name, place + " '" + m.name + "'", "\"aliases\" must be an array");
       for (const json& a : mj["aliases"]) {
@@ -211,6 +216,7 @@ std::string SerializeMarkerSetJson(const MarkerSet& markers) {
   json list = json::array();
   for (const MarkerDef& m : markers.markers) {
     json o = {{"name", m.name}, {"segment", m.segment}, {"offset", Vec(m.offset)}, {"weight", m.weight}};
+    if (m.offset_sigma > 0) o["offset_sigma"] = m.offset_sigma;
     if (!m.aliases.empty()) o["aliases"] = m.aliases;
     list.push_back(o);
   }

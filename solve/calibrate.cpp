@@ -104,6 +104,19 @@ struct PriorCost {
   }
 };
 
+// (x - scale * prior) / sigma: a marker's prior offset moves with its
+// segment's scale, as OpenSim's scale tool moves markers with a scaled body, so
+// a knee marker set at the knee's level stays at the knee's level.
+struct ScaledPriorCost {
+  Eigen::Vector3d prior;
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* x, const T* scale, T* residual) const {
+    for (int i = 0; i < 3; ++i) residual[i] = (x[i] - scale[0] * prior[i]) * inv_sigma;
+    return true;
+  }
+};
+
 }  // namespace
 
 Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& markers,
@@ -234,9 +247,21 @@ Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& marker
   }
   for (int m = 0; m < nm; ++m) {
     if (!problem.HasParameterBlock(offsets[m].data())) continue;
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost<3>, 3, 3>(
-                                 new PriorCost<3>{initial.markers.markers[m].offset, 1.0 / options.offset_prior_sigma}),
-                             nullptr, offsets[m].data());
+    const MarkerDef& def = initial.markers.markers[m];
+    const double inv_sigma = 1.0 / (def.offset_sigma > 0 ? def.offset_sigma : options.offset_prior_sigma);
+    // The scale of the marker's segment: that of its child offsets (none for a leaf segment).
+    const auto g = group_index.find(ScaleGroupOf(def.segment, options.symmetric));
+    bool has_children = false;
+    for (int j = 1; j < nj; ++j) has_children |= sk.joints[sk.joints[j].parent].name == def.segment;
+    if (has_children && g != group_index.end()) {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ScaledPriorCost, 3, 3, 1>(new ScaledPriorCost{def.offset, inv_sigma}),
+          nullptr, offsets[m].data(), &scales[g->second]);
+    } else {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<PriorCost<3>, 3, 3>(new PriorCost<3>{def.offset, inv_sigma}), nullptr,
+          offsets[m].data());
+    }
   }
   for (double& sc : scales) {
     if (!problem.HasParameterBlock(&sc)) continue;

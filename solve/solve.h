@@ -34,9 +34,14 @@
 // across the take: per-frame poses + shared per-segment scales (each segment's
 // child offsets rest_translation = s_g * initial rest_translation; a left/right
 // pair shares g by default) + each marker's offset. Priors:
-// (o_m - o_m,initial) / offset_prior_sigma and (s_g - 1) / scale_prior_sigma,
+// (o_m - s_g(m) * o_m,initial) / sigma_m and (s_g - 1) / scale_prior_sigma,
 // so offsets and scales the frames do not observe stay near the initial
-// subject (e.g. bones with no marker of their own, such as the neck).
+// subject (e.g. bones with no marker of their own, such as the neck). A
+// marker's prior moves with its segment's scale s_g(m) (that of the segment's
+// child offsets; 1 on a leaf segment), as OpenSim's scale tool moves markers;
+// sigma_m is the marker's offset_sigma, else offset_prior_sigma. A static
+// trial cannot tell a longer thigh from a knee marker placed lower: the knee
+// and ankle markers' few-mm priors keep them at their joints' level.
 #pragma once
 
 #include <string>

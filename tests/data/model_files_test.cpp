@@ -143,9 +143,46 @@ TEST(MarkerSetJson, RefusesUnknownSegmentAndDuplicates) {
                           s, &m);
   EXPECT_NE(st.message().find("duplicate"), std::string::npos) << st.message();
   st = ParseMarkerSetJson(
-      "m.json", R"({"format":"mocap-markerset","markers":[{"name":"A","segment":"head","offset":[0,0,0],"weight":-1}]})",
-      s, &m);
+      "m.json",
+      R"({"format":"mocap-markerset","markers":[{"name":"A","segment":"head","offset":[0,0,0],"weight":-1}]})", s, &m);
   EXPECT_NE(st.message().find("weight"), std::string::npos) << st.message();
+  for (const char* bad : {"-0.001", "\"5mm\""}) {
+    st = ParseMarkerSetJson("m.json",
+                            std::string(R"({"format":"mocap-markerset","markers":[{"name":"A","segment":"head",)") +
+                                R"("offset":[0,0,0],"offset_sigma":)" + bad + "}]}",
+                            s, &m);
+    EXPECT_NE(st.message().find("offset_sigma"), std::string::npos) << bad << ": " << st.message();
+  }
+}
+
+// A marker's calibration prior spread (offset_sigma) reads, writes back, and
+// is absent (0: the calibration's default) unless given.
+TEST(MarkerSetJson, OffsetSigmaRoundTrips) {
+  Skeleton s;
+  ASSERT_TRUE(LoadBuiltinSkeleton(&s).ok());
+  MarkerSet m;
+  ASSERT_TRUE(ParseMarkerSetJson("m.json",
+                                 R"({"format":"mocap-markerset","markers":[
+                                     {"name":"A","segment":"head","offset":[0,0.1,0],"offset_sigma":0.004},
+                                     {"name":"B","segment":"head","offset":[0,0.2,0]}]})",
+                                 s, &m)
+                  .ok());
+  ASSERT_EQ(m.markers.size(), 2u);
+  EXPECT_EQ(m.markers[0].offset_sigma, 0.004);
+  EXPECT_EQ(m.markers[1].offset_sigma, 0.0);
+  MarkerSet back;
+  const std::string text = SerializeMarkerSetJson(m);
+  ASSERT_TRUE(ParseMarkerSetJson("back.json", text, s, &back).ok()) << text;
+  EXPECT_EQ(back.markers[0].offset_sigma, 0.004);
+  EXPECT_EQ(back.markers[1].offset_sigma, 0.0);
+  EXPECT_EQ(text.find("offset_sigma", text.find("\"B\"")), std::string::npos) << text;
+  // The built-in set: the knee and ankle markers (bony landmarks at their joints' level) have their own.
+  MarkerSet builtin;
+  ASSERT_TRUE(LoadBuiltinMarkerSet(s, &builtin).ok());
+  for (const MarkerDef& d : builtin.markers) {
+    const bool landmark = d.name.find("KNE") != std::string::npos || d.name.find("ANK") != std::string::npos;
+    EXPECT_EQ(d.offset_sigma, landmark ? 0.0075 : 0.0) << d.name;
+  }
 }
 
 TEST(LabelKey, StripsSubjectPrefixAndCase) {

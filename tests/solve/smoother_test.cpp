@@ -168,40 +168,100 @@ TEST(Smoother, WindowsAgreeWithTheWholeClip) {
   EXPECT_NE(why.find("smoother_window"), std::string::npos) << why;
 }
 
-// Vicon's Plug-in Gait static trial (pyCGM's sample, PiG marker names) with
-// its .vsk: the calibrated subject's leg length (PigLegLength) within 2% of
-// the .vsk's LeftLegLength / RightLegLength. FAILS today on the right side
-// (left 947.4 mm, right 970.4 mm against 940 / 940: +0.8%, +3.2%; calibration
-// RMS 0.05 mm, i.e. one static pose lets the free marker offsets absorb the
-// pelvis/knee geometry), so it is disabled until the calibration constrains
-// the ASIS and knee offsets better (e.g. PiG's knee-width / ASIS-trochanter
-// rules from the .vsk as priors).
 double VskValue(const std::string& text, const std::string& name) {
   const std::regex re("NAME=\"" + name + "\"[^>]*VALUE=\"([0-9.]+)\"");
   std::smatch m;
   return std::regex_search(text, m, re) ? std::stod(m[1]) : 0.0;
 }
 
-TEST(CalibrateReal, DISABLED_PlugInGaitStaticLegLength) {
+// Mean position of a file point over the frames it is present, or NaN.
+Eigen::Vector3d MeanOf(const MarkerTrajectories& t, const std::string& label) {
+  const int i = t.Find(label);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int f = 0; i >= 0 && f < t.num_frames; ++f)
+    if (t.valid(f, i)) sum += t.position(f, i), ++n;
+  return n > 0 ? Eigen::Vector3d(sum / n) : Eigen::Vector3d::Constant(NAN);
+}
+
+// Vicon's Plug-in Gait static trial (pyCGM's sample, PiG marker names) with
+// its .vsk. The file also holds Nexus's own Plug-in Gait output for the same
+// markers: each segment as points, its origin "O" and its proximal point "P".
+// LFEP / LFEO / LTIO (RFEP ...) are Nexus's hip, knee and ankle joint centres
+// (the knee 59.5 mm = KneeWidth / 2 + 7 mm from LKNE, the ankle 42 mm from
+// LANK, the hips by the Davis regression): a peer's answer. We calibrate our
+// subject on the trial (no .vsk input), solve it, and compare.
+// - The gate: PigLegLength within 2 % of the .vsk's tape leg length
+//   (940 mm both sides). The tape is a weak reference: the trial's own
+//   markers put the left ASIS 967 mm from the left ankle marker in a straight
+//   line (+2.9 %), and Nexus's joint centres give 969.8 / 955.7 mm.
+// - Our leg (|ASIS - knee| + |knee - ankle|, in the trial's pose) within 2 %
+//   of the same sum over Nexus's joint centres.
+// - Knee centres within 40 mm and ankle centres within 20 mm of Nexus's. Before
+//   the knee and ankle markers had their 7.5 mm priors (a free 20 mm offset
+//   let a static pose put the knee anywhere along the leg): knees 44.5 / 37.6
+//   mm, ankles 20.2 / 18.6 mm, the right leg 970.4 mm (+3.2 % of the tape).
+//   Hips are printed, not gated: Davis's regression is itself 1-3 cm from
+//   the functional or imaged centre, and our hips follow the pelvis's scale.
+TEST(CalibrateReal, PlugInGaitStaticAgainstNexusJointCentres) {
   MOCAP_SHARED_OR_SKIP(static_path, "c3d/pycgm_Sample_Static.c3d");
   MOCAP_SHARED_OR_SKIP(vsk_path, "c3d/pycgm_Sample_SM.vsk");
   std::ifstream vsk(vsk_path);
   std::stringstream text;
   text << vsk.rdbuf();
-  const double left_mm = VskValue(text.str(), "LeftLegLength"), right_mm = VskValue(text.str(), "RightLegLength");
-  ASSERT_GT(left_mm, 500);
-  ASSERT_GT(right_mm, 500);
+  const double tape_mm[2] = {VskValue(text.str(), "LeftLegLength"), VskValue(text.str(), "RightLegLength")};
+  ASSERT_GT(tape_mm[0], 500);
+  ASSERT_GT(tape_mm[1], 500);
   MarkerTrajectories t;
   ASSERT_TRUE(ReadMarkerFile(static_path, &t).ok());
   const Subject s = BuiltinSubject();
   Subject calibrated;
   SubjectCalibrationSummary cs;
   ASSERT_TRUE(CalibrateSubject(s, t, SubjectCalibrationOptions{}, &calibrated, &cs).ok());
-  const double left = PigLegLength(calibrated, true), right = PigLegLength(calibrated, false);
-  std::printf("%s\nleg length: left %.1f mm (vsk %.0f, default %.1f), right %.1f mm (vsk %.0f)\n",
-              cs.BriefReport().c_str(), 1000 * left, left_mm, 1000 * PigLegLength(s, true), 1000 * right, right_mm);
-  EXPECT_NEAR(1000 * left, left_mm, 0.02 * left_mm);
-  EXPECT_NEAR(1000 * right, right_mm, 0.02 * right_mm);
+  Motion motion;
+  SolveSummary summary;
+  ASSERT_TRUE(SolveMotion(calibrated, t, SolveOptions{}, &motion, &summary).ok());
+  std::printf("%s\n%s\n", cs.BriefReport().c_str(), summary.BriefReport().c_str());
+  const Skeleton& sk = calibrated.skeleton;
+  // Our joint centres and ASIS marker, averaged over the trial.
+  const char* joints[2][3] = {{"hip_l", "knee_l", "ankle_l"}, {"hip_r", "knee_r", "ankle_r"}};
+  const char* nexus[2][3] = {{"LFEP", "LFEO", "LTIO"}, {"RFEP", "RFEO", "RTIO"}};
+  const char* asis[2] = {"LASI", "RASI"};
+  Eigen::Vector3d ours[2][3], ours_asis[2];
+  for (int side = 0; side < 2; ++side) {
+    for (auto& v : ours[side]) v.setZero();
+    ours_asis[side].setZero();
+  }
+  std::vector<Rigid3d> world;
+  for (int f = 0; f < motion.num_frames; ++f) {
+    ForwardKinematics(sk, motion, f, &world);
+    for (int side = 0; side < 2; ++side) {
+      for (int k = 0; k < 3; ++k) ours[side][k] += world[sk.FindJoint(joints[side][k])].translation / motion.num_frames;
+      const MarkerDef& m = calibrated.markers.markers[calibrated.markers.Find(asis[side])];
+      ours_asis[side] += world[sk.FindJoint(m.segment)] * m.offset / motion.num_frames;
+    }
+  }
+  for (int side = 0; side < 2; ++side) {
+    Eigen::Vector3d peer[3];
+    for (int k = 0; k < 3; ++k) {
+      peer[k] = MeanOf(t, nexus[side][k]);
+      ASSERT_TRUE(peer[k].allFinite()) << nexus[side][k];
+    }
+    const Eigen::Vector3d a = MeanOf(t, asis[side]);
+    const double peer_leg = (a - peer[1]).norm() + (peer[1] - peer[2]).norm();
+    const double our_leg = (ours_asis[side] - ours[side][1]).norm() + (ours[side][1] - ours[side][2]).norm();
+    std::printf(
+        "%s: hip %.1f mm, knee %.1f mm, ankle %.1f mm from Nexus's; leg %.1f mm (rest pose %.1f), Nexus %.1f, "
+        "tape %.0f\n",
+        side == 0 ? "left" : "right", 1e3 * (ours[side][0] - peer[0]).norm(), 1e3 * (ours[side][1] - peer[1]).norm(),
+        1e3 * (ours[side][2] - peer[2]).norm(), 1e3 * our_leg, 1e3 * PigLegLength(calibrated, side == 0),
+        1e3 * peer_leg, tape_mm[side]);
+    const char* name = side == 0 ? "left" : "right";
+    EXPECT_NEAR(1e3 * PigLegLength(calibrated, side == 0), tape_mm[side], 0.02 * tape_mm[side]) << name;
+    EXPECT_NEAR(our_leg, peer_leg, 0.02 * peer_leg) << name;
+    EXPECT_LT((ours[side][1] - peer[1]).norm(), 0.040) << name;
+    EXPECT_LT((ours[side][2] - peer[2]).norm(), 0.020) << name;
+  }
 }
 
 }  // namespace
