@@ -314,8 +314,9 @@ TEST(SolveReal, Cmu85_02First400Frames) {
   EXPECT_LE(summary.max, 0.030);
 }
 
-// The whole clip: FAILS the max gate today (worst 89 mm, RFWT at frame 580;
-// T10 / RBAC 38-56 mm in frames 440-620, the crouches) and takes ~90 s, so it
+// The whole clip: FAILS the max gate today (worst 87.2 mm, RMS 6.76 mm since the
+// knee and ankle priors; before them 89 mm, RFWT at frame 580;
+// T10 / RBAC 38-56 mm in frames 440-620, the crouches) and takes minutes (7 beside a CI run), so it
 // is disabled; run it with --gtest_also_run_disabled_tests for the per-frame
 // worst-marker table. The cause is in the data, not a local minimum
 // (re-initialising those frames finds nothing better): the markers of one
