@@ -251,9 +251,7 @@ Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& marker
     const double inv_sigma = 1.0 / (def.offset_sigma > 0 ? def.offset_sigma : options.offset_prior_sigma);
     // The scale of the marker's segment: that of its child offsets (none for a leaf segment).
     const auto g = group_index.find(ScaleGroupOf(def.segment, options.symmetric));
-    bool has_children = false;
-    for (int j = 1; j < nj; ++j) has_children |= sk.joints[sk.joints[j].parent].name == def.segment;
-    if (has_children && g != group_index.end()) {
+    if (!sk.Children(sk.FindJoint(def.segment)).empty() && g != group_index.end()) {
       problem.AddResidualBlock(
           new ceres::AutoDiffCostFunction<ScaledPriorCost, 3, 3, 1>(new ScaledPriorCost{def.offset, inv_sigma}),
           nullptr, offsets[m].data(), &scales[g->second]);
