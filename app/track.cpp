@@ -36,6 +36,7 @@ struct Args {
   int min_cameras = 3;
   double epipolar_gate = 2, reprojection_gate = 2;
   double max_spline_gap = 0.1, max_fill_gap = 0.3;
+  int init_frame = -1;
 };
 
 double Finite(double v) { return std::isfinite(v) ? v : 0; }
@@ -130,6 +131,7 @@ int Run(const Args& a) {
   options.gap_fill.max_spline_gap_s = a.max_spline_gap;
   options.gap_fill.max_fill_gap_s = a.max_fill_gap;
   options.frame_rate = a.fps;
+  options.labelling.init_frame = a.init_frame;
   options.threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (a.filter_hz > 0) {
     options.filter = true;
@@ -155,6 +157,9 @@ int Run(const Args& a) {
   for (const MarkerDef& m : marker_set.markers) labels.push_back(m.name);
   const std::string report_path = a.report.empty() ? a.take + "/report.json" : a.report;
   if (!status.ok()) {
+    if (a.init_frame >= summary.frames && summary.frames > 0)  // bad input, not a failed stage
+      return ReportError(a.take + ": --init-frame " + std::to_string(a.init_frame) + ": the take has frames 0 to " +
+                         std::to_string(summary.frames - 1));
     if (summary.failed_stage.empty()) return ReportError(status.message());
     // The input was good; a stage failed: the quality-gate exit code, with a report.
     (void)UpdateReportStage(report_path, ReportJson(summary, nullptr, rig, labels, out, status.message()));
@@ -213,6 +218,10 @@ void RegisterTrack(CLI::App& app, int* exit_code) {
   cmd->add_option("--max-fill-gap", a->max_fill_gap,
                   "Gaps up to this many seconds: rigid-body or pattern fill; longer stay missing")
       ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--init-frame", a->init_frame,
+                  "Frame (from 0) the labelling starts from, the subject standing with every marker in view "
+                  "(default: the stillest well-fitting frame, found automatically)")
       ->check(CLI::NonNegativeNumber);
   cmd->callback([=]() { *exit_code = Run(*a); });
 }

@@ -388,29 +388,75 @@ double SettledRms(PosedTemplate pose, const std::vector<Eigen::Vector3d>& pts, c
   return k ? std::sqrt(sum / k) : INFINITY;
 }
 
-// A segment seen through one point only (its other markers hidden, a hand
-// against the hip) has no same-segment distance to name that point: the joints
-// above it can bend until any of the segment's markers lands there. When
-// another marker of the segment, given the point instead, fits as well (the
-// whole template settled again, RMS within kAmbiguousRmsM), the label is not
-// given at the initial frame: a wrong label would last the whole take, a
-// missing one costs that marker until its segment is seen whole.
-void DropAmbiguousSingles(InitFit* fit, const std::vector<Eigen::Vector3d>& pts, const LabellingOptions& o) {
+// A segment seen through one or two points only (its other markers hidden, a
+// hand against the hip) has few or no same-segment distances to name them,
+// and the wrist's (two markers either side of the joint, a finger 9.5 cm from
+// both) name nothing: the joints above can bend until any of the segment's
+// markers lands on a point. What does not bend is each marker's distance from
+// its segment's joint: with the segment's points left out, the template
+// settled on the rest of the body places that joint from the segments above
+// (a forearm marker and the elbow place the wrist). The points are given to
+// the segment's markers whose offset lengths (and, for two points, whose
+// distance apart) match best, when that beats the labels held by
+// kJointMarginM (RMS of the length errors; a finger 9 cm from the wrist, not
+// a wrist marker 2 or 4 cm from it). When the held labels are not clearly
+// best either, a single point whose label another marker of the segment could
+// take as well (the whole template settled again, RMS within kAmbiguousRmsM)
+// is not labelled at the initial frame: a wrong label would last the whole
+// take, a missing one costs that marker until its segment is seen whole.
+void ResolveSparseSegments(InitFit* fit, const std::vector<Eigen::Vector3d>& pts, const LabellingOptions& o) {
   constexpr double kAmbiguousRmsM = 0.002;
+  constexpr double kJointMarginM = 0.02;
   const PosedTemplate& t = fit->pose;
+  const MarkerSet& ms = *t.markers;
   const int n = static_cast<int>(fit->assign.size());
   std::vector<int> drop;
-  for (int m = 0; m < n; ++m) {
-    if (fit->assign[m] < 0) continue;
-    std::vector<int> mates;
-    bool alone = true;
-    for (int k = 0; k < n; ++k) {
-      if (k == m || t.segment[k] != t.segment[m]) continue;
-      if (fit->assign[k] >= 0) alone = false;
-      mates.push_back(k);
+  std::vector<std::pair<std::vector<int>, std::vector<int>>> relabel;  // (markers, their new points)
+  for (int seg = 0; seg < t.skeleton->num_joints(); ++seg) {
+    std::vector<int> members, held, holder;  // the segment's markers; points held and by whom
+    for (int m = 0; m < n; ++m) {
+      if (t.segment[m] != seg) continue;
+      members.push_back(m);
+      if (fit->assign[m] >= 0) held.push_back(fit->assign[m]), holder.push_back(m);
     }
-    if (!alone || mates.empty()) continue;
-    for (int k : mates) {
+    if (held.empty() || held.size() > 2 || held.size() == members.size()) continue;
+    std::vector<int> without = fit->assign;
+    for (int m : members) without[m] = -1;
+    PosedTemplate rest_of_body = t;
+    Iterate(&rest_of_body, pts, 0, 20, 20, o.init_assign_gate_m, o.init_assign_gate_m, &without);
+    const Eigen::Vector3d joint = rest_of_body.p[seg];
+    auto rms = [&](const std::vector<int>& who) {  // who[i]: the marker given held[i]
+      double c = 0;
+      for (size_t i = 0; i < held.size(); ++i)
+        c += Sq((pts[held[i]] - joint).norm() - t.scale * ms.markers[who[i]].offset.norm());
+      if (held.size() == 2)
+        c += Sq((pts[held[0]] - pts[held[1]]).norm() -
+                t.scale * (ms.markers[who[0]].offset - ms.markers[who[1]].offset).norm());
+      return std::sqrt(c / held.size());
+    };
+    const double current = rms(holder);
+    double best = INFINITY, other = INFINITY;  // best over all; best over the labellings not held
+    std::vector<int> best_who;
+    for (int k0 : members)
+      for (int k1 : held.size() == 2 ? members : std::vector<int>{-1}) {
+        if (k0 == k1) continue;
+        const std::vector<int> who = held.size() == 2 ? std::vector<int>{k0, k1} : std::vector<int>{k0};
+        const double e = rms(who);
+        if (who != holder) other = std::min(other, e);
+        if (e < best) best = e, best_who = who;
+      }
+    if (current + kJointMarginM < other) continue;  // the held labels are named by their distances
+    if (best + kJointMarginM < current) {
+      std::vector<int> points(members.size(), -1);
+      for (size_t i = 0; i < held.size(); ++i)
+        points[std::find(members.begin(), members.end(), best_who[i]) - members.begin()] = held[i];
+      relabel.push_back({members, points});
+      continue;
+    }
+    if (held.size() != 1) continue;
+    const int m = holder[0];
+    for (int k : members) {
+      if (k == m) continue;
       std::vector<int> alt = fit->assign;
       alt[k] = alt[m];
       alt[m] = -1;
@@ -420,12 +466,18 @@ void DropAmbiguousSingles(InitFit* fit, const std::vector<Eigen::Vector3d>& pts,
       }
     }
   }
-  if (drop.empty()) return;
+  if (drop.empty() && relabel.empty()) return;
   for (int m : drop) fit->assign[m] = -1;
+  for (const auto& [members, points] : relabel)
+    for (size_t i = 0; i < members.size(); ++i) fit->assign[members[i]] = points[i];
+  if (!relabel.empty()) {
+    Iterate(&fit->pose, pts, 0, 20, 20, o.init_assign_gate_m, o.init_assign_gate_m, &fit->assign);
+    fit->template_pos = fit->pose.marker;
+  }
   double sum = 0;
   fit->assigned = 0;
   for (int m = 0; m < n; ++m)
-    if (fit->assign[m] >= 0) sum += (t.marker[m] - pts[fit->assign[m]]).squaredNorm(), ++fit->assigned;
+    if (fit->assign[m] >= 0) sum += (fit->pose.marker[m] - pts[fit->assign[m]]).squaredNorm(), ++fit->assigned;
   fit->rms = fit->assigned ? std::sqrt(sum / fit->assigned) : INFINITY;
 }
 
@@ -1305,7 +1357,8 @@ Status LabelPointClouds(const PointCloudSequence& clouds, const Skeleton& skelet
       if (!q.position.allFinite())
         return Status::Error("LabelPointClouds: point clouds: frame " + std::to_string(f) + ": non-finite point");
   if (options.init_frame >= clouds.num_frames())
-    return Status::Error("LabelPointClouds: options: init_frame beyond the last frame");
+    return Status::Error("LabelPointClouds: options: init_frame " + std::to_string(options.init_frame) +
+                         " beyond the last frame (" + std::to_string(clouds.num_frames() - 1) + ")");
 
   PosedTemplate standing;
   standing.Init(skeleton, marker_set);
@@ -1322,20 +1375,32 @@ Status LabelPointClouds(const PointCloudSequence& clouds, const Skeleton& skelet
     if (std::isfinite(fit.cost)) fits.emplace_back(std::move(fit), f);
   }
   if (fits.empty()) return Status::Error("LabelPointClouds: no frame has enough points to initialise the labels");
-  // The best fit starts the labelling. (The fit is a local search: two runs
-  // whose calibrations differ in the 13th digit can rank the frames
-  // differently, and another start can give other labels; docs/STATUS.md.)
+  // Every fit's assignment is corrected (ExchangeSearch, ResolveSparseSegments) and
+  // the fit scored again on the corrected one: the mean over markers of the
+  // settled template's squared distance, gate^2 for a marker left out. The
+  // first fits' costs lie within about 1 % of each other (the subject stands
+  // still in all of them), so a start whose corrected labels still strain the
+  // template (a hand against the hip, its points taken by the wrong markers)
+  // must not win on the first fit's cost; the 2 s demo take: the start that
+  // exchanges a wrist's markers scores 412 mm^2 after correction against 367
+  // and 371 for the starts that label it right, where the first fits gave
+  // 440, 435 and 439, and 13th-digit differences reordered them.
+  for (auto& [fit, f] : fits) {
+    std::vector<Eigen::Vector3d> pts;
+    for (const CloudPoint& q : clouds.frames[f]) pts.push_back(q.position);
+    ExchangeSearch(&fit, pts, options);
+    ResolveSparseSegments(&fit, pts, options);
+    const double g2 = Sq(options.init_assign_gate_m);
+    double sum = 0;
+    for (int m = 0; m < n; ++m)
+      sum += fit.assign[m] >= 0 ? std::min(g2, (fit.pose.marker[m] - pts[fit.assign[m]]).squaredNorm()) : g2;
+    fit.cost = sum / n;
+  }
   size_t pick = 0;
   for (size_t i = 1; i < fits.size(); ++i)
     if (fits[i].first.cost < fits[pick].first.cost) pick = i;
   InitFit& best = fits[pick].first;
   const int best_frame = fits[pick].second;
-  {
-    std::vector<Eigen::Vector3d> pts;
-    for (const CloudPoint& q : clouds.frames[best_frame]) pts.push_back(q.position);
-    ExchangeSearch(&best, pts, options);
-    DropAmbiguousSingles(&best, pts, options);
-  }
   if (best.rms > options.init_max_rms_m || best.assigned < options.init_min_marker_fraction * n) {
     char msg[200];
     std::snprintf(msg, sizeof(msg),

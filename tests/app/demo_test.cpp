@@ -2,7 +2,7 @@
 // checked against the studio's truth with the budget its issue states:
 // studio (2 s of the shipped CMU walk, 8 cameras at 1280x1024, AprilTag
 // footage) -> calibrate -> track -> solve -> retarget onto `stocky` -> play ->
-// report.html. About 70 s on two cores; MOCAP_LONG_ROUNDTRIP=1 runs a 6 s take.
+// report.html. About 2 minutes on two cores; MOCAP_LONG_ROUNDTRIP=1 runs a 6 s take.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -39,16 +39,16 @@ TEST(Demo, RefusesBadOptions) {
   }
 }
 
-// DISABLED (issues 4 and 9 open): not yet repeatable. The cause is found:
-// the labelling's start-up fits the template to candidate frames by a local
-// search, and two calibrations that differ in the 13th digit (the same
-// footage, another report path: likely the heap's layout changing the order
-// of Eigen's vectorised sums) rank the frames differently. The three starts seen
-// on this take: frame 77 labels with 0 errors (since labels carried on
-// another segment are dropped; it gave 228 before), frame 44 with 0 errors,
-// frame 34 exchanges LFIN and LWRB within the wrist (304 samples) and the
-// solve's gate then fails (max 32 mm, gate 30).
-TEST(Demo, DISABLED_EveryStageWithinItsBudgetAgainstTheTruth) {
+// The labelling's start-up used to depend on 13th-digit calibration
+// differences (another report path: the frames' first template fits lie
+// within 1.2 % of each other); it now ranks the starts after correcting their
+// labels, where the start that exchanged a wrist's markers scores 12 % worse.
+// Not under the sanitizers: two minutes here, several times that there, and
+// every stage it runs has its own test under them.
+TEST(Demo, EveryStageWithinItsBudgetAgainstTheTruth) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "the whole demo is several times slower under ASan; its stages are tested there one by one";
+#endif
   const std::string out = testing::TempDir() + "/demo";
   const char* long_run = std::getenv("MOCAP_LONG_ROUNDTRIP");
   const std::string seconds = long_run && *long_run == '1' ? "6" : "2";

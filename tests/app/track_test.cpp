@@ -41,11 +41,10 @@ TEST(Track, RefusesBadInput) {
   EXPECT_FALSE(fs::exists(take + "/markers.c3d"));
 }
 
-// DISABLED (issue 4 open): the command runs end to end (videos -> blobs ->
-// matching -> labelling -> gaps -> markers.c3d + report.json), but the
-// labelling start-up mislabels limb markers on this short take: 15.3 mm RMS
-// against the 0.5 mm target.
-TEST(Track, DISABLED_StudioTakeFromVideos) {
+// The command end to end on a 1 s studio take with the true cameras: videos
+// -> blobs -> matching -> labelling -> gaps -> markers.c3d + report.json,
+// against the studio's truth (0.5 mm RMS, issue 4's bound at default noise).
+TEST(Track, StudioTakeFromVideos) {
   const std::string take = testing::TempDir() + "/take";
   testing::CliResult r =
       RunMocap({"studio", "--motion", testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh"), "--out",
@@ -98,6 +97,24 @@ TEST(Track, DISABLED_StudioTakeFromVideos) {
   EXPECT_EQ((*stage)["per_marker"].size(), static_cast<size_t>(got.num_markers()));
   EXPECT_TRUE(stage->contains("swaps_repaired"));
   EXPECT_TRUE(stage->contains("gaps_filled"));
+
+  // The labelling's start frame chosen by hand: recorded in the report; one
+  // past the take is bad input (exit 2, one line), and the markers written
+  // before stay as they were.
+  const std::string before = testing::ReadBytes(take + "/markers.c3d");
+  r = RunMocap({"track", take, "--threads", "2", "--init-frame", "60", "--out", take + "/from60.c3d"});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  ASSERT_TRUE(ReadFileText(take + "/report.json", &text).ok());
+  for (const nlohmann::json& s : nlohmann::json::parse(text)["stages"])
+    if (s["stage"] == "track") EXPECT_EQ(s["init_frame"], 60);
+  r = RunMocap({"track", take, "--threads", "2", "--init-frame", std::to_string(got.num_frames)});
+  EXPECT_EQ(r.exit_code, 2) << r.err << r.out;
+  EXPECT_NE(r.err.find("--init-frame " + std::to_string(got.num_frames) + ": the take has frames 0 to " +
+                       std::to_string(got.num_frames - 1)),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(testing::ReadBytes(take + "/markers.c3d"), before);
 }
 
 }  // namespace

@@ -76,6 +76,8 @@ struct Corruption {
   int occlusion_runs = 0;        // runs of 5..40 frames on random markers
   double yaw = 0;                // whole scene about +Y
   uint64_t seed = 1;
+  std::vector<std::string> hidden_at_start;  // markers hidden from every camera for the first `hidden_frames`
+  int hidden_frames = 0;
 };
 
 // The unlabelled input and, per frame and point, the truth marker index (-1 = ghost).
@@ -106,6 +108,8 @@ Input MakeInput(const MarkerTrajectories& truth, const Corruption& c) {
     const int start = static_cast<int>(uni(rng) * std::max(1, c.frames - len));
     for (int f = start; f < std::min(c.frames, start + len); ++f) in.occluded[f][m] = 1;
   }
+  for (const std::string& name : c.hidden_at_start)
+    for (int f = 0; f < std::min(c.frames, c.hidden_frames); ++f) in.occluded[f][truth.Find(name)] = 1;
   in.clouds.frame_rate = truth.frame_rate;
   in.clouds.first_frame = 100;
   in.clouds.frames.resize(c.frames);
@@ -349,6 +353,27 @@ TEST(Labelling, CleanWalkAnyFacingAllLabelledCorrectly) {
     EXPECT_TRUE(summary.repairs.empty());
     // The facing found: the subject's, rotated by the scene yaw (the BVH walker
     // faces its own direction; compare to the truth's pelvis left-right line).
+  }
+}
+
+// Wrists seen through one or two of their three markers for the whole take
+// (as with a hand against the hip): the left through its finger marker alone,
+// the right through LWRA and the finger. No same-segment distance names these
+// points (the finger is 95 mm from both wrist markers); each marker's
+// distance from the wrist joint (91 mm for the finger, 40 and 20 for the
+// wrist markers) does.
+TEST(Labelling, WristSeenThroughOneOrTwoOfItsMarkers) {
+  for (double yaw : {0.0, 2.3}) {
+    Corruption c;
+    c.frames = 360;
+    c.yaw = yaw;
+    c.seed = 5;
+    c.hidden_at_start = {"LWRA", "LWRB", "RWRB"};
+    c.hidden_frames = c.frames;
+    Score sc;
+    LabellingSummary summary;
+    RunAndCheck(c, "sparse wrists", &sc, &summary);  // no sample mislabelled
+    EXPECT_GT(sc.Coverage(), 0.99) << "yaw " << yaw;
   }
 }
 

@@ -261,13 +261,11 @@ TEST(TrackStreamed, ChunkedEqualsWholeAndRowsMustBeInFrameOrder) {
   EXPECT_NE(s.message().find("frame 3 comes after frame 698"), std::string::npos) << s.message();
 }
 
-// The footage itself, 8 cameras: blobs detected in the rendered videos.
-// DISABLED (issue 4 open): matching alone meets the bounds here (0 ghost
-// points, 2692/2692 visible markers found, 0.331 mm RMS), but the automatic
-// labelling start-up names the left hand's marker LFIN as LWRB on this short
-// studio take (73 mislabelled samples, 15.4 mm RMS after labelling; 124 and
-// 28 mm before single-point segments were left unlabelled).
-TEST(Roundtrip, DISABLED_EightCamerasFromFootage) {
+// The footage itself, 8 cameras: blobs detected in the rendered videos. The
+// left hand hangs by the hip here, its wrist markers hidden in 98 % of the
+// views: the start-up names the one wrist point by its distance from the
+// wrist joint (it named it LWRB before, 73 mislabelled samples).
+TEST(Roundtrip, EightCamerasFromFootage) {
   const Take& t = StudioTake();
   ASSERT_TRUE(t.status.ok()) << t.status.message();
   std::vector<FrameBlobs> frames;
@@ -343,10 +341,10 @@ TEST(Roundtrip, DISABLED_EightCamerasFromFootage) {
 
 // Gaps: two markers hidden from every camera, one for 0.2 s (filled, <= 3 mm
 // RMS) and one for 0.5 s (longer than max_fill_gap_s: left missing).
-// DISABLED (issue 4 open): the 0.2 s gap is filled at 6.8 mm RMS (target 3),
-// and the start-up names the left hand's marker (LFIN) LFWT: at the initial
-// frame the hand covers the hidden hip marker, within 12 mm of where the
-// template puts it; the label follows the hand for 72 frames.
+// DISABLED (issue 4 open): the 0.2 s gap is filled at 6.8 mm RMS (target 3):
+// LKNE shares its thigh segment with LTHI alone, so the fill is a pattern
+// fill from one donor, which cannot follow the bending knee. (No sample is
+// mislabelled since the start-up names sparse segments by joint distances.)
 TEST(Roundtrip, DISABLED_GapsFilledUpToTheLimitAndNoFurther) {
   const Take& t = StudioTake();
   ASSERT_TRUE(t.status.ok()) << t.status.message();
@@ -379,10 +377,8 @@ TEST(Roundtrip, DISABLED_GapsFilledUpToTheLimitAndNoFurther) {
 // Looser bounds: with half the rays and 0.3 px noise the per-point uncertainty
 // is about 0.3 / 0.01 x sqrt(2) ~ 40x the noise-free case; stated bound 1.5 mm
 // RMS for measured samples, still no mislabelled sample.
-// DISABLED (issue 4 open): 0 mislabelled now (the left wrist's only visible
-// marker, LFIN, is no longer named LWRA at start-up: LWRA/LWRB are hidden in
-// 98 % of views on this take), but 1.503 mm RMS against the stated 1.5 mm: a
-// few biased points (worst 21 mm) from two-ray matches.
+// DISABLED (issue 4 open): 0 mislabelled, but 1.513 mm RMS against the
+// stated 1.5 mm: a few biased points (worst 21 mm) from two-ray matches.
 TEST(Roundtrip, DISABLED_FourCamerasHeavierNoise) {
   const Take& t = StudioTake();
   ASSERT_TRUE(t.status.ok()) << t.status.message();
