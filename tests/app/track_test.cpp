@@ -105,8 +105,14 @@ TEST(Track, StudioTakeFromVideos) {
   r = RunMocap({"track", take, "--threads", "2", "--init-frame", "60", "--out", take + "/from60.c3d"});
   ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
   ASSERT_TRUE(ReadFileText(take + "/report.json", &text).ok());
-  for (const nlohmann::json& s : nlohmann::json::parse(text)["stages"])
-    if (s["stage"] == "track") EXPECT_EQ(s["init_frame"], 60);
+  const nlohmann::json again = nlohmann::json::parse(text);  // named: a loop over parse(text)["stages"] would dangle
+  int track_stages = 0;
+  for (const nlohmann::json& s : again["stages"])
+    if (s["stage"] == "track") {
+      EXPECT_EQ(s["init_frame"], 60);
+      ++track_stages;
+    }
+  EXPECT_EQ(track_stages, 1);
   r = RunMocap({"track", take, "--threads", "2", "--init-frame", std::to_string(got.num_frames)});
   EXPECT_EQ(r.exit_code, 2) << r.err << r.out;
   EXPECT_NE(r.err.find("--init-frame " + std::to_string(got.num_frames) + ": the take has frames 0 to " +
