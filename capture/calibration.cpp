@@ -42,6 +42,7 @@ bool CameraCalibrationOptions::IsValid(std::string* error) const {
   if (min_tags_per_view < 1) return *error = "min_tags_per_view must be >= 1", false;
   if (!(static_px > 0)) return *error = "static_px must be > 0", false;
   if (!(huber_px > 0)) return *error = "huber_px must be > 0", false;
+  if (!(min_view_sigma_px > 0)) return *error = "min_view_sigma_px must be > 0", false;
   if (max_iterations < 1) return *error = "max_iterations must be >= 1", false;
   if (!(max_size_ratio_error > 0)) return *error = "max_size_ratio_error must be > 0", false;
   if (!(max_rms_px > 0)) return *error = "max_rms_px must be > 0", false;
@@ -487,39 +488,79 @@ Status CalibrateFromDetections(const BoardLayout& board, const std::vector<Camer
     }
   }
 
-  // 6. Bundle adjustment.
+  // 6. Bundle adjustment, twice. The first weighs every corner alike; the
+  // second weighs each view by its own scatter from the first (1 / RMS^2,
+  // the RMS kept above min_view_sigma_px). A board seen at a grazing angle
+  // has corners several times noisier than one seen face on (on the demo
+  // take the floor's views range 0.017-0.17 px RMS against the truth), and
+  // with equal weights those views tip the floor pose, which is the world:
+  // with the true cameras, the floor's corners alone give the board 0.019
+  // degrees of tilt unweighted and 0.003 weighted by each view's scatter.
   std::vector<std::array<double, 6>> ext(num_cams);
   for (int c = 0; c < num_cams; ++c) ToParams(cam_from_world[c], ext[c].data());
-  ceres::Problem problem;
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  auto world_from_board_params = [&](const View& v) {
+    return is_floor(v.frame) ? floor_pose.data() : pose_params[v.frame].data();
+  };
+  std::vector<std::vector<double>> view_weight(num_cams);
+  for (int c = 0; c < num_cams; ++c) view_weight[c].assign(views[c].size(), 1.0);
+  for (int pass = 0; pass < 2; ++pass) {
+    ceres::Problem problem;
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (int c = 0; c < num_cams; ++c)
+      for (size_t i = 0; i < views[c].size(); ++i) {
+        const View& v = views[c][i];
+        for (size_t k = 0; k < v.pixels.size(); ++k)
+          problem.AddResidualBlock(
+              CornerResidual::Create(v.board_points[k], v.pixels[k]),
+              new ceres::ScaledLoss(new ceres::HuberLoss(options.huber_px), view_weight[c][i], ceres::TAKE_OWNERSHIP),
+              intr[c].data(), ext[c].data(), world_from_board_params(v));
+      }
+    problem.SetParameterBlockConstant(floor_pose.data());
+    for (auto& [f, p] : pose_params)
+      if (problem.HasParameterBlock(p.data())) ordering->AddElementToGroup(p.data(), 0);
+    ordering->AddElementToGroup(floor_pose.data(), 0);
+    for (int c = 0; c < num_cams; ++c)
+      ordering->AddElementToGroup(intr[c].data(), 1), ordering->AddElementToGroup(ext[c].data(), 1);
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::SPARSE_SCHUR;
+    so.linear_solver_ordering = ordering;
+    so.max_num_iterations = options.max_iterations;
+    so.num_threads = options.threads;
+    so.function_tolerance = 1e-12;
+    so.parameter_tolerance = 1e-12;
+    so.gradient_tolerance = 1e-12;
+    ceres::Solver::Summary solver_summary;
+    ceres::Solve(so, &problem, &solver_summary);
+    if (!solver_summary.IsSolutionUsable())
+      return Status::Error("calibration: bundle adjustment failed: " + solver_summary.message);
+    out.iterations += static_cast<int>(solver_summary.iterations.size());
+    if (!options.weigh_views) break;
+    // Each view's scatter, and weights relative to the median view's, so that
+    // huber_px keeps its meaning for a typical corner.
+    std::vector<std::vector<double>> sigma(num_cams);
+    std::vector<double> all;
+    for (int c = 0; c < num_cams; ++c)
+      for (const View& v : views[c]) {
+        double sum = 0;
+        for (size_t k = 0; k < v.pixels.size(); ++k) {
+          double r[2];
+          const double* world_from_board = world_from_board_params(v);
+          CornerResidual(v.board_points[k], v.pixels[k])(intr[c].data(), ext[c].data(), world_from_board, r);
+          sum += r[0] * r[0] + r[1] * r[1];
+        }
+        sigma[c].push_back(std::max(options.min_view_sigma_px, std::sqrt(sum / (2.0 * v.pixels.size()))));
+        all.push_back(sigma[c].back());
+      }
+    std::nth_element(all.begin(), all.begin() + all.size() / 2, all.end());
+    const double typical = all[all.size() / 2];
+    for (int c = 0; c < num_cams; ++c)
+      for (size_t i = 0; i < views[c].size(); ++i) view_weight[c][i] = std::pow(typical / sigma[c][i], 2);
+  }
   for (int c = 0; c < num_cams; ++c)
     for (const View& v : views[c]) {
-      double* pose = is_floor(v.frame) ? floor_pose.data() : pose_params[v.frame].data();
-      for (size_t k = 0; k < v.pixels.size(); ++k)
-        problem.AddResidualBlock(CornerResidual::Create(v.board_points[k], v.pixels[k]),
-                                 new ceres::HuberLoss(options.huber_px), intr[c].data(), ext[c].data(), pose);
       out.cameras[c].views++;
       out.cameras[c].corners += static_cast<int>(v.pixels.size());
     }
-  problem.SetParameterBlockConstant(floor_pose.data());
-  for (auto& [f, p] : pose_params)
-    if (problem.HasParameterBlock(p.data())) ordering->AddElementToGroup(p.data(), 0);
-  ordering->AddElementToGroup(floor_pose.data(), 0);
-  for (int c = 0; c < num_cams; ++c)
-    ordering->AddElementToGroup(intr[c].data(), 1), ordering->AddElementToGroup(ext[c].data(), 1);
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::SPARSE_SCHUR;
-  so.linear_solver_ordering = ordering;
-  so.max_num_iterations = options.max_iterations;
-  so.num_threads = options.threads;
-  so.function_tolerance = 1e-12;
-  so.parameter_tolerance = 1e-12;
-  so.gradient_tolerance = 1e-12;
-  ceres::Solver::Summary solver_summary;
-  ceres::Solve(so, &problem, &solver_summary);
-  if (!solver_summary.IsSolutionUsable())
-    return Status::Error("calibration: bundle adjustment failed: " + solver_summary.message);
-  out.iterations = static_cast<int>(solver_summary.iterations.size());
 
   // Per-camera RMS and the rig.
   CameraRig result;

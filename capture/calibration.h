@@ -21,9 +21,11 @@
 //     rest through the frame they share with a placed camera with the most
 //     corners (breadth first). Every other frame's board pose starts from its
 //     best placed camera.
-//  6. One Ceres bundle adjustment over all intrinsics, all cam_from_world and
+//  6. A Ceres bundle adjustment over all intrinsics, all cam_from_world and
 //     all carried board poses (the floor pose held at identity), residuals the
-//     corner reprojection errors in pixels with a Huber loss (huber_px).
+//     corner reprojection errors in pixels with a Huber loss (huber_px); then
+//     again with each (camera, frame) view weighed by 1 / its RMS^2 from the
+//     first pass (weigh_views), so grazing views do not tip the floor.
 //
 // The board must match board.json: an id outside the layout (decoded with no
 // bit errors), a tag size that disagrees with the tag spacing (the measured
@@ -100,6 +102,8 @@ struct CameraCalibrationOptions {
   int min_tags_per_view = 4;              // a (camera, frame) with fewer known tags is not used
   double static_px = 0.5;                 // floor detection: mean corner motion between frames, px
   double huber_px = 1.0;                  // robust loss scale, px
+  bool weigh_views = true;                // a second bundle pass weighing each view by 1 / its RMS^2
+  double min_view_sigma_px = 0.01;        // the least RMS a view is credited with (the best views: ~0.017)
   int max_iterations = 200;               // bundle adjustment
   double max_size_ratio_error = 0.02;     // tag size vs spacing disagreement that names a wrong board
   double max_rms_px = 1.0;                // quality gate: a camera's RMS above this fails (exit 1 in the CLI)

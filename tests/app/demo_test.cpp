@@ -16,6 +16,7 @@
 
 #include "data/camera_files.h"
 #include "data/formats.h"
+#include "data/rotation.h"
 #include "tests/support/cli_runner.h"
 #include "tests/support/test_paths.h"
 
@@ -67,23 +68,32 @@ TEST(Demo, EveryStageWithinItsBudgetAgainstTheTruth) {
     EXPECT_EQ(stage[s]["status"], "ok") << s;
   }
 
-  // Calibration (issue 4): reprojection RMS <= 0.15 px on every camera. The
-  // camera centres are printed against the truth; their 1 mm budget is not
-  // met yet (1.2-2.6 mm, docs/STATUS.md).
+  // Calibration (issue 4): reprojection RMS <= 0.15 px on every camera,
+  // centres within 1 mm of the truth, rotations within 0.02 degrees, focal
+  // within 0.1 % (0.28-0.95 mm, 0.0013-0.0089 deg, <= 0.011 % here).
   for (const auto& c : stage["calibrate"]["per_camera"]) EXPECT_LE(c["rms_px"].get<double>(), 0.15) << c;
   CameraRig calibrated, truth_rig;
   ASSERT_TRUE(ReadCameraRig(out + "/cameras.yaml", &calibrated).ok());
   ASSERT_TRUE(ReadCameraRig(out + "/take/truth/cameras.yaml", &truth_rig).ok());
   ASSERT_EQ(calibrated.cameras.size(), truth_rig.cameras.size());
-  double worst_centre_mm = 0;
-  for (size_t c = 0; c < calibrated.cameras.size(); ++c)
-    worst_centre_mm = std::max(worst_centre_mm, 1e3 * (calibrated.cameras[c].center_in_world() -
-                                                       truth_rig.cameras[c].center_in_world()).norm());
-  std::printf("calibration: worst camera centre %.2f mm from the truth\n", worst_centre_mm);
+  double worst_centre_mm = 0, worst_angle_deg = 0, worst_focal = 0;
+  for (size_t c = 0; c < calibrated.cameras.size(); ++c) {
+    const Camera &got_cam = calibrated.cameras[c], &want_cam = truth_rig.cameras[c];
+    worst_centre_mm = std::max(worst_centre_mm, 1e3 * (got_cam.center_in_world() - want_cam.center_in_world()).norm());
+    worst_angle_deg = std::max(
+        worst_angle_deg, AngleBetween(got_cam.cam_from_world.rotation, want_cam.cam_from_world.rotation) * 180 / M_PI);
+    worst_focal = std::max(worst_focal, std::abs(got_cam.K(0, 0) / want_cam.K(0, 0) - 1));
+  }
+  std::printf("calibration: worst camera centre %.2f mm, rotation %.4f deg, focal %.4f %% from the truth\n",
+              worst_centre_mm, worst_angle_deg, 100 * worst_focal);
+  EXPECT_LE(worst_centre_mm, 1.0);
+  EXPECT_LE(worst_angle_deg, 0.02);
+  EXPECT_LE(worst_focal, 0.001);
 
   // Tracking (issue 4): 100 % of the samples correctly labelled. The 0.5 mm
-  // RMS budget is stated with the true cameras; through our calibration
-  // (centres up to 3 mm off) it is printed, not asserted (1.28 mm here).
+  // RMS budget is stated with the true cameras; through our calibration it is
+  // printed, not asserted (0.62 mm here; 0.52 mm with the true cameras on
+  // this take, whose left hand covers the hip).
   MarkerTrajectories got, truth;
   ASSERT_TRUE(ReadMarkerFile(out + "/markers.c3d", &got).ok());
   ASSERT_TRUE(ReadMarkerFile(out + "/take/truth/markers.c3d", &truth).ok());

@@ -69,6 +69,7 @@ TEST(Calibration, InvalidOptionsAreRefused) {
   refused([](auto& o) { o.detector.decimate = 0.5; }, "decimate");
   refused([](auto& o) { o.min_tags_per_view = 0; }, "min_tags_per_view");
   refused([](auto& o) { o.huber_px = NAN; }, "huber_px");
+  refused([](auto& o) { o.min_view_sigma_px = 0; }, "min_view_sigma_px");
   refused([](auto& o) { o.max_rms_px = 0; }, "max_rms_px");
   TagDetector detector;
   EXPECT_FALSE(detector.Create("tag99x", {}).ok());
@@ -146,15 +147,19 @@ TEST(Calibration, RecoversTheStudioRig) {
     std::printf("  %s: centre %.3f mm, rotation %.4f deg, focal %.4f%%, cx %+.3f cy %+.3f px, k1 %+.5f (%+.5f)\n",
                 got.name.c_str(), centre_mm, angle_deg, 100 * focal, got.K(0, 2) - want.K(0, 2),
                 got.K(1, 2) - want.K(1, 2), got.distortion[0], want.distortion[0]);
-    // Half the 1280x1024 resolution and only 5 poses per camera, so
-    // these bounds are looser than the (0.15 px, 1 mm, 0.02 deg,
-    // 0.1%); this take gives RMS 0.07-0.11 px, centres 1.0-1.6 mm, rotations
-    // 0.04-0.11 deg (cam04: cy off ~1 px), focal <= 0.03%.
+    // The budgets (1 mm, 0.02 deg, 0.1 %), at half its 1280x1024
+    // resolution and only 5 poses per camera; only the RMS bound is looser
+    // (0.25 px: the tags span 20-40 px). This take gives RMS 0.07-0.12 px,
+    // centres 0.26-0.30 mm, rotations 0.005-0.015 deg, focal <= 0.009 %,
+    // principal points within 0.16 px. With every view weighed alike (one
+    // bundle pass) it gave centres 1.0-1.6 mm, rotations 0.04-0.11 deg and
+    // cam04's cy 1.06 px off: the grazing views tipped the floor.
     EXPECT_LT(summary.cameras[c].rms_px, 0.25) << got.name;
-    EXPECT_LT(centre_mm, 2.5) << got.name;
-    EXPECT_LT(angle_deg, 0.2) << got.name;
+    EXPECT_LT(centre_mm, 1.0) << got.name;
+    EXPECT_LT(angle_deg, 0.02) << got.name;
     EXPECT_LT(focal, 0.001) << got.name;
-    EXPECT_LT(std::abs(got.K(0, 2) - want.K(0, 2)), 1.5) << got.name;
+    EXPECT_LT(std::abs(got.K(0, 2) - want.K(0, 2)), 0.5) << got.name;
+    EXPECT_LT(std::abs(got.K(1, 2) - want.K(1, 2)), 0.5) << got.name;
   }
 }
 
