@@ -36,6 +36,7 @@ struct Args {
   int min_cameras = 3;
   double epipolar_gate = 2, reprojection_gate = 2;
   double max_spline_gap = 0.1, max_fill_gap = 0.3;
+  bool keep_spikes = false;
   int init_frame = -1;
 };
 
@@ -64,6 +65,7 @@ nlohmann::json ReportJson(const TrackSummary& s, const MarkerTrajectories* marke
   j["points_labelled"] = s.labelling.points_labelled;
   j["swaps_repaired"] = s.labelling.swaps_repaired;
   j["swaps_unresolved"] = s.labelling.swaps_unresolved;
+  j["spikes_removed"] = s.spikes_removed;
   j["labels_dropped"] = s.labelling.labels_dropped;
   // What the labelling repaired: swaps, relabels onto a missing marker, and
   // labels dropped for sitting on another segment's point (frames of the take).
@@ -130,6 +132,7 @@ int Run(const Args& a) {
   options.matching.reprojection_gate_px = a.reprojection_gate;
   options.gap_fill.max_spline_gap_s = a.max_spline_gap;
   options.gap_fill.max_fill_gap_s = a.max_fill_gap;
+  options.spikes.enabled = !a.keep_spikes;
   options.frame_rate = a.fps;
   options.labelling.init_frame = a.init_frame;
   options.threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -219,6 +222,9 @@ void RegisterTrack(CLI::App& app, int* exit_code) {
                   "Gaps up to this many seconds: rigid-body or pattern fill; longer stay missing")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--keep-spikes", a->keep_spikes,
+               "Keep one-frame spikes (a sample off its own track while its segment's distances jump); by "
+               "default they are removed and the one-frame gap filled");
   cmd->add_option("--init-frame", a->init_frame,
                   "Frame (from 0) the labelling starts from, the subject standing with every marker in view "
                   "(default: the stillest well-fitting frame, found automatically)")

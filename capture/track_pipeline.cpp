@@ -45,6 +45,7 @@ bool TrackOptions::IsValid(std::string* error) const {
   if (!(min_blob_quality >= 0 && min_blob_quality <= 1)) return fail("min_blob_quality must be in [0, 1]");
   if (!matching.IsValid(&why)) return fail("matching: " + why);
   if (!labelling.IsValid(&why)) return fail("labelling: " + why);
+  if (!spikes.IsValid(&why)) return fail("spikes: " + why);
   if (!gap_fill.IsValid(&why)) return fail("gap_fill: " + why);
   if (filter && !butterworth.IsValid(&why)) return fail("butterworth: " + why);
   if (!(frame_rate >= 0) || !std::isfinite(frame_rate)) return fail("frame_rate must be >= 0");
@@ -59,10 +60,11 @@ std::string TrackSummary::OneLine() const {
   char buf[400];
   std::snprintf(buf, sizeof buf,
                 "track: %d frames x %d cameras at %.6g Hz, %d blobs -> %d points (%d blobs unused), "
-                "%d labelled, %d ghost points rejected, %d swaps repaired, %d gap samples filled, "
+                "%d labelled, %d ghost points rejected, %d swaps repaired, %d spikes removed, %d gap samples filled, "
                 "%.1f %% of samples valid",
                 frames, cameras, frame_rate, blobs, matching.points, matching.blobs_unused,
-                labelling.points_labelled, labelling.ghosts_rejected, labelling.swaps_repaired, gaps.samples_filled,
+                labelling.points_labelled, labelling.ghosts_rejected, labelling.swaps_repaired, spikes_removed,
+                gaps.samples_filled,
                 100 * coverage);
   return buf;
 }
@@ -300,6 +302,8 @@ Status TrackClouds(const PointCloudSequence& clouds, const Skeleton& skeleton, c
     return failed("match", Status::Error("track: matching found no 3D point in any frame (" + s.matching.OneLine() + ")"));
   if (Status st = LabelPointClouds(clouds, skeleton, marker_set, options.labelling, &labelled, &s.labelling); !st.ok())
     return failed("label", Status::Error("labelling: " + st.message()));
+  if (Status st = RemoveSpikes(marker_set, options.spikes, &labelled, &s.spikes_removed); !st.ok())
+    return failed("label", st);
   s.label_seconds = Seconds(start);
   if (progress) progress("label", s.frames, s.frames);
 

@@ -5,6 +5,7 @@
 //     -> blobs per camera per frame   (capture/blobs.h: BlobDetector)
 //     -> unlabelled 3D points          (capture/matching.h: MatchPointClouds)
 //     -> labelled trajectories         (capture/labelling.h: LabelPointClouds)
+//     -> one-frame spikes removed      (capture/spikes.h: RemoveSpikes)
 //     -> gaps filled                   (capture/gap_fill.h: FillGaps)
 //     -> optional zero-lag low-pass    (capture/filter.h: ButterworthFilter)
 //
@@ -26,6 +27,7 @@
 #include "capture/matching.h"
 #include "capture/point_cloud.h"
 #include "capture/points2d.h"
+#include "capture/spikes.h"
 #include "data/camera_rig.h"
 #include "data/marker_set.h"
 #include "data/marker_trajectories.h"
@@ -42,6 +44,7 @@ struct TrackOptions {
   double min_blob_quality = 0.8;
   MatchingOptions matching;
   LabellingOptions labelling;
+  SpikeOptions spikes;
   GapFillOptions gap_fill;
   bool filter = false;  // Butterworth after the gap fill
   ButterworthOptions butterworth;
@@ -57,6 +60,7 @@ struct TrackSummary {
   int blobs = 0;  // detected (or read), all cameras and frames
   MatchingSummary matching;
   LabellingSummary labelling;
+  int spikes_removed = 0;  // measured samples made missing by RemoveSpikes (then gap-filled)
   GapFillSummary gaps;
   int samples_filtered = 0;
   // Per marker (labels in marker-set order): fraction of frames labelled from a

@@ -2,8 +2,11 @@
 // the built-in humanoid driven by a real CMU walk (data/assets/
 // cmu_131_01_start_walk_stop.bvh) carries the built-in marker set; its marker
 // positions, shuffled per frame, with noise, ghosts, occlusion runs and a random
-// facing, are the input; the truth says which point is which marker.
+// facing, are the input; the truth says which point is which marker. The
+// spike removal that follows the labelling (capture/spikes.h) is tested here
+// too, on the same walk and on a real CMU take.
 #include "capture/labelling.h"
+#include "capture/spikes.h"
 
 #include <gtest/gtest.h>
 
@@ -551,6 +554,158 @@ TEST(Labelling, RealCmuTakeLabelsRecovered) {
   // frame 806; whole-limb exchanges on the arms and the left leg persist).
   EXPECT_GT(sc.Correct(), 0.74);
   EXPECT_GT(sc.Coverage(), 0.65);
+}
+
+// ---------------------------------------------------------------- spikes
+
+// `clean` with N(0, noise^2) per axis, `spikes` samples moved 10-40 mm in a
+// random direction (frames and markers chosen at random, at least 5 frames
+// apart on one marker, each with a partner of its segment valid around it);
+// the moved samples' indices into the trajectories.
+std::vector<size_t> InjectSpikes(const MarkerSet& marker_set, double noise_m, int spikes, uint64_t seed,
+                                 MarkerTrajectories* m) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> gauss(0, noise_m);
+  for (size_t i = 0; i < m->positions.size(); ++i)
+    if (m->states[i] != SampleState::kMissing) m->positions[i] += Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng));
+  std::uniform_int_distribution<int> frame(3, m->num_frames - 4), marker(0, m->num_markers() - 1);
+  std::uniform_real_distribution<double> size(0.010, 0.040);
+  std::normal_distribution<double> unit(0, 1);
+  std::vector<size_t> moved;
+  std::vector<std::vector<int>> used(m->num_markers());
+  while (static_cast<int>(moved.size()) < spikes) {
+    const int f = frame(rng), k = marker(rng);
+    bool ok = true;
+    for (int g = f - 2; g <= f + 2; ++g) ok = ok && m->state(g, k) == SampleState::kMeasured;
+    for (int u : used[k]) ok = ok && std::abs(u - f) >= 5;
+    const int d = marker_set.Find(m->labels[k]);
+    bool partner = false;
+    for (int b = 0; b < m->num_markers() && ok && d >= 0; ++b) {
+      const int e = marker_set.Find(m->labels[b]);
+      if (b == k || e < 0 || marker_set.markers[e].segment != marker_set.markers[d].segment) continue;
+      partner = partner || (m->valid(f - 1, b) && m->valid(f, b) && m->valid(f + 1, b));
+    }
+    if (!ok || !partner) continue;
+    const Eigen::Vector3d dir = Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized();
+    m->positions[m->Index(f, k)] += size(rng) * dir;
+    used[k].push_back(f);
+    moved.push_back(m->Index(f, k));
+  }
+  std::sort(moved.begin(), moved.end());
+  return moved;
+}
+
+// The largest change an injected spike makes to a distance from its marker
+// to a same-segment marker valid in that frame, metres.
+double LargestPartnerChange(const MarkerSet& ms, const MarkerTrajectories& before, const MarkerTrajectories& after,
+                            size_t index) {
+  const int f = static_cast<int>(index / after.num_markers()), k = static_cast<int>(index % after.num_markers());
+  const int dk = ms.Find(after.labels[k]);
+  double largest = 0;
+  for (int b = 0; b < after.num_markers(); ++b) {
+    const int e = ms.Find(after.labels[b]);
+    if (b == k || dk < 0 || e < 0 || ms.markers[e].segment != ms.markers[dk].segment || !before.valid(f, b)) continue;
+    largest = std::max(largest, std::abs((after.position(f, k) - after.position(f, b)).norm() -
+                                         (before.position(f, k) - before.position(f, b)).norm()));
+  }
+  return largest;
+}
+
+// RemoveSpikes on `clean` (must remove nothing) and on `spiky` (= clean with
+// `moved` spikes): no sample that was not moved goes; every spike that changes
+// a same-segment distance by 7 mm or more (the rule's 5 mm floor, with room
+// for the noise) goes; at least `min_removed` of them go. A spike square to
+// every partner direction keeps its distances and may stay (see spikes.h).
+void CheckSpikeRemoval(const MarkerSet& ms, MarkerTrajectories clean, MarkerTrajectories spiky,
+                       const std::vector<size_t>& moved, int min_removed) {
+  const MarkerTrajectories clean_before = clean, spiky_before = spiky;
+  int removed = -1;
+  ASSERT_TRUE(RemoveSpikes(ms, {}, &clean, &removed).ok());
+  EXPECT_EQ(removed, 0);
+  EXPECT_EQ(clean.states, clean_before.states);
+  ASSERT_TRUE(RemoveSpikes(ms, {}, &spiky, &removed).ok());
+  std::vector<size_t> gone;
+  for (size_t i = 0; i < spiky.states.size(); ++i)
+    if (spiky_before.states[i] != SampleState::kMissing && spiky.states[i] == SampleState::kMissing) gone.push_back(i);
+  EXPECT_EQ(removed, static_cast<int>(gone.size()));
+  for (size_t i : gone)
+    EXPECT_TRUE(std::binary_search(moved.begin(), moved.end(), i))
+        << "frame " << i / spiky.num_markers() << " " << spiky.labels[i % spiky.num_markers()] << " was not a spike";
+  for (size_t i : moved) {
+    const double change = LargestPartnerChange(ms, clean_before, spiky_before, i);
+    const bool went = std::binary_search(gone.begin(), gone.end(), i);
+    if (!went)
+      std::printf("  kept: frame %zu %s, %.1f mm off, largest partner distance change %.1f mm\n",
+                  i / spiky.num_markers(), spiky.labels[i % spiky.num_markers()].c_str(),
+                  1e3 * (spiky_before.positions[i] - clean_before.positions[i]).norm(), 1e3 * change);
+    if (change >= 0.007) EXPECT_TRUE(went) << "frame " << i / spiky.num_markers() << " "
+                                           << spiky.labels[i % spiky.num_markers()];
+  }
+  EXPECT_GE(static_cast<int>(gone.size()), min_removed);
+  SpikeOptions off;
+  off.enabled = false;
+  MarkerTrajectories untouched = spiky_before;
+  ASSERT_TRUE(RemoveSpikes(ms, off, &untouched, &removed).ok());
+  EXPECT_EQ(removed, 0);
+  EXPECT_EQ(untouched.states, spiky_before.states);
+}
+
+// The largest departure of a marker from the cubic through its neighbours
+// (f +- 1, f +- 2), metres: how fast the take moves for the spike rule.
+double LargestCubicDeparture(const MarkerTrajectories& m) {
+  double worst = 0;
+  for (int f = 2; f + 2 < m.num_frames; ++f)
+    for (int k = 0; k < m.num_markers(); ++k) {
+      bool all = true;
+      for (int g = f - 2; g <= f + 2; ++g) all = all && m.valid(g, k);
+      if (!all) continue;
+      const Eigen::Vector3d cubic =
+          (-m.position(f - 2, k) + 4 * m.position(f - 1, k) + 4 * m.position(f + 1, k) - m.position(f + 2, k)) / 6;
+      worst = std::max(worst, (m.position(f, k) - cubic).norm());
+    }
+  return worst;
+}
+
+TEST(Spikes, RefusesInvalidOptions) {
+  MarkerTrajectories m = WalkTruth();
+  for (auto edit : {+[](SpikeOptions& o) { o.floor_m = 0; }, +[](SpikeOptions& o) { o.sigma = NAN; }}) {
+    SpikeOptions o;
+    edit(o);
+    const Status s = RemoveSpikes(BuiltinModel().marker_set, o, &m);
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("spike"), std::string::npos) << s.message();
+  }
+  EXPECT_EQ(m.positions, WalkTruth().positions);
+}
+
+// The walk holds a fast hand (the right finger marker 28 mm off its own cubic
+// at 120 Hz, a 12 m/s whip): nothing of the clean take goes; of 40 injected
+// spikes of 10-40 mm, those that change a partner distance go, and nothing
+// else (39 of 40 here: the one kept, RKNE 34 mm off, changed its distance to
+// its segment's one partner by 4.3 mm).
+TEST(Spikes, InjectedSpikesGoAndTheWalksFastHandStays) {
+  const MarkerSet& ms = BuiltinModel().marker_set;
+  MarkerTrajectories clean = WalkTruth(), spiky = WalkTruth();
+  InjectSpikes(ms, 0.0003, 0, 7, &clean);
+  const std::vector<size_t> moved = InjectSpikes(ms, 0.0003, 40, 7, &spiky);
+  std::printf("walk: largest cubic departure %.1f mm\n", 1e3 * LargestCubicDeparture(clean));
+  EXPECT_GT(LargestCubicDeparture(clean), 0.02);
+  CheckSpikeRemoval(ms, clean, spiky, moved, 36);
+}
+
+// A real take (CMU 85_02: jumps and crouches, 120 Hz, its own labels, no
+// uncertainty): nothing of the take as recorded goes; of 40 injected spikes,
+// those that change a partner distance go, and nothing else (37 of 40 here:
+// the three kept were square to their segment's one partner, LTHI-LKNE or
+// LUPA-LELB).
+TEST(Spikes, RealCmuJumpsKeepTheirSamplesAndInjectedSpikesGo) {
+  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  const MarkerSet& ms = BuiltinModel().marker_set;
+  MarkerTrajectories real;
+  ASSERT_TRUE(ReadMarkerFile(path, &real).ok());
+  MarkerTrajectories spiky = real;
+  const std::vector<size_t> moved = InjectSpikes(ms, 0, 40, 9, &spiky);
+  CheckSpikeRemoval(ms, real, spiky, moved, 36);
 }
 
 }  // namespace

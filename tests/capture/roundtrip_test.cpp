@@ -377,9 +377,10 @@ TEST(Roundtrip, DISABLED_GapsFilledUpToTheLimitAndNoFurther) {
 // Looser bounds: with half the rays and 0.3 px noise the per-point uncertainty
 // is about 0.3 / 0.01 x sqrt(2) ~ 40x the noise-free case; stated bound 1.5 mm
 // RMS for measured samples, still no mislabelled sample.
-// DISABLED (issue 4 open): 0 mislabelled, but 1.513 mm RMS against the
-// stated 1.5 mm: a few biased points (worst 21 mm) from two-ray matches.
-TEST(Roundtrip, DISABLED_FourCamerasHeavierNoise) {
+// Gives 1.458 mm RMS, worst 5.7 mm, 0 mislabelled; one spike removed: RWRA
+// 21 mm off for one frame (a two-ray point of the wrong blobs; its distance to
+// RWRB 82 mm against 60). With the spike kept: 1.513 mm, worst 21 mm.
+TEST(Roundtrip, FourCamerasHeavierNoise) {
   const Take& t = StudioTake();
   ASSERT_TRUE(t.status.ok()) << t.status.message();
   const std::vector<int> cams = {0, 2, 4, 6};
@@ -398,6 +399,7 @@ TEST(Roundtrip, DISABLED_FourCamerasHeavierNoise) {
               summary.OneLine().c_str(), c.measured, c.rms_mm, c.worst_mm, c.mislabelled, c.filled, c.filled_rms_mm);
   EXPECT_LE(c.rms_mm, 1.5);
   EXPECT_EQ(c.mislabelled, 0);
+  EXPECT_GE(summary.spikes_removed, 1);
 }
 
 }  // namespace
