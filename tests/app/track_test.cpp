@@ -97,12 +97,14 @@ TEST(Track, StudioTakeFromVideos) {
   EXPECT_EQ((*stage)["per_marker"].size(), static_cast<size_t>(got.num_markers()));
   EXPECT_TRUE(stage->contains("swaps_repaired"));
   EXPECT_TRUE(stage->contains("gaps_filled"));
+  EXPECT_TRUE(stage->contains("spikes_removed"));
 
   // The labelling's start frame chosen by hand: recorded in the report; one
   // past the take is bad input (exit 2, one line), and the markers written
   // before stay as they were.
   const std::string before = testing::ReadBytes(take + "/markers.c3d");
-  r = RunMocap({"track", take, "--threads", "2", "--init-frame", "60", "--out", take + "/from60.c3d"});
+  r = RunMocap(
+      {"track", take, "--threads", "2", "--init-frame", "60", "--keep-spikes", "--out", take + "/from60.c3d"});
   ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
   ASSERT_TRUE(ReadFileText(take + "/report.json", &text).ok());
   const nlohmann::json again = nlohmann::json::parse(text);  // named: a loop over parse(text)["stages"] would dangle
@@ -110,6 +112,7 @@ TEST(Track, StudioTakeFromVideos) {
   for (const nlohmann::json& s : again["stages"])
     if (s["stage"] == "track") {
       EXPECT_EQ(s["init_frame"], 60);
+      EXPECT_EQ(s["spikes_removed"], 0);  // --keep-spikes
       ++track_stages;
     }
   EXPECT_EQ(track_stages, 1);
