@@ -283,9 +283,7 @@ Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& marker
   s.rms_before = rms();
 
   ceres::Solver::Options so;
-  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(so.sparse_linear_algebra_library_type))
-    so.linear_solver_type = ceres::DENSE_QR;
+  solve_internal::UseSparseCholesky(&so);
   so.max_num_iterations = options.max_iterations;
   so.function_tolerance = 1e-12;
   so.gradient_tolerance = 1e-14;

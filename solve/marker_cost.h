@@ -232,4 +232,21 @@ struct SmoothnessCost {
   const double* weight_;
 };
 
+// Sparse normal Cholesky through Eigen's simplicial LDLT when Ceres has it
+// (else SuiteSparse, else dense QR). The solve's problems are banded in time
+// (frames coupled to their neighbours only) and run one per thread: with
+// SuiteSparse, CHOLMOD's supernodal BLAS calls on small blocks spent a third
+// of the smoother's wall time switching ATLAS threads, and Eigen's factor was
+// faster outright (300-frame walk, 20 iterations: linear solver 3.25 s
+// against 5.5 s; `mocap_bench --benchmark_filter=BM_SolveMotion`).
+inline void UseSparseCholesky(ceres::Solver::Options* so) {
+  so->linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  for (ceres::SparseLinearAlgebraLibraryType lib : {ceres::EIGEN_SPARSE, ceres::SUITE_SPARSE, ceres::CX_SPARSE})
+    if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(lib)) {
+      so->sparse_linear_algebra_library_type = lib;
+      return;
+    }
+  so->linear_solver_type = ceres::DENSE_QR;
+}
+
 }  // namespace mocap::solve_internal

@@ -176,11 +176,14 @@ WindowResult SmoothWindow(const Subject& subject, const MarkerTrajectories& mark
   }
 
   ceres::Solver::Options so;
-  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(so.sparse_linear_algebra_library_type))
-    so.linear_solver_type = ceres::DENSE_QR;
+  UseSparseCholesky(&so);
   so.max_num_iterations = options.smoother_iterations;
-  so.function_tolerance = 1e-9;
+  // Converged once the cost moves by under 1e-6 of itself: on the 300-frame
+  // walk the cost settles in 3 iterations (6.696e-4 -> 4.9377e-4) and then
+  // crawls by 4e-7 of itself per iteration to the 20-iteration limit (1e-9
+  // here before), changing no joint's error against the truth by more than
+  // 0.001 degrees RMS (tests/solve/smoother_test.cpp) for 5x the time.
+  so.function_tolerance = 1e-6;
   so.gradient_tolerance = 1e-12;
   so.parameter_tolerance = 1e-9;
   so.num_threads = 1;
