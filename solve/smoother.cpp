@@ -181,8 +181,9 @@ WindowResult SmoothWindow(const Subject& subject, const MarkerTrajectories& mark
   // Converged once the cost moves by under 1e-6 of itself: on the 300-frame
   // walk the cost settles in 3 iterations (6.696e-4 -> 4.9377e-4) and then
   // crawls by 4e-7 of itself per iteration to the 20-iteration limit (1e-9
-  // here before), changing no joint's error against the truth by more than
-  // 0.001 degrees RMS (tests/solve/smoother_test.cpp) for 5x the time.
+  // here before): 5x the time, and the joints' RMS error against the truth
+  // moved by at most 0.005 degrees (4 mm noise: 4.330 before, 4.325 now;
+  // tests/solve/smoother_test.cpp).
   so.function_tolerance = 1e-6;
   so.gradient_tolerance = 1e-12;
   so.parameter_tolerance = 1e-9;
