@@ -173,8 +173,13 @@ class Tracker {
     if (options.smoothness_weight > 0)
       problem_->AddResidualBlock(solve_internal::SmoothnessCost<3>::Create(&predicted_[0], &smooth_), nullptr, root_t);
 
-    // 54 unknowns, ~130 residuals: dense. QR, not normal Cholesky: a DOF no marker
-    // sees this frame (a toe) leaves the normal equations singular.
+    // 54 unknowns, ~130 residuals: dense. QR while a DOF no marker sees this
+    // frame (a toe) could leave the normal equations singular: the first two
+    // frames, before the constant-velocity prior weighs every DOF (Solve sets
+    // the type per frame). From then on normal equations by dense Cholesky:
+    // 2.7x the per-frame speed of QR with the same iterations and the same
+    // solution to the tests' printed digits (300-frame walk: 1.5-1.65k
+    // frames/s against 554-645; mocap_bench --benchmark_filter=BM_SolveMotion).
     solver_.linear_solver_type = ceres::DENSE_QR;
     solver_.minimizer_type = ceres::TRUST_REGION;
     solver_.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -213,6 +218,7 @@ class Tracker {
       if (frames_done_ == 0) InitialiseFirstFrame();
       limit_ = frames_done_ == 0 ? options_.limit_weight : options_.tracking_limit_weight;
       smooth_ = frames_done_ >= 2 ? options_.smoothness_weight : 0.0;
+      solver_.linear_solver_type = smooth_ > 0 ? ceres::DENSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
       solver_.max_num_iterations = frames_done_ == 0 ? 5 * options_.max_iterations : options_.max_iterations;
       ceres::Solver::Summary summary;
       ceres::Solve(solver_, problem_.get(), &summary);
