@@ -20,6 +20,10 @@ Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   return s;
 }
 
+// A camera off by more than this many times the RMS of the point's other
+// cameras (and by more than consistency_sigmas pixel sigmas) is dropped.
+constexpr double kConsistencyRatio = 3.0;
+
 }  // namespace
 
 bool MatchingOptions::IsValid(std::string* error) const {
@@ -35,6 +39,7 @@ bool MatchingOptions::IsValid(std::string* error) const {
     return fail("continuity_radius_m must be >= 0");
   if (!(min_ray_angle_deg >= 0 && min_ray_angle_deg < 90)) return fail("min_ray_angle_deg must be in [0, 90)");
   if (!(pixel_noise_px > 0) || !std::isfinite(pixel_noise_px)) return fail("pixel_noise_px must be > 0");
+  if (!(consistency_sigmas >= 0) || !std::isfinite(consistency_sigmas)) return fail("consistency_sigmas must be >= 0");
   if (refine_iterations < 0 || refine_iterations > 100) return fail("refine_iterations must be in 0..100");
   if (max_blobs_per_camera < 1) return fail("max_blobs_per_camera must be > 0");
   if (!volume.isEmpty() && !(volume.min().allFinite() && volume.max().allFinite()))
@@ -164,6 +169,7 @@ bool MultiViewMatcher::Solve(Candidate* c) const {
   const int n = static_cast<int>(rig_.cameras.size());
   const double gate = options_.reprojection_gate_px;
   Eigen::Vector3d x = c->x;
+  uint64_t inconsistent = 0;  // cameras dropped by the consistency test: not gathered again
   for (int round = 0; round < 6; ++round) {
     // Linear least squares over the rays: rows (P0 - nx P2) X and (P1 - ny P2) X
     // with P = [R | t], scaled by focal / depth so that each row is in pixels.
@@ -191,13 +197,14 @@ bool MultiViewMatcher::Solve(Candidate* c) const {
     x = solved;
     // Worst camera: drop it while above the gate (or behind the camera).
     int worst = -1;
-    double worst_error = -1, sum = 0;
+    double worst_error = -1, sum = 0, sum2 = 0;
     for (int k = 0; k < n; ++k) {
       const int v = c->view_of_camera[k];
       if (v < 0) continue;
       Eigen::Vector2d p;
       const double e = Project(k, x, &p) ? (p - views_[k][v].ideal).norm() : INFINITY;
       sum += e;
+      sum2 += e * e;
       if (e > worst_error) {
         worst_error = e;
         worst = k;
@@ -205,6 +212,15 @@ bool MultiViewMatcher::Solve(Candidate* c) const {
     }
     if (worst_error > gate) {
       c->view_of_camera[worst] = -1;
+      continue;
+    }
+    // Consistency: a camera well off both the consistency gate and the others'
+    // RMS is a wrong blob inside the gate (a neighbouring marker's), not noise.
+    if (count > 3 && options_.consistency_sigmas > 0 &&
+        worst_error > options_.consistency_sigmas * options_.pixel_noise_px &&
+        worst_error > kConsistencyRatio * std::sqrt(std::max(0.0, sum2 - worst_error * worst_error) / (count - 1))) {
+      c->view_of_camera[worst] = -1;
+      inconsistent |= uint64_t{1} << worst;
       continue;
     }
     c->x = x;
@@ -215,7 +231,7 @@ bool MultiViewMatcher::Solve(Candidate* c) const {
     Gather(x, &regathered);
     int added = 0;
     for (int k = 0; k < n; ++k)
-      if (c->view_of_camera[k] < 0 && regathered.view_of_camera[k] >= 0) {
+      if (c->view_of_camera[k] < 0 && regathered.view_of_camera[k] >= 0 && !(inconsistent >> k & 1)) {
         c->view_of_camera[k] = regathered.view_of_camera[k];
         ++added;
       }

@@ -21,7 +21,12 @@
 //     least-squares triangulation over all its rays (rows scaled to pixels by
 //     focal length / depth) and re-gathering, dropping the worst camera while
 //     its residual exceeds the gate: a RANSAC over camera subsets seeded by
-//     pairs, with support as the score.
+//     pairs, with support as the score. A point of four or more cameras also
+//     drops a camera whose residual is above consistency_sigmas pixel sigmas
+//     (0.55 px at the default pixel_noise_px) and above 3x
+//     the RMS of its other cameras' (a neighbouring marker's blob inside the
+//     2 px gate: on the demo take it pulled points by up to 3 mm); that camera
+//     is not gathered again for the point.
 //  4. Conflicts: a blob serves at most one point. Candidates are taken greedily,
 //     most cameras first, then smallest mean residual; a candidate that lost a
 //     blob to a better one is re-solved without it and re-queued while it keeps
@@ -59,6 +64,10 @@ namespace mocap {
 struct MatchingOptions {
   double epipolar_gate_px = 2.0;      // > 0, ideal pixels of the second camera
   double reprojection_gate_px = 2.0;  // > 0, per camera, ideal pixels
+  // >= 0; 0 = off. A point of 4 or more cameras drops the one whose residual
+  // is above consistency_sigmas * pixel_noise_px and above 3x the RMS of its
+  // other cameras' (isotropic noise puts a residual there with p ~ 1e-6).
+  double consistency_sigmas = 5.5;
   int min_cameras = 3;                // >= 2: cameras a new point needs
   double continuity_radius_m = 0.03;  // >= 0: a 2..min_cameras-1 camera point is kept this close to
                                       // a previous frame's point; 0 = never

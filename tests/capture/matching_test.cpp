@@ -112,6 +112,8 @@ TEST(Matching, InvalidOptionsAreRefused) {
   refused([](auto& o) { o.continuity_radius_m = -0.1; }, "continuity_radius_m");
   refused([](auto& o) { o.min_ray_angle_deg = 90; }, "min_ray_angle_deg");
   refused([](auto& o) { o.pixel_noise_px = 0; }, "pixel_noise_px");
+  refused([](auto& o) { o.consistency_sigmas = -1; }, "consistency_sigmas");
+  refused([](auto& o) { o.consistency_sigmas = NAN; }, "consistency_sigmas");
   refused([](auto& o) { o.refine_iterations = -1; }, "refine_iterations");
   refused([](auto& o) { o.max_blobs_per_camera = 0; }, "max_blobs_per_camera");
   refused([](auto& o) { o.threads = 0; }, "threads");
@@ -215,6 +217,45 @@ TEST(Matching, RecoversEveryPointWithoutGhostsOrMismatches) {
 // Two markers on one epipolar plane of cameras 0 and 1: in that pair each
 // blob matches both, so two of the four pair seeds are wrong. The other
 // cameras must reject them.
+// A wrong blob inside the 2 px gate (a neighbouring marker's, 1.5 px from
+// where this marker projects in one camera, its own blob hidden there): with
+// the consistency test the point leaves that camera out and stays on the
+// truth; without it the camera is used and pulls the point by about a
+// millimetre. Hand-worked: 8 views at ~0.02 px noise, one off by 1.5 px.
+TEST(Matching, DropsAWrongBlobInsideTheGate) {
+  const Eigen::Vector3d truth(0.1, 1.0, -0.2);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> gauss(0, 0.02);
+  FrameBlobs blobs(8);
+  int wrong_camera = -1;
+  for (int c = 0; c < 8; ++c) {
+    Eigen::Vector2d px;
+    ASSERT_TRUE(Rig8().cameras[c].Project(truth, &px));
+    px += Eigen::Vector2d(gauss(rng), gauss(rng));
+    if (c == 3) px += Eigen::Vector2d(1.2, -0.9), wrong_camera = c;
+    blobs[c].push_back(px);
+  }
+  for (const double sigmas : {5.5, 0.0}) {
+    MatchingOptions o;
+    o.consistency_sigmas = sigmas;
+    MultiViewMatcher m;
+    ASSERT_TRUE(m.Create(Rig8(), o).ok());
+    std::vector<CloudPoint> points;
+    ASSERT_TRUE(m.Match(blobs, &points).ok());
+    ASSERT_EQ(points.size(), 1u);
+    const double e = (points[0].position - truth).norm();
+    std::printf("consistency %.1f sigmas: %d cameras, %.3f mm off\n", sigmas, points[0].num_cameras(), 1000 * e);
+    if (sigmas > 0) {
+      EXPECT_EQ(points[0].num_cameras(), 7);
+      EXPECT_EQ(points[0].camera_mask >> wrong_camera & 1, 0u);
+      EXPECT_LT(e, 0.0002);
+    } else {
+      EXPECT_EQ(points[0].num_cameras(), 8);
+      EXPECT_GT(e, 0.0003);
+    }
+  }
+}
+
 TEST(Matching, RejectsEpipolarAmbiguity) {
   const CameraRig& rig = Rig8();
   const Eigen::Vector3d a(0.1, 1.0, 0.05);
