@@ -1084,7 +1084,7 @@ Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& opt
   struct Action {
     int a, b;
     bool relabel;
-    bool one_sided;  // only a violated a partner: kept only as part of a lasting run
+    bool one_sided;  // weak evidence (only a violated a partner, or learnt partners alone): kept only in a lasting run
   };
   // A one-sided exchange (b broke no partner) is ambiguous in a single frame
   // (two markers symmetric about their segment's third satisfy the same
@@ -1157,9 +1157,24 @@ Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& opt
         break;
       }
       const bool relabel = !t.valid(f, best_b);
+      // Weak as a one-sided one: an exchange whose evidence is learnt partners
+      // alone, on other segments (a forearm marker's distance to a wrist
+      // marker stretches a little as the forearm turns; two wrist markers
+      // equidistant from their finger marker exchange without a trace).
+      auto own_segment_violated = [&](int m) {
+        for (int k = 0; k < n; ++k) {
+          const size_t i = static_cast<size_t>(m) * n + k;
+          if (k != m && partner[i] && t.valid(f, k) && SameSegmentKnown(marker_set, t.labels[m], t.labels[k]) &&
+              std::abs((t.position(f, m) - t.position(f, k)).norm() - ref[i]) > tol[i])
+            return true;
+        }
+        return false;
+      };
+      const bool weak = !relabel && (bad[best_a] * bad[best_b] == 0 ||
+                                     (!own_segment_violated(best_a) && !own_segment_violated(best_b)));
       exchange(f, best_a, best_b);
       fixed[best_a] = fixed[best_b] = 1;
-      done.push_back({std::min(best_a, best_b), std::max(best_a, best_b), relabel, !relabel && bad[best_a] * bad[best_b] == 0});
+      done.push_back({std::min(best_a, best_b), std::max(best_a, best_b), relabel, weak});
     }
     if (still_bad && !prev_unresolved) ++unresolved;
     prev_unresolved = still_bad;

@@ -346,21 +346,41 @@ Status MultiViewMatcher::Match(const FrameBlobs& blobs, std::vector<CloudPoint>*
   }
   s.candidates += static_cast<int>(candidates_.size());
 
-  // 4-5. Greedy acceptance: most cameras, then smallest residual.
+  // 4-5. Greedy acceptance: most cameras first. Among equals, a candidate
+  // that continues a point of the previous frame (within continuity_radius_m)
+  // first; then, for two-ray candidates, the one nearest its predecessor (two
+  // markers on nearly one epipolar plane of two cameras also pair crosswise,
+  // into two points some centimetres off whose residuals are noise like
+  // theirs; where the markers were a frame ago tells them apart), else the
+  // smallest residual.
   struct Entry {
     int cameras;
-    double residual;
+    bool continues;
+    double key;  // two rays: distance to the nearest previous point; more: mean residual
     int id;
     bool operator<(const Entry& o) const {  // priority_queue pops the largest
       if (cameras != o.cameras) return cameras < o.cameras;
-      if (residual != o.residual) return residual > o.residual;
+      if (continues != o.continues) return !continues;
+      if (key != o.key) return key > o.key;
       return id > o.id;
     }
   };
-  std::priority_queue<Entry> queue;
-  for (int id = 0; id < static_cast<int>(candidates_.size()); ++id)
-    queue.push({candidates_[id].num_cameras, candidates_[id].mean_residual_px, id});
   const double continuity2 = options_.continuity_radius_m * options_.continuity_radius_m;
+  // Squared distance to the nearest point of the previous frame; INFINITY when
+  // none lies within continuity_radius_m.
+  auto nearest_previous2 = [&](const Eigen::Vector3d& x) {
+    double best = INFINITY;
+    if (!(continuity2 > 0)) return best;
+    for (const Eigen::Vector3d& p : previous_) best = std::min(best, (p - x).squaredNorm());
+    return best <= continuity2 ? best : INFINITY;
+  };
+  auto entry = [&](const Candidate& c, int id) {
+    const double near2 = nearest_previous2(c.x);
+    return Entry{c.num_cameras, std::isfinite(near2), c.num_cameras == 2 && std::isfinite(near2) ? near2 : c.mean_residual_px, id};
+  };
+  auto continues = [&](const Eigen::Vector3d& x) { return std::isfinite(nearest_previous2(x)); };
+  std::priority_queue<Entry> queue;
+  for (int id = 0; id < static_cast<int>(candidates_.size()); ++id) queue.push(entry(candidates_[id], id));
   std::vector<Eigen::Vector3d> accepted_x;
   std::vector<Observation2d> observations;
   TriangulationOptions refine;
@@ -386,7 +406,7 @@ Status MultiViewMatcher::Match(const FrameBlobs& blobs, std::vector<CloudPoint>*
     if (lost) {
       // Re-solve with what is left (Solve's re-gathering skips used blobs).
       if (Solve(&cand)) {
-        queue.push({cand.num_cameras, cand.mean_residual_px, top.id});
+        queue.push(entry(cand, top.id));
       } else {
         cand.alive = false;
         ++s.candidates_rejected;
@@ -395,13 +415,7 @@ Status MultiViewMatcher::Match(const FrameBlobs& blobs, std::vector<CloudPoint>*
     }
     bool accept = cand.num_cameras >= options_.min_cameras;
     bool by_continuity = false;
-    if (!accept && cand.num_cameras >= 2 && continuity2 > 0) {
-      for (const Eigen::Vector3d& p : previous_)
-        if ((p - cand.x).squaredNorm() <= continuity2) {
-          accept = by_continuity = true;
-          break;
-        }
-    }
+    if (!accept && cand.num_cameras >= 2 && continues(cand.x)) accept = by_continuity = true;
     cand.alive = false;
     if (!accept) {
       ++s.candidates_rejected;

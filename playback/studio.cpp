@@ -358,14 +358,20 @@ void MarkerImager::Integrate(const std::vector<Eigen::Vector3d>& positions, int 
   }
   centres_cam_.resize(near_markers_.size());
   for (size_t i = 0; i < near_markers_.size(); ++i) centres_cam_[i] = R_ * positions[near_markers_[i]] + t_;
+  // A marker is solid and sits on the skin: no capsule passes through it. A
+  // capsule that would (a bent toe under a foot marker, a flexed hand under a
+  // wrist marker; the body's radii keep clear of the markers only at rest) is
+  // thinned, for this marker, until it touches the marker's sphere: it still
+  // hides the marker from behind the limb but never swallows part of it.
   near_capsules_.clear();
   near_radii_.clear();
   for (const Capsule& cap : occluders) {
     const Eigen::Vector3d a = R_ * cap.a + t_, b = R_ * cap.b + t_;
-    const double reach3 = cap.radius + r + 1e-4;
-    if (SegmentSegmentDistance2(Eigen::Vector3d::Zero(), c, a, b) < reach3 * reach3) {
+    const double radius = std::min(cap.radius, std::max(0.0, PointSegmentDistance(c, a, b) - r));
+    const double reach3 = radius + r + 1e-4;
+    if (radius > 0 && SegmentSegmentDistance2(Eigen::Vector3d::Zero(), c, a, b) < reach3 * reach3) {
       near_capsules_.push_back({a, b});
-      near_radii_.push_back(cap.radius);
+      near_radii_.push_back(radius);
     }
   }
 

@@ -90,10 +90,12 @@ TEST(Demo, EveryStageWithinItsBudgetAgainstTheTruth) {
   EXPECT_LE(worst_angle_deg, 0.02);
   EXPECT_LE(worst_focal, 0.001);
 
-  // Tracking (issue 4): 100 % of the samples correctly labelled. The 0.5 mm
-  // RMS budget is stated with the true cameras; through our calibration it is
-  // printed, not asserted (0.62 mm here; 0.52 mm with the true cameras on
-  // this take, whose left hand covers the hip).
+  // Tracking (issue 4): 100 % of the samples correctly labelled and 3D marker
+  // RMS <= 0.5 mm, here through our own calibration (0.36 mm; 0.19 mm with the
+  // true cameras on this take, whose left hand covers the hip). It was 0.62 /
+  // 0.52 mm while the studio let capsules cut into markers (the right toe
+  // marker half hidden in every camera) and the matcher kept a neighbouring
+  // marker's blob inside the 2 px gate.
   MarkerTrajectories got, truth;
   ASSERT_TRUE(ReadMarkerFile(out + "/markers.c3d", &got).ok());
   ASSERT_TRUE(ReadMarkerFile(out + "/take/truth/markers.c3d", &truth).ok());
@@ -117,6 +119,7 @@ TEST(Demo, EveryStageWithinItsBudgetAgainstTheTruth) {
   std::printf("track: %d samples, %d mislabelled, %.2f mm RMS from the truth (worst %.2f)\n", samples, mislabelled,
               1e3 * std::sqrt(sum2 / std::max(1, samples)), 1e3 * worst);
   EXPECT_EQ(mislabelled, 0);
+  EXPECT_LE(1e3 * std::sqrt(sum2 / std::max(1, samples)), 0.5);
   EXPECT_GT(samples, got.num_markers() * got.num_frames * 8 / 10);
 
   // Solve (issue 5): its own gates, recorded in its entry.

@@ -377,9 +377,12 @@ TEST(Roundtrip, DISABLED_GapsFilledUpToTheLimitAndNoFurther) {
 // Looser bounds: with half the rays and 0.3 px noise the per-point uncertainty
 // is about 0.3 / 0.01 x sqrt(2) ~ 40x the noise-free case; stated bound 1.5 mm
 // RMS for measured samples, still no mislabelled sample.
-// Gives 1.458 mm RMS, worst 5.7 mm, 0 mislabelled; one spike removed: RWRA
-// 21 mm off for one frame (a two-ray point of the wrong blobs; its distance to
-// RWRB 82 mm against 60). With the spike kept: 1.513 mm, worst 21 mm.
+// Gives 1.489 mm RMS, worst 11.1 mm, 0 mislabelled, no spike. The studio's
+// markers no longer sink into the body's capsules, so the wrists by the hip
+// are seen whole more often: before the matcher ranked two-ray candidates by
+// the distance to their predecessor, LBWT and LWRB (on one epipolar plane of
+// cameras 2 and 4) paired crosswise into points 20 mm off in frames 50-57
+// (1.854 mm), and a ghost took LBWT's blob in the first frames (2.837 mm).
 TEST(Roundtrip, FourCamerasHeavierNoise) {
   const Take& t = StudioTake();
   ASSERT_TRUE(t.status.ok()) << t.status.message();
@@ -399,7 +402,6 @@ TEST(Roundtrip, FourCamerasHeavierNoise) {
               summary.OneLine().c_str(), c.measured, c.rms_mm, c.worst_mm, c.mislabelled, c.filled, c.filled_rms_mm);
   EXPECT_LE(c.rms_mm, 1.5);
   EXPECT_EQ(c.mislabelled, 0);
-  EXPECT_GE(summary.spikes_removed, 1);
 }
 
 }  // namespace

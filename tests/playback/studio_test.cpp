@@ -189,6 +189,33 @@ TEST(Studio, OccludersHideMarkers) {
   EXPECT_LT(views[2].visible_fraction, 0.65);
 }
 
+// A marker resting on a limb whose capsule would cut into it (the capsule's
+// axis 25 mm from the marker's centre, radius 20 mm, marker radius 10 mm: the
+// spheres overlap by 5 mm) is whole when the limb is seen side-on and hidden
+// from behind the limb: markers are solid, the skin under them gives way.
+TEST(Studio, CapsulesNeverCutIntoAMarker) {
+  const Camera c = TestCamera(320, 256);
+  MarkerImager imager;
+  MarkerImageOptions options;
+  options.marker_radius = 0.01;
+  ASSERT_TRUE(imager.Create(c, options).ok());
+  const Rigid3d world_from_cam = c.cam_from_world.Inverse();
+  // Limb along camera x at depth 2 m; marker 0 on its side (25 mm off the axis
+  // in camera y, at the axis' depth), marker 1 on its far side.
+  const std::vector<Eigen::Vector3d> markers = {world_from_cam * Eigen::Vector3d(-0.2, 0.025, 2.0),
+                                                world_from_cam * Eigen::Vector3d(0.2, 0, 2.025)};
+  const std::vector<Capsule> limb = {
+      {world_from_cam * Eigen::Vector3d(-0.4, 0, 2.0), world_from_cam * Eigen::Vector3d(0.4, 0, 2.0), 0.02}};
+  cv::Mat img(c.height, c.width, CV_8UC1, cv::Scalar(options.background));
+  std::vector<MarkerView> views;
+  imager.Render({markers}, markers, limb, {}, img.data, &views);
+  ASSERT_EQ(views.size(), 2u);
+  // 0.86 before capsules were thinned for the marker: the limb's surface cut
+  // off the sliver of the marker inside it.
+  EXPECT_EQ(views[0].visible_fraction, 1.0);
+  EXPECT_EQ(views[1].visible_fraction, 0.0);
+}
+
 struct TakeRun {
   std::string dir;
   Status status;
