@@ -128,7 +128,9 @@ struct Capsule {
 // tips; kFixed, appended after the skeleton's own joints) and a capsule radius
 // per joint of that augmented skeleton, each shrunk where needed so that every
 // marker of `markers` sits outside the skin by at least `clearance` + the
-// marker radius at rest.
+// marker radius at rest. In other poses a capsule may reach a marker (a bent
+// toe under the toe marker); MarkerImager then thins it, for that marker only,
+// until it touches the marker's sphere, so no marker is ever partly inside it.
 struct StudioBody {
   Skeleton augmented;
   std::vector<double> radius_by_joint;  // per augmented joint, m
