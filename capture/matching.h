@@ -28,7 +28,11 @@
 //     2 px gate: on the demo take it pulled points by up to 3 mm); that camera
 //     is not gathered again for the point.
 //  4. Conflicts: a blob serves at most one point. Candidates are taken greedily,
-//     most cameras first, then smallest mean residual; a candidate that lost a
+//     most cameras first; among equals, one within continuity_radius_m of a
+//     point of the previous Match call first, then (two-ray candidates) the
+//     one nearest that point, else the smallest mean residual (two markers on
+//     nearly one epipolar plane of two cameras also pair crosswise, into
+//     points centimetres off with residuals as small). A candidate that lost a
 //     blob to a better one is re-solved without it and re-queued while it keeps
 //     enough cameras.
 //  5. Acceptance: >= min_cameras cameras; or, for a point of 2..min_cameras-1
