@@ -374,9 +374,10 @@ Status MultiViewMatcher::Match(const FrameBlobs& blobs, std::vector<CloudPoint>*
     for (const Eigen::Vector3d& p : previous_) best = std::min(best, (p - x).squaredNorm());
     return best <= continuity2 ? best : INFINITY;
   };
-  auto entry = [&](const Candidate& c, int id) {
-    const double near2 = nearest_previous2(c.x);
-    return Entry{c.num_cameras, std::isfinite(near2), c.num_cameras == 2 && std::isfinite(near2) ? near2 : c.mean_residual_px, id};
+  auto entry = [&](const Candidate& candidate, int id) {
+    const double near2 = nearest_previous2(candidate.x);
+    const bool two_rays = candidate.num_cameras == 2 && std::isfinite(near2);
+    return Entry{candidate.num_cameras, std::isfinite(near2), two_rays ? near2 : candidate.mean_residual_px, id};
   };
   auto continues = [&](const Eigen::Vector3d& x) { return std::isfinite(nearest_previous2(x)); };
   std::priority_queue<Entry> queue;
