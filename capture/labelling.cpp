@@ -1084,7 +1084,7 @@ Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& opt
   struct Action {
     int a, b;
     bool relabel;
-    bool one_sided;  // weak evidence (only a violated a partner, or learnt partners alone): kept only in a lasting run
+    bool weak;  // only a violated a partner, or learnt partners alone: kept only in a lasting run
   };
   // A one-sided exchange (b broke no partner) is ambiguous in a single frame
   // (two markers symmetric about their segment's third satisfy the same
@@ -1188,7 +1188,7 @@ Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& opt
           idx = open_index[i];
       if (idx >= 0) {
         repairs[idx].last_frame = f;
-        two_sided[idx] |= !act.one_sided;
+        two_sided[idx] |= !act.weak;
       } else {
         LabelRepair r;
         r.first_frame = r.last_frame = f;
@@ -1196,7 +1196,7 @@ Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& opt
         r.what = act.relabel ? "relabel" : "swap";
         idx = static_cast<int>(repairs.size());
         repairs.push_back(r);
-        two_sided.push_back(!act.one_sided);
+        two_sided.push_back(!act.weak);
       }
       next_runs.push_back(act), next_index.push_back(idx);
     }

@@ -379,7 +379,6 @@ Status MultiViewMatcher::Match(const FrameBlobs& blobs, std::vector<CloudPoint>*
     const bool two_rays = candidate.num_cameras == 2 && std::isfinite(near2);
     return Entry{candidate.num_cameras, std::isfinite(near2), two_rays ? near2 : candidate.mean_residual_px, id};
   };
-  auto continues = [&](const Eigen::Vector3d& x) { return std::isfinite(nearest_previous2(x)); };
   std::priority_queue<Entry> queue;
   for (int id = 0; id < static_cast<int>(candidates_.size()); ++id) queue.push(entry(candidates_[id], id));
   std::vector<Eigen::Vector3d> accepted_x;
@@ -416,7 +415,8 @@ Status MultiViewMatcher::Match(const FrameBlobs& blobs, std::vector<CloudPoint>*
     }
     bool accept = cand.num_cameras >= options_.min_cameras;
     bool by_continuity = false;
-    if (!accept && cand.num_cameras >= 2 && continues(cand.x)) accept = by_continuity = true;
+    // top.continues was found for cand.x as it is now (a re-solved candidate is re-queued).
+    if (!accept && cand.num_cameras >= 2 && top.continues) accept = by_continuity = true;
     cand.alive = false;
     if (!accept) {
       ++s.candidates_rejected;

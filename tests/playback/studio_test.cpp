@@ -151,26 +151,39 @@ TEST(Studio, BlobCentresMatchProjectedTruth) {
   std::cout << "blob centroid vs projected truth: " << rms << " px RMS over " << n << " blobs\n";
 }
 
-TEST(Studio, OccludersHideMarkers) {
-  const Camera c = TestCamera(320, 256);
-  MarkerImager imager;
+// Markers and capsules given in the camera's frame (m), rendered through a
+// 320x256 test camera.
+struct CameraFrameRender {
+  std::vector<MarkerView> views;
+  cv::Mat img;
   MarkerImageOptions options;
-  options.marker_radius = 0.02;
-  ASSERT_TRUE(imager.Create(c, options).ok());
+};
+CameraFrameRender RenderInCameraFrame(double marker_radius, const std::vector<Eigen::Vector3d>& markers_cam,
+                                      const std::vector<Capsule>& capsules_cam) {
+  CameraFrameRender out;
+  const Camera c = TestCamera(320, 256);
+  out.options.marker_radius = marker_radius;
+  MarkerImager imager;
+  EXPECT_TRUE(imager.Create(c, out.options).ok());
   const Rigid3d world_from_cam = c.cam_from_world.Inverse();
-  const std::vector<Eigen::Vector3d> markers = {world_from_cam * Eigen::Vector3d(-0.3, 0, 2.0),
-                                                world_from_cam * Eigen::Vector3d(0.3, 0, 2.0),
-                                                world_from_cam * Eigen::Vector3d(0.3, 0.3, 2.0)};
+  std::vector<Eigen::Vector3d> markers;
+  for (const Eigen::Vector3d& m : markers_cam) markers.push_back(world_from_cam * m);
+  std::vector<Capsule> capsules;
+  for (const Capsule& cap : capsules_cam) capsules.push_back({world_from_cam * cap.a, world_from_cam * cap.b, cap.radius});
+  out.img = cv::Mat(c.height, c.width, CV_8UC1, cv::Scalar(out.options.background));
+  imager.Render({markers}, markers, capsules, {}, out.img.data, &out.views);
+  return out;
+}
+
+TEST(Studio, OccludersHideMarkers) {
   // A capsule across the line of sight of marker 0 (which crosses z = 1.5 m at
   // x = -0.225 m); one whose edge runs through the line of sight of marker 2,
   // hiding about half of it; marker 1 in the clear.
-  const std::vector<Capsule> body = {{world_from_cam * Eigen::Vector3d(-0.225, -0.2, 1.5),
-                                      world_from_cam * Eigen::Vector3d(-0.225, 0.2, 1.5), 0.05},
-                                     {world_from_cam * Eigen::Vector3d(0.275, 0.1, 1.5),
-                                      world_from_cam * Eigen::Vector3d(0.275, 0.5, 1.5), 0.05}};
-  cv::Mat img(c.height, c.width, CV_8UC1, cv::Scalar(options.background));
-  std::vector<MarkerView> views;
-  imager.Render({markers}, markers, body, {}, img.data, &views);
+  const CameraFrameRender r = RenderInCameraFrame(
+      0.02, {{-0.3, 0, 2.0}, {0.3, 0, 2.0}, {0.3, 0.3, 2.0}},
+      {{{-0.225, -0.2, 1.5}, {-0.225, 0.2, 1.5}, 0.05}, {{0.275, 0.1, 1.5}, {0.275, 0.5, 1.5}, 0.05}});
+  const std::vector<MarkerView>& views = r.views;
+  ASSERT_EQ(views.size(), 3u);
   EXPECT_FALSE(views[0].visible);
   EXPECT_EQ(views[0].visible_fraction, 0.0);
   EXPECT_TRUE(views[1].visible);
@@ -179,11 +192,11 @@ TEST(Studio, OccludersHideMarkers) {
     int best = 0;
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx)
-        best = std::max<int>(best, img.at<unsigned char>(static_cast<int>(std::lround(p.y())) + dy,
-                                                         static_cast<int>(std::lround(p.x())) + dx));
+        best = std::max<int>(best, r.img.at<unsigned char>(static_cast<int>(std::lround(p.y())) + dy,
+                                                           static_cast<int>(std::lround(p.x())) + dx));
     return best;
   };
-  EXPECT_EQ(peak(views[0].pixel), static_cast<int>(options.background));
+  EXPECT_EQ(peak(views[0].pixel), static_cast<int>(r.options.background));
   EXPECT_GT(peak(views[1].pixel), 200);
   EXPECT_GT(views[2].visible_fraction, 0.35);
   EXPECT_LT(views[2].visible_fraction, 0.65);
@@ -194,26 +207,15 @@ TEST(Studio, OccludersHideMarkers) {
 // spheres overlap by 5 mm) is whole when the limb is seen side-on and hidden
 // from behind the limb: markers are solid, the skin under them gives way.
 TEST(Studio, CapsulesNeverCutIntoAMarker) {
-  const Camera c = TestCamera(320, 256);
-  MarkerImager imager;
-  MarkerImageOptions options;
-  options.marker_radius = 0.01;
-  ASSERT_TRUE(imager.Create(c, options).ok());
-  const Rigid3d world_from_cam = c.cam_from_world.Inverse();
   // Limb along camera x at depth 2 m; marker 0 on its side (25 mm off the axis
   // in camera y, at the axis' depth), marker 1 on its far side.
-  const std::vector<Eigen::Vector3d> markers = {world_from_cam * Eigen::Vector3d(-0.2, 0.025, 2.0),
-                                                world_from_cam * Eigen::Vector3d(0.2, 0, 2.025)};
-  const std::vector<Capsule> limb = {
-      {world_from_cam * Eigen::Vector3d(-0.4, 0, 2.0), world_from_cam * Eigen::Vector3d(0.4, 0, 2.0), 0.02}};
-  cv::Mat img(c.height, c.width, CV_8UC1, cv::Scalar(options.background));
-  std::vector<MarkerView> views;
-  imager.Render({markers}, markers, limb, {}, img.data, &views);
-  ASSERT_EQ(views.size(), 2u);
+  const CameraFrameRender r =
+      RenderInCameraFrame(0.01, {{-0.2, 0.025, 2.0}, {0.2, 0, 2.025}}, {{{-0.4, 0, 2.0}, {0.4, 0, 2.0}, 0.02}});
+  ASSERT_EQ(r.views.size(), 2u);
   // 0.86 before capsules were thinned for the marker: the limb's surface cut
   // off the sliver of the marker inside it.
-  EXPECT_EQ(views[0].visible_fraction, 1.0);
-  EXPECT_EQ(views[1].visible_fraction, 0.0);
+  EXPECT_EQ(r.views[0].visible_fraction, 1.0);
+  EXPECT_EQ(r.views[1].visible_fraction, 0.0);
 }
 
 struct TakeRun {
