@@ -22,8 +22,7 @@ namespace {
 // Google Benchmark's instance name without the "/real_time" (and other run
 // flag) parts: "BM_RetargetWalk/foot_ik:1".
 std::string CaseKey(const benchmark::BenchmarkReporter::Run& run) {
-  return run.run_name.args.empty() ? run.run_name.function_name
-                                   : run.run_name.function_name + "/" + run.run_name.args;
+  return run.run_name.args.empty() ? run.run_name.function_name : run.run_name.function_name + "/" + run.run_name.args;
 }
 
 // A field of /proc/self/status in KiB ("VmRSS", "VmHWM"); -1 when unreadable.
@@ -50,9 +49,7 @@ double StartPeakWindow() {
 
 class KeepRuns : public benchmark::BenchmarkReporter {
  public:
-  KeepRuns(bool progress, int expected) : progress_(progress), expected_(expected) {
-    window_kb_ = StartPeakWindow();
-  }
+  KeepRuns(bool progress, int expected) : progress_(progress), expected_(expected) { window_kb_ = StartPeakWindow(); }
   bool ReportContext(const Context&) override { return true; }
   // Called after each case: its peak over the window, then a new window for the next case.
   void ReportRuns(const std::vector<Run>& runs) override {
@@ -155,23 +152,22 @@ bool BenchTableOptions::IsValid(std::string* error) const {
 // docs/performance.md.
 const std::vector<BenchRowSpec>& BenchRowSpecs() {
   static const std::vector<BenchRowSpec> rows = {
-      {"detection/threshold-floor", "blob detection, 1280x1024, 40 markers, 1 core", "camera-frames/s",
-       "BM_BlobDetect", "threshold count (SSE2 memory pass)", "BM_BlobThresholdFloorSse2", "floor",
-       "items_per_second", 1},
+      {"detection/threshold-floor", "blob detection, 1280x1024, 40 markers, 1 core", "camera-frames/s", "BM_BlobDetect",
+       "threshold count (SSE2 memory pass)", "BM_BlobThresholdFloorSse2", "floor", "items_per_second", 1},
       {"detection/simple-blob", "blob detection, 1280x1024, 40 markers, 1 core", "camera-frames/s", "BM_BlobDetect",
-       "cv::SimpleBlobDetector, one threshold", "BM_BlobOpenCVSimpleBlobDetector/1", "rival", "items_per_second",
-       1},
+       "cv::SimpleBlobDetector, one threshold", "BM_BlobOpenCVSimpleBlobDetector/1", "rival", "items_per_second", 1},
       {"matching/cv-triangulate", "matching + triangulation, 8 cameras, 41 markers + ghosts, 1 core", "frames/s",
        "BM_Matching8x41", "per-pair cv::triangulatePoints, known correspondences",
        "BM_MatchingBaselineCvTriangulatePairs", "rival", "items_per_second", 1},
       {"labelling/nearest-neighbour", "labelling, 41 markers + 4 ghosts, 600 frames, 1 core", "frames/s",
        "BM_LabelPointClouds", "nearest-neighbour association, seeded", "BM_NearestNeighbourBaseline", "floor",
        "items_per_second", 1},
-      {"gapfill/spline", "gap fill (trial-chosen) + Butterworth, 41 markers, 1 core", "frames/s",
-       "BM_GapFillAndFilter", "spline-only fill + Butterworth", "BM_GapFillSplineBaseline", "floor",
-       "items_per_second", 1},
+      {"gapfill/spline", "gap fill (trial-chosen) + Butterworth, 41 markers, 1 core", "frames/s", "BM_GapFillAndFilter",
+       "spline-only fill + Butterworth", "BM_GapFillSplineBaseline", "floor", "items_per_second", 1},
       {"solve/plain-ceres", "solve with smoother, 300-frame walk, 1 core", "frames/s", "BM_SolveMotion",
        "plain per-frame Ceres AutoDiff", "BM_PlainAutoDiffPerFrame", "rival", "items_per_second", 1},
+      {"solve/ceres-same-costs", "solve with smoother, 300-frame walk, 1 core", "frames/s", "BM_SolveMotion",
+       "Ceres on the same costs and smoother", "BM_SolveMotionCeres", "rival", "items_per_second", 1},
       {"retarget/plain-fk", "retarget walk onto 'tall', foot IK, 1 core", "frames/s", "BM_RetargetWalk/foot_ik:1",
        "plain FK of the source", "BM_ForwardKinematicsBaseline", "floor", "items_per_second", 1},
       {"render/clear-readback", "render body + 40 markers, 1280x1024 grey (llvmpipe)", "frames/s",

@@ -3,19 +3,26 @@
 //  - a plain per-frame Ceres AutoDiff solve of the same problem written here
 //    (one functor, every marker, all 54 DOF in one block, rotation vectors
 //    relative to rest, warm-started from the previous frame), and
-//  - a plain FK evaluation of one frame plus its 41 markers: the floor.
+//  - the same costs minimised by Ceres (per frame dense, the smoother one
+//    general sparse problem), the baseline of the solve's own LM loops,
+//  - a plain FK evaluation of one frame plus its 41 markers: the floor;
+// and the smoother's linear solve alone, its banded block Cholesky beside
+// Eigen's general sparse LDLT (AMD ordering) of the same matrix.
 // Reports frames per second (items/s) on one core. OpenSim publishes ~2 ms per
 // frame for an unconstrained full-body model.
 #include <benchmark/benchmark.h>
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <random>
 
 #include "data/bvh.h"
 #include "data/joint_map.h"
 #include "data/kinematics.h"
 #include "data/model_files.h"
+#include "solve/banded.h"
 #include "solve/solve.h"
 
 namespace {
@@ -86,6 +93,25 @@ void BM_SolveMotion(benchmark::State& state) {
 }
 BENCHMARK(BM_SolveMotion)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The same costs minimised by Ceres (SolveOptions::use_ceres: per frame dense,
+// the smoother one general sparse problem): the baseline of the solve's own
+// LM loops.
+void BM_SolveMotionCeres(benchmark::State& state) {
+  const Fixture& f = Walk();
+  if (!f.ok) return state.SkipWithError("cannot build the walk fixture");
+  SolveOptions options;
+  options.use_ceres = true;
+  for (auto _ : state) {
+    Motion motion;
+    SolveSummary summary;
+    if (!SolveMotion(f.subject, f.markers, options, &motion, &summary).ok()) return state.SkipWithError("solve failed");
+    state.counters["rms_mm"] = 1000 * summary.rms;
+    state.counters["smoother_iters"] = summary.smoother_iterations;
+  }
+  state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
+}
+BENCHMARK(BM_SolveMotionCeres)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // The same without the whole-clip smoother (smoother_weight 0): the per-frame part alone.
 void BM_SolveMotionNoSmoother(benchmark::State& state) {
   const Fixture& f = Walk();
@@ -95,8 +121,7 @@ void BM_SolveMotionNoSmoother(benchmark::State& state) {
   for (auto _ : state) {
     Motion motion;
     SolveSummary summary;
-    if (!SolveMotion(f.subject, f.markers, options, &motion, &summary).ok())
-      return state.SkipWithError("solve failed");
+    if (!SolveMotion(f.subject, f.markers, options, &motion, &summary).ok()) return state.SkipWithError("solve failed");
     state.counters["rms_mm"] = 1000 * summary.rms;
   }
   state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
@@ -194,5 +219,92 @@ void BM_ForwardKinematicsFloor(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * f.truth.num_frames);
 }
 BENCHMARK(BM_ForwardKinematicsFloor)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+namespace {
+
+// A smoother-shaped system: 300 frames of 54 values, each frame dense, each
+// value coupled to itself one and two frames away (second differences).
+struct BandedFixture {
+  mocap::solve_internal::BandedSystem system;
+  Eigen::SparseMatrix<double> sparse;  // the same H, both halves
+  std::vector<Eigen::VectorXd> b;
+  Eigen::VectorXd b_flat;
+};
+
+const BandedFixture& Banded() {
+  static const BandedFixture fixture = [] {
+    BandedFixture f;
+    const int n = 54, frames = 300;
+    std::mt19937 rng(3);
+    std::normal_distribution<double> normal;
+    f.system.Reset(n, frames);
+    for (int k = 0; k < frames; ++k) {
+      Eigen::MatrixXd j(3 * 41, n);
+      for (int r = 0; r < j.rows(); ++r)
+        for (int c = 0; c < n; ++c) j(r, c) = normal(rng);
+      f.system.d[k] = (j.transpose() * j).triangularView<Eigen::Lower>();
+    }
+    const double s = 0.03;
+    for (int k = 1; k + 1 < frames; ++k)
+      for (int i = 0; i < n; ++i) {
+        f.system.d[k - 1](i, i) += s * s, f.system.d[k](i, i) += 4 * s * s, f.system.d[k + 1](i, i) += s * s;
+        f.system.e1[k - 1](i, i) -= 2 * s * s, f.system.e1[k](i, i) -= 2 * s * s, f.system.e2[k - 1](i, i) += s * s;
+      }
+    std::vector<Eigen::Triplet<double>> t;
+    auto add = [&](int row_frame, int col_frame, const Eigen::MatrixXd& m, bool lower_only) {
+      for (int r = 0; r < n; ++r)
+        for (int c = 0; c < (lower_only ? r + 1 : n); ++c) {
+          if (m(r, c) == 0) continue;
+          t.emplace_back(row_frame * n + r, col_frame * n + c, m(r, c));
+          if (row_frame != col_frame || r != c) t.emplace_back(col_frame * n + c, row_frame * n + r, m(r, c));
+        }
+    };
+    for (int k = 0; k < frames; ++k) {
+      add(k, k, f.system.d[k], true);
+      if (k + 1 < frames) add(k + 1, k, f.system.e1[k], false);
+      if (k + 2 < frames) add(k + 2, k, f.system.e2[k], false);
+    }
+    f.sparse.resize(n * frames, n * frames);
+    f.sparse.setFromTriplets(t.begin(), t.end());
+    f.b.resize(frames);
+    f.b_flat.resize(n * frames);
+    for (int k = 0; k < frames; ++k) {
+      f.b[k] = Eigen::VectorXd::NullaryExpr(n, [&] { return normal(rng); });
+      f.b_flat.segment(k * n, n) = f.b[k];
+    }
+    return f;
+  }();
+  return fixture;
+}
+
+void BM_SmootherBandedCholesky(benchmark::State& state) {
+  const BandedFixture& f = Banded();
+  mocap::solve_internal::BandedCholesky cholesky;
+  std::vector<Eigen::VectorXd> x;
+  for (auto _ : state) {
+    if (!cholesky.Factor(f.system, 1e-4)) return state.SkipWithError("not positive definite");
+    cholesky.Solve(f.b, &x);
+    benchmark::DoNotOptimize(x.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_SmootherBandedCholesky)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Baseline: Eigen's simplicial LDLT (AMD ordering), as Ceres' EIGEN_SPARSE uses, on the same matrix.
+void BM_SmootherSparseLdltBaseline(benchmark::State& state) {
+  const BandedFixture& f = Banded();
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+  ldlt.analyzePattern(f.sparse);
+  for (auto _ : state) {
+    ldlt.factorize(f.sparse);
+    if (ldlt.info() != Eigen::Success) return state.SkipWithError("factorisation failed");
+    Eigen::VectorXd x = ldlt.solve(f.b_flat);
+    benchmark::DoNotOptimize(x.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_SmootherSparseLdltBaseline)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

@@ -4,8 +4,10 @@
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
-
 #include <glog/logging.h>
+
+#include <algorithm>
+#include <cmath>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -156,6 +158,99 @@ class MarkerCost : public ceres::CostFunction {
   const Eigen::Vector3d* measured_;
   const double* scale_;
 };
+
+// The same Jacobians as MarkerCost for every marker of one frame at once, for
+// the solve's own LM loops (the per-frame solve and the smoother): the pose's
+// forward kinematics once, then per marker d p / d value = axis.cross(p -
+// origin), where axis is a hinge's world axis or a column of R_world Jr(delta)
+// for a ball, and the identity for the root translation.
+class PoseJacobian {
+ public:
+  // `size` and `offset` as PoseState's; `ref` per joint; `x` the frame's values.
+  void Compute(const Skeleton& sk, const std::vector<int>& size, const std::vector<int>& offset,
+               const Eigen::Quaterniond* ref, const double* x) {
+    const int nj = sk.num_joints();
+    size_ = &size;
+    offset_ = &offset;
+    origin_.resize(nj);
+    rot_.resize(nj);
+    axes_.resize(nj);
+    for (int j = 0; j < nj; ++j) {
+      const Joint& joint = sk.joints[j];
+      const double* block = size[j] > 0 ? x + offset[j] : nullptr;
+      const Eigen::Matrix3d local = LocalRotation(joint, ref[j], block).toRotationMatrix();
+      if (joint.parent < 0) {
+        origin_[j] = Eigen::Vector3d(x[0], x[1], x[2]);
+        rot_[j] = local;
+      } else {
+        origin_[j] = rot_[joint.parent] * joint.rest_translation + origin_[joint.parent];
+        rot_[j] = rot_[joint.parent] * local;
+      }
+      if (size[j] == 3) axes_[j] = rot_[j] * RightJacobian(Eigen::Vector3d(block[0], block[1], block[2]));
+      if (size[j] == 1) axes_[j].col(0) = rot_[j] * joint.axis.normalized();
+    }
+  }
+
+  // World position of a point at `offset` in joint `segment`'s frame.
+  Eigen::Vector3d Point(int segment, const Eigen::Vector3d& offset) const {
+    return rot_[segment] * offset + origin_[segment];
+  }
+
+  // scale * d p / d value for the point p on `chain` (root .. its segment):
+  // the value indices (increasing) and columns; returns their count (at most kMaxColumns).
+  static constexpr int kMaxColumns = 128;
+  int Columns(const std::vector<int>& chain, const Eigen::Vector3d& p, double scale, int* index,
+              Eigen::Vector3d* column) const {
+    int nc = 0;
+    for (int c = 0; c < 3; ++c) index[nc] = c, column[nc++] = scale * Eigen::Vector3d::Unit(c);
+    for (int j : chain) {
+      const Eigen::Vector3d lever = p - origin_[j];
+      for (int c = 0; c < (*size_)[j] && nc < kMaxColumns; ++c)
+        index[nc] = (*offset_)[j] + c, column[nc++] = scale * axes_[j].col(c).cross(lever);
+    }
+    return nc;
+  }
+
+ private:
+  const std::vector<int>* size_ = nullptr;
+  const std::vector<int>* offset_ = nullptr;
+  std::vector<Eigen::Vector3d> origin_;
+  std::vector<Eigen::Matrix3d> rot_, axes_;
+};
+
+// h (lower half) += w J^T J and g += w J^T r for one 3-row residual r whose
+// Jacobian has the given columns (value indices increasing).
+inline void AddNormal(int nc, const int* index, const Eigen::Vector3d* column, const Eigen::Vector3d& r, double w,
+                      Eigen::MatrixXd* h, Eigen::VectorXd* g) {
+  for (int a = 0; a < nc; ++a) {
+    const Eigen::Vector3d wa = w * column[a];
+    (*g)[index[a]] += wa.dot(r);
+    for (int b = 0; b <= a; ++b) (*h)(index[a], index[b]) += wa.dot(column[b]);
+  }
+}
+
+// The damping of the solve's own Levenberg-Marquardt loops, as Ceres' (its
+// initial trust region 1e4, Nielsen's update): each step solves
+// (H + lambda clamp(diag H, 1e-6, 1e32)) dx = -g.
+struct LmDamping {
+  double lambda = 1e-4;
+  double nu = 2.0;
+  // A step taken; rho = actual / predicted decrease of the cost.
+  void Accepted(double rho) {
+    lambda *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
+    nu = 2.0;
+  }
+  void Rejected() {
+    lambda *= nu;
+    nu *= 2.0;
+  }
+  bool GaveUp() const { return lambda > 1e32; }
+};
+
+// Cauchy loss of scale a, with b = a^2 as Ceres: rho(s) = b log(1 + s / b),
+// rho'(s) = 1 / (1 + s / b).
+inline double CauchyRho(double s, double b) { return b * std::log1p(s / b); }
+inline double CauchyWeight(double s, double b) { return 1.0 / (1.0 + s / b); }
 
 // XYZ Euler angles (R = Rx(a) Ry(b) Rz(c)) of a rotation matrix, templated for Jets.
 template <typename T>

@@ -37,6 +37,7 @@ bool SolveOptions::IsValid(std::string* error) const {
   if (!(struggle_threshold > 0)) return fail("struggle_threshold must be > 0");
   if (!(smoother_weight >= 0) || !std::isfinite(smoother_weight)) return fail("smoother_weight must be >= 0");
   if (smoother_iterations < 1) return fail("smoother_iterations must be >= 1");
+  if (!(smoother_tolerance > 0) || !(smoother_tolerance < 1)) return fail("smoother_tolerance must be in (0, 1)");
   if (smoother_overlap < 8) return fail("smoother_overlap must be >= 8 frames");
   if (smoother_window < 2 * smoother_overlap) return fail("smoother_window must be >= 2 x smoother_overlap");
   if (smoother_threads < 1 || smoother_threads > 256) return fail("smoother_threads must be in 1..256");
@@ -140,10 +141,14 @@ class Tracker {
     problem_->AddParameterBlock(root_t, 3);
     for (int j = 0; j < nj; ++j)
       if (state_.size[j] > 0) problem_->AddParameterBlock(block(j), state_.size[j]);
+    chain_.resize(nm);
+    offset_.resize(nm);
     for (int m = 0; m < nm; ++m) {
       const MarkerDef& def = subject.markers.markers[m];
       segment_[m] = sk.FindJoint(def.segment);
       const std::vector<int> chain = ChainTo(sk, segment_[m]);
+      chain_[m] = chain;
+      offset_[m] = def.offset;
       std::vector<double*> blocks{root_t};
       for (int j : chain)
         if (state_.size[j] > 0) blocks.push_back(block(j));
@@ -155,13 +160,18 @@ class Tracker {
       const Joint& joint = sk.joints[j];
       if ((options.limit_weight > 0 || options.tracking_limit_weight > 0) && joint.has_limits) {
         const bool gimbal_free = joint.limit_min.y() > -80 * M_PI / 180 && joint.limit_max.y() < 80 * M_PI / 180;
-        if (joint.type == JointType::kBall && gimbal_free)
+        if (joint.type == JointType::kBall && gimbal_free) {
           problem_->AddResidualBlock(solve_internal::BallLimitCost::Create(&joint, &state_.ref[j], &limit_), nullptr,
                                      block(j));
-        if (joint.type == JointType::kHinge)
+          ball_limits_.push_back({j, std::unique_ptr<ceres::CostFunction>(
+                                         solve_internal::BallLimitCost::Create(&joint, &state_.ref[j], &limit_))});
+        }
+        if (joint.type == JointType::kHinge) {
           problem_->AddResidualBlock(
               solve_internal::HingeLimitCost::Create(joint.limit_min.x(), joint.limit_max.x(), &limit_), nullptr,
               block(j));
+          hinge_limits_.push_back(j);
+        }
       }
       if (options.smoothness_weight > 0 && state_.size[j] == 3)
         problem_->AddResidualBlock(solve_internal::SmoothnessCost<3>::Create(&predicted_[state_.offset[j]], &smooth_),
@@ -173,13 +183,8 @@ class Tracker {
     if (options.smoothness_weight > 0)
       problem_->AddResidualBlock(solve_internal::SmoothnessCost<3>::Create(&predicted_[0], &smooth_), nullptr, root_t);
 
-    // 54 unknowns, ~130 residuals: dense. QR while a DOF no marker sees this
-    // frame (a toe) could leave the normal equations singular: the first two
-    // frames, before the constant-velocity prior weighs every DOF (Solve sets
-    // the type per frame). From then on normal equations by dense Cholesky:
-    // 2.7x the per-frame speed of QR with the same iterations and the same
-    // solution to the tests' printed digits (300-frame walk: 1.5-1.65k
-    // frames/s against 554-645; mocap_bench --benchmark_filter=BM_SolveMotion).
+    // The Ceres reference (SolveOptions::use_ceres): dense normal Cholesky once
+    // the constant-velocity prior weighs every DOF, QR before (Minimise).
     solver_.linear_solver_type = ceres::DENSE_QR;
     solver_.minimizer_type = ceres::TRUST_REGION;
     solver_.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -218,11 +223,7 @@ class Tracker {
       if (frames_done_ == 0) InitialiseFirstFrame();
       limit_ = frames_done_ == 0 ? options_.limit_weight : options_.tracking_limit_weight;
       smooth_ = frames_done_ >= 2 ? options_.smoothness_weight : 0.0;
-      solver_.linear_solver_type = smooth_ > 0 ? ceres::DENSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
-      solver_.max_num_iterations = frames_done_ == 0 ? 5 * options_.max_iterations : options_.max_iterations;
-      ceres::Solver::Summary summary;
-      ceres::Solve(solver_, problem_.get(), &summary);
-      iterations = static_cast<int>(summary.iterations.size());
+      iterations = Minimise(frames_done_ == 0 ? 5 * options_.max_iterations : options_.max_iterations);
       if (frames_done_ > 0 && options_.reinit_threshold > 0 && WorstError() > options_.reinit_threshold)
         iterations += Reinitialise();
       ++frames_done_;
@@ -243,16 +244,10 @@ class Tracker {
  private:
   double* block(int j) { return state_.offset[j] < 0 ? nullptr : state_.params.data() + state_.offset[j]; }
 
-  // Worst present marker's error at the current parameters, m (the marker
-  // residual blocks come first, 3 residuals each, scaled by scale_).
+  // Worst present marker's error at the current parameters, m.
   double WorstError() {
-    std::vector<double> residuals;
-    double cost = 0.0;
-    problem_->Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr, nullptr);
     double worst = 0.0;
-    for (size_t m = 0; m < scale_.size(); ++m)
-      if (scale_[m] > 0)
-        worst = std::max(worst, Eigen::Map<const Eigen::Vector3d>(&residuals[3 * m]).norm() / scale_[m]);
+    Evaluate(state_.params, nullptr, nullptr, &worst);
     return worst;
   }
 
@@ -261,10 +256,120 @@ class Tracker {
   double TrackingCost() {
     const double keep_limit = limit_;
     limit_ = options_.tracking_limit_weight;
-    double cost = 0.0;
-    problem_->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+    const double cost = Evaluate(state_.params, nullptr, nullptr, nullptr);
     limit_ = keep_limit;
     return cost;
+  }
+
+  // The frame's cost, 0.5 (sum_m rho(|r_m|^2) + |limits|^2 + |smoothness|^2)
+  // as Ceres counts it, at values x around the current references; with h
+  // and g also the normal equations there (h's lower half; the robust loss as
+  // iteratively reweighted least squares, weight rho'), and with `worst` the
+  // worst present marker's error (m).
+  double Evaluate(const std::vector<double>& x, Eigen::MatrixXd* h, Eigen::VectorXd* g, double* worst) {
+    const Skeleton& sk = subject_.skeleton;
+    pose_.Compute(sk, state_.size, state_.offset, state_.ref.data(), x.data());
+    if (h) h->setZero(), g->setZero();
+    const double b = options_.robust_scale * options_.robust_scale;
+    double total = 0.0;
+    int index[solve_internal::PoseJacobian::kMaxColumns];
+    Eigen::Vector3d column[solve_internal::PoseJacobian::kMaxColumns];
+    for (size_t m = 0; m < scale_.size(); ++m) {
+      if (scale_[m] <= 0) continue;
+      const Eigen::Vector3d p = pose_.Point(segment_[m], offset_[m]);
+      const Eigen::Vector3d e = p - measured_[m];
+      if (worst) *worst = std::max(*worst, e.norm());
+      const Eigen::Vector3d r = scale_[m] * e;
+      const double s2 = r.squaredNorm();
+      total += 0.5 * solve_internal::CauchyRho(s2, b);
+      if (!h) continue;
+      const int nc = pose_.Columns(chain_[m], p, scale_[m], index, column);
+      solve_internal::AddNormal(nc, index, column, r, solve_internal::CauchyWeight(s2, b), h, g);
+    }
+    for (const BallLimit& limit : ball_limits_) {
+      const int o = state_.offset[limit.joint];
+      const double* block = x.data() + o;
+      double r[3];
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> jac;
+      double* jacobians[1] = {jac.data()};
+      limit.cost->Evaluate(&block, r, h ? jacobians : nullptr);
+      const Eigen::Map<const Eigen::Vector3d> rv(r);
+      total += 0.5 * rv.squaredNorm();
+      if (!h) continue;
+      h->block<3, 3>(o, o) += jac.transpose() * jac;
+      g->segment<3>(o) += jac.transpose() * rv;
+    }
+    for (int j : hinge_limits_) {
+      const int o = state_.offset[j];
+      const Joint& joint = sk.joints[j];
+      const double r = solve_internal::PastLimit(x[o], joint.limit_min.x(), joint.limit_max.x(), limit_);
+      total += 0.5 * r * r;
+      if (h && r != 0.0) (*h)(o, o) += limit_ * limit_, (*g)[o] += limit_ * r;
+    }
+    if (options_.smoothness_weight > 0)
+      for (size_t i = 0; i < x.size(); ++i) {
+        const double r = smooth_ * (x[i] - predicted_[i]);
+        total += 0.5 * r * r;
+        if (h) (*h)(i, i) += smooth_ * smooth_, (*g)[i] += smooth_ * r;
+      }
+    return total;
+  }
+
+  // Minimises the frame's cost from the current values; returns the
+  // iterations as Ceres counts them (the starting point is the first).
+  int Minimise(int max_iterations) {
+    if (options_.use_ceres) {
+      // 54 unknowns, ~130 residuals: dense. QR while a DOF no marker sees this
+      // frame (a toe) could leave the normal equations singular: the first two
+      // frames, before the constant-velocity prior weighs every DOF.
+      solver_.linear_solver_type = smooth_ > 0 ? ceres::DENSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+      solver_.max_num_iterations = max_iterations;
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver_, problem_.get(), &summary);
+      return static_cast<int>(summary.iterations.size());
+    }
+    // Levenberg-Marquardt as Ceres' (damping lambda * diag(H), the diagonal
+    // clamped to [1e-6, 1e32]; the same tolerances) on the dense normal
+    // equations, with the analytic Jacobians assembled per marker chain: no
+    // general problem to walk each iteration (300-frame walk: 1.2-1.5k frames/s
+    // through Ceres, BM_SolveMotionNoSmoother).
+    std::vector<double>& x = state_.params;
+    const int n = static_cast<int>(x.size());
+    h_.resize(n, n);
+    g_.resize(n);
+    trial_.resize(n);
+    double cost = Evaluate(x, &h_, &g_, nullptr);
+    int iterations = 1;
+    if (!std::isfinite(cost) || g_.lpNorm<Eigen::Infinity>() <= kGradientTolerance) return iterations;
+    solve_internal::LmDamping damping;
+    for (int it = 0; it < max_iterations; ++it) {
+      ++iterations;
+      a_ = h_.selfadjointView<Eigen::Lower>();
+      for (int i = 0; i < n; ++i) a_(i, i) += damping.lambda * std::clamp(h_(i, i), 1e-6, 1e32);
+      llt_.compute(a_);
+      if (llt_.info() != Eigen::Success) {
+        damping.Rejected();
+        continue;
+      }
+      step_ = llt_.solve(-g_);
+      const Eigen::Map<const Eigen::VectorXd> xv(x.data(), n);
+      if (step_.norm() <= kParameterTolerance * (xv.norm() + kParameterTolerance)) break;
+      const double model = -(g_.dot(step_) + 0.5 * step_.dot(h_.selfadjointView<Eigen::Lower>() * step_));
+      for (int i = 0; i < n; ++i) trial_[i] = x[i] + step_[i];
+      const double trial_cost = Evaluate(trial_, nullptr, nullptr, nullptr);
+      if (std::isfinite(trial_cost) && model > 0 && trial_cost < cost) {
+        damping.Accepted((cost - trial_cost) / model);
+        const double change = (cost - trial_cost) / cost;
+        x.swap(trial_);
+        if (change <= kFunctionTolerance) break;
+        cost = Evaluate(x, &h_, &g_, nullptr);
+        if (g_.lpNorm<Eigen::Infinity>() <= kGradientTolerance) break;
+      } else {
+        damping.Rejected();
+        if (damping.GaveUp()) break;
+      }
+    }
+    return iterations;
   }
 
   // A warm start can leave a frame in a wrong basin after a fast motion: the
@@ -297,12 +402,7 @@ class Tracker {
         InitialiseFirstFrame();
         limit_ = options_.limit_weight;
       }
-      const int keep_iterations = solver_.max_num_iterations;
-      solver_.max_num_iterations = attempt == 0 ? 2 * options_.max_iterations : 5 * options_.max_iterations;
-      ceres::Solver::Summary summary;
-      ceres::Solve(solver_, problem_.get(), &summary);
-      solver_.max_num_iterations = keep_iterations;
-      iterations += static_cast<int>(summary.iterations.size());
+      iterations += Minimise(attempt == 0 ? 2 * options_.max_iterations : 5 * options_.max_iterations);
       // Re-express the candidate around the warm references so costs compare like for like.
       const double cost = TrackingCost();
       if (cost < best.cost) best = Candidate{state_.params, state_.ref, cost};
@@ -382,6 +482,14 @@ class Tracker {
   std::vector<Eigen::Vector3d> measured_;
   std::vector<double> scale_;
   std::vector<int> segment_;
+  std::vector<std::vector<int>> chain_;  // per marker: root .. its segment
+  std::vector<Eigen::Vector3d> offset_;  // per marker, in its segment
+  struct BallLimit {
+    int joint;
+    std::unique_ptr<ceres::CostFunction> cost;  // BallLimitCost, evaluated by Evaluate
+  };
+  std::vector<BallLimit> ball_limits_;
+  std::vector<int> hinge_limits_;
   std::vector<int> file_to_subject_;
   std::vector<double> previous_hinge_;  // per joint: the last solved hinge angle
   Eigen::Vector3d previous_root_ = Eigen::Vector3d::Zero();
@@ -389,8 +497,15 @@ class Tracker {
   double limit_ = 0.0;
   int frames_done_ = 0;
   std::unique_ptr<ceres::LossFunction> loss_;
-  std::unique_ptr<ceres::Problem> problem_;
+  std::unique_ptr<ceres::Problem> problem_;  // the same cost for Ceres (SolveOptions::use_ceres)
   ceres::Solver::Options solver_;
+  // The own LM's workspace.
+  static constexpr double kFunctionTolerance = 1e-9, kGradientTolerance = 1e-12, kParameterTolerance = 1e-9;
+  solve_internal::PoseJacobian pose_;
+  Eigen::MatrixXd h_, a_;
+  Eigen::VectorXd g_, step_;
+  std::vector<double> trial_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 
 }  // namespace

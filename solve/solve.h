@@ -81,6 +81,13 @@ struct SolveOptions {
   // m/s^2), so the weight is m per rad/s^2. 0 = per-frame solve only.
   double smoother_weight = 2e-6;
   int smoother_iterations = 20;
+  // The smoother stops once an iteration changes its cost by this fraction of
+  // itself or less. On the 300-frame walk the cost settles in 3 iterations
+  // (6.696e-4 -> 4.9377e-4) and then crawls by 4e-7 of itself an iteration;
+  // 1e-9 took 5x the time and moved the joints' error against the truth by
+  // 0.005 degrees (4 mm noise, Smoother.KeepsTruthAndHelpsWithNoise: 4.330
+  // at 1e-9, 4.325 at 1e-6).
+  double smoother_tolerance = 1e-6;
   // Clips longer than smoother_window frames are smoothed in windows of that
   // many frames overlapping by smoother_overlap, each its own problem from the
   // per-frame solution, blended across the middle half of each overlap (the
@@ -90,6 +97,12 @@ struct SolveOptions {
   int smoother_window = 600;
   int smoother_overlap = 80;
   int smoother_threads = 1;
+  // Which minimiser: false (the default) the solve's own Levenberg-Marquardt
+  // loops (per frame on the dense normal equations, the smoother on banded
+  // ones, a block Cholesky two frames wide); true Ceres on the same costs (per
+  // frame dense, the smoother one general sparse problem), the reference for
+  // tests and the bench.
+  bool use_ceres = false;
   // m; a warm-started frame whose worst marker is above this is solved again
   // from the previous pose and from a fresh start (the lower cost wins); 0 = never.
   double reinit_threshold = 0.05;

@@ -81,8 +81,8 @@ TEST(BenchCli, ListsEveryRow) {
   const testing::CliResult r = RunMocap({"bench", "--list"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* id : {"detection/threshold-floor", "detection/simple-blob", "matching/cv-triangulate",
-                         "labelling/nearest-neighbour", "gapfill/spline", "solve/plain-ceres", "retarget/plain-fk",
-                         "render/clear-readback", "playback/clear-readback", "c3d/plain-read"})
+                         "labelling/nearest-neighbour", "gapfill/spline", "solve/plain-ceres", "solve/ceres-same-costs",
+                         "retarget/plain-fk", "render/clear-readback", "playback/clear-readback", "c3d/plain-read"})
     EXPECT_NE(r.out.find(std::string(id) + ": "), std::string::npos) << id << "\n" << r.out;
 }
 
@@ -105,18 +105,20 @@ TEST(BenchCli, UnmeasurableRowExitsOne) {
 // The stages of the real-time factor: their rows, and the factor recomputed
 // here from the rows' own figures by the documented formula.
 TEST(BenchCli, RealTimeFactorIsItsFormulaOfTheRows) {
-  const testing::CliResult r = RunMocap(
-      {"bench", "--json", "--min-time", "0.001", "--filter", "^(detection|matching|labelling|gapfill|solve|retarget)/"});
+  const testing::CliResult r = RunMocap({"bench", "--json", "--min-time", "0.001", "--filter",
+                                         "^(detection|matching|labelling|gapfill|solve|retarget)/"});
   ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out, nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << r.out;
   const auto rows = Rows(j);
-  EXPECT_EQ(Keys(rows), (std::set<std::string>{"detection/threshold-floor", "detection/simple-blob",
-                                                "matching/cv-triangulate", "labelling/nearest-neighbour",
-                                                "gapfill/spline", "solve/plain-ceres", "retarget/plain-fk"}));
-  ASSERT_EQ(rows.size(), 7u);
+  EXPECT_EQ(Keys(rows),
+            (std::set<std::string>{"detection/threshold-floor", "detection/simple-blob", "matching/cv-triangulate",
+                                   "labelling/nearest-neighbour", "gapfill/spline", "solve/plain-ceres",
+                                   "solve/ceres-same-costs", "retarget/plain-fk"}));
+  ASSERT_EQ(rows.size(), 8u);
   // Both detection rows share one measurement of ours.
   EXPECT_EQ(rows.at("detection/threshold-floor")["ours"], rows.at("detection/simple-blob")["ours"]);
+  EXPECT_EQ(rows.at("solve/plain-ceres")["ours"], rows.at("solve/ceres-same-costs")["ours"]);
   const auto ours = [&](const char* id) { return rows.at(id)["ours"].get<double>(); };
   const double ms = 1000 * (8 / ours("detection/simple-blob") + 1 / ours("matching/cv-triangulate") +
                             1 / ours("labelling/nearest-neighbour") + 1 / ours("gapfill/spline") +

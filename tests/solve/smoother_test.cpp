@@ -13,6 +13,7 @@
 #include "data/kinematics.h"
 #include "data/model_files.h"
 #include "data/rotation.h"
+#include "solve/banded.h"
 #include "solve/solve.h"
 #include "tests/solve/solve_fixtures.h"
 #include "tests/support/test_paths.h"
@@ -52,6 +53,10 @@ TEST(Smoother, RefusesInvalidOptions) {
   o = {};
   o.smoother_iterations = 0;
   EXPECT_FALSE(o.IsValid(&why));
+  o = {};
+  o.smoother_tolerance = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("smoother_tolerance"), std::string::npos);
   o = {};
   o.reinit_threshold = -0.1;
   EXPECT_FALSE(o.IsValid(&why));
@@ -166,6 +171,81 @@ TEST(Smoother, WindowsAgreeWithTheWholeClip) {
   bad.smoother_window = 50;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("smoother_window"), std::string::npos) << why;
+}
+
+// The banded factor against a dense Cholesky of the same matrix: random
+// residuals that couple frames at most two apart, as the smoother's do.
+TEST(Smoother, BandedCholeskyEqualsADenseSolve) {
+  const int n = 4, frames = 9, size = n * frames;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(6 * frames, size);
+  for (int r = 0; r < j.rows(); ++r) {
+    const int f = std::min(r / 6, frames - 3);
+    for (int c = f * n; c < (f + 3) * n; ++c) j(r, c) = normal(rng);
+  }
+  const Eigen::MatrixXd h = j.transpose() * j;
+  solve_internal::BandedSystem system;
+  system.Reset(n, frames);
+  for (int f = 0; f < frames; ++f) {
+    system.d[f] = h.block(f * n, f * n, n, n).triangularView<Eigen::Lower>();
+    if (f + 1 < frames) system.e1[f] = h.block((f + 1) * n, f * n, n, n);
+    if (f + 2 < frames) system.e2[f] = h.block((f + 2) * n, f * n, n, n);
+  }
+  ASSERT_EQ(h.block(3 * n, 0, n, n).norm(), 0.0) << "frames three apart must not couple";
+  const double lambda = 0.3;
+  Eigen::MatrixXd a = h;
+  for (int i = 0; i < size; ++i) a(i, i) += lambda * std::clamp(h(i, i), 1e-6, 1e32);
+  const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(size, [&] { return normal(rng); });
+  const Eigen::VectorXd dense = a.llt().solve(b);
+  solve_internal::BandedCholesky cholesky;
+  ASSERT_TRUE(cholesky.Factor(system, lambda));
+  std::vector<Eigen::VectorXd> rhs(frames), x;
+  for (int f = 0; f < frames; ++f) rhs[f] = b.segment(f * n, n);
+  cholesky.Solve(rhs, &x);
+  double worst = 0;
+  for (int f = 0; f < frames; ++f) worst = std::max(worst, (x[f] - dense.segment(f * n, n)).lpNorm<Eigen::Infinity>());
+  EXPECT_LT(worst, 1e-10 * dense.lpNorm<Eigen::Infinity>());
+  EXPECT_NEAR(system.Quadratic(rhs), b.dot(h * b), 1e-9 * b.dot(h * b));
+  // Not positive definite: refused, not solved.
+  system.d[4](1, 1) = -50;
+  EXPECT_FALSE(cholesky.Factor(system, 0.0));
+}
+
+// The solve's own LM loops (per frame and the smoother) against Ceres on the
+// same costs (SolveOptions::use_ceres): both minimise one objective, so the
+// poses agree to the solvers' tolerances. The smoother is run to 1e-12 here:
+// at its default 1e-6 the two stop at different points of a flat valley,
+// 0.37 degrees apart at worst (0.014 RMS) and 4.3395 / 4.3375 degrees from
+// the truth, against 4.3432 for both converged.
+TEST(Smoother, OwnMinimiserAgreesWithCeres) {
+  const Subject s = BuiltinSubject();
+  const Motion truth = TruthWalk(s.skeleton, 240, 2);
+  const MarkerTrajectories noisy = TruthMarkers(s, truth, 0.004, 5);
+  for (const bool smooth : {false, true}) {
+    SolveOptions own;
+    if (!smooth) own.smoother_weight = 0;
+    own.smoother_tolerance = 1e-12;
+    SolveOptions ceres = own;
+    ceres.use_ceres = true;
+    Motion a, b;
+    SolveSummary sa, sb;
+    ASSERT_TRUE(SolveMotion(s, noisy, own, &a, &sa).ok());
+    ASSERT_TRUE(SolveMotion(s, noisy, ceres, &b, &sb).ok());
+    double rms = 0, max = 0, truth_a = 0, truth_b = 0, unused = 0;
+    Compare(s.skeleton, a, b, &rms, &max);
+    Compare(s.skeleton, truth, a, &truth_a, &unused);
+    Compare(s.skeleton, truth, b, &truth_b, &unused);
+    std::printf(
+        "%s: own vs Ceres joints within %.4f deg (RMS %.5f); marker RMS %.4f / %.4f mm; against the truth "
+        "%.4f / %.4f deg; %.3f / %.3f ms a frame\n",
+        smooth ? "smoothed" : "per frame", max, rms, 1e3 * sa.rms, 1e3 * sb.rms, truth_a, truth_b, sa.ms_per_frame(),
+        sb.ms_per_frame());
+    // Per frame both stop at a cost change of 1e-9 of itself: 0.023 degrees apart at worst.
+    EXPECT_LT(max, smooth ? 0.001 : 0.05);
+    EXPECT_NEAR(sa.rms, sb.rms, 1e-4 * sb.rms);
+    EXPECT_NEAR(truth_a, truth_b, 1e-3 * truth_b);
+  }
 }
 
 double VskValue(const std::string& text, const std::string& name) {
