@@ -15,8 +15,7 @@ bool GapFillOptions::IsValid(std::string* error) const {
     if (error) *error = why;
     return false;
   };
-  if (!std::isfinite(max_spline_gap_s) || max_spline_gap_s < 0)
-    return fail("max_spline_gap_s must be finite and >= 0");
+  if (!std::isfinite(max_spline_gap_s) || max_spline_gap_s < 0) return fail("max_spline_gap_s must be finite and >= 0");
   if (!std::isfinite(max_fill_gap_s) || max_fill_gap_s < max_spline_gap_s)
     return fail("max_fill_gap_s must be finite and >= max_spline_gap_s");
   if (max_fill_gap_s > 60) return fail("max_fill_gap_s above 60 s is not a gap fill");
@@ -31,8 +30,8 @@ std::string GapFillSummary::OneLine() const {
   std::snprintf(buf, sizeof(buf),
                 "gaps %d: spline %d, rigid %d, pattern %d, left %d (%d untrusted); samples filled %d, still "
                 "missing %d; worst trial error %.1f mm",
-                gaps_found, gaps_filled_spline, gaps_filled_rigid, gaps_filled_pattern, gaps_left,
-                gaps_left_untrusted, samples_filled, samples_left_missing, 1000 * worst_trial_error_m);
+                gaps_found, gaps_filled_spline, gaps_filled_rigid, gaps_filled_pattern, gaps_left, gaps_left_untrusted,
+                samples_filled, samples_left_missing, 1000 * worst_trial_error_m);
   return buf;
 }
 
@@ -74,8 +73,8 @@ Eigen::Matrix3Xd Gather(const MarkerTrajectories& m, const std::vector<int>& mar
 
 // True and the fill when >= min_neighbours same-segment markers are anchored
 // through [before, after].
-bool RigidFill(const MarkerTrajectories& m, const Gap& gap, const std::vector<int>& segment_mates,
-               int min_neighbours, std::vector<Eigen::Vector3d>* fill) {
+bool RigidFill(const MarkerTrajectories& m, const Gap& gap, const std::vector<int>& segment_mates, int min_neighbours,
+               std::vector<Eigen::Vector3d>* fill) {
   std::vector<int> neighbours;
   for (int k : segment_mates)
     if (AnchoredThrough(m, k, gap.before, gap.after)) neighbours.push_back(k);
@@ -123,8 +122,9 @@ double DistanceSpread(const MarkerTrajectories& m, const Gap& gap, int donor) {
   return std::sqrt(std::max(0.0, sum2 / n - mean * mean));
 }
 
-bool PatternFill(const MarkerTrajectories& m, const Gap& gap, const std::vector<int>& segment_mates,
-                 std::vector<Eigen::Vector3d>* fill) {
+// The same-segment mate anchored through [before, after] whose distance to
+// the marker varies least near the gap, or -1.
+int Donor(const MarkerTrajectories& m, const Gap& gap, const std::vector<int>& segment_mates) {
   int best = -1;
   double best_spread = INFINITY;
   for (int k : segment_mates) {
@@ -135,6 +135,12 @@ bool PatternFill(const MarkerTrajectories& m, const Gap& gap, const std::vector<
       best = k;
     }
   }
+  return best;
+}
+
+bool PatternFill(const MarkerTrajectories& m, const Gap& gap, const std::vector<int>& segment_mates,
+                 std::vector<Eigen::Vector3d>* fill) {
+  const int best = Donor(m, gap, segment_mates);
   if (best < 0) return false;
   const Eigen::Vector3d offset_before = m.position(gap.before, gap.marker) - m.position(gap.before, best);
   const Eigen::Vector3d offset_after = m.position(gap.after, gap.marker) - m.position(gap.after, best);
@@ -147,14 +153,51 @@ bool PatternFill(const MarkerTrajectories& m, const Gap& gap, const std::vector<
   return true;
 }
 
+// Frames of context a spline fill reads on each side of a gap of n frames.
+int SplineWindow(int n) { return std::max(2 * n, 12); }
+
+// How much context a fill may read before and after its gap: a pretend hole is
+// given no more than its real gap has, so a gap at the edge of the take (one
+// sample after it, say) is judged by trials as short of context as itself.
+struct Context {
+  int before = std::numeric_limits<int>::max();
+  int after = std::numeric_limits<int>::max();
+};
+
+// A gap's context: the anchored runs at its two ends, not counting the end
+// samples themselves, up to SplineWindow frames.
+Context GapContext(const MarkerTrajectories& m, const Gap& gap) {
+  Context c;
+  c.before = c.after = 0;
+  const int w = SplineWindow(gap.length());
+  while (c.before < w && gap.before - c.before - 1 >= 0 && Anchor(m.state(gap.before - c.before - 1, gap.marker)))
+    ++c.before;
+  while (c.after < w && gap.after + c.after + 1 < m.num_frames && Anchor(m.state(gap.after + c.after + 1, gap.marker)))
+    ++c.after;
+  return c;
+}
+
+// The spline fills need this much context on each side of a gap beyond its
+// end samples: with less they extrapolate from one side (a 0.2 s knee gap
+// with one sample after it, at the end of the take: 45 mm off).
+constexpr int kMinSplineContext = 2;
 
 // The spline over a local window: FillShortGaps on a copy of this marker's
-// samples within max(2n, 12) frames of the gap, with the gap's own frames
-// (and, for a trial, the pretended hole) missing. False when it could not fill.
-bool LocalSplineFill(const MarkerTrajectories& m, const Gap& gap, std::vector<Eigen::Vector3d>* fill) {
+// samples within SplineWindow(n) frames of the gap (no more than `context`),
+// with the gap's own frames (and, for a trial, the pretended hole) missing.
+// With a donor (>= 0, a same-segment mate anchored through the gap) the spline
+// runs through the marker's offset from the donor at the frames where both are
+// anchored, scaled to the length blended between the gap's two ends (the mates
+// keep their distance; a spline through a turning vector shortens it), and the
+// fill is the donor plus that offset: the pattern fill with a curved offset,
+// which follows a limb's turn about its mate where the straight blend cannot.
+// False when it could not fill.
+bool LocalSplineFill(const MarkerTrajectories& m, const Gap& gap, int donor, const Context& context,
+                     std::vector<Eigen::Vector3d>* fill) {
   const int n = gap.length();
-  const int w = std::max(2 * n, 12);
-  const int from = std::max(0, gap.before - w), to = std::min(m.num_frames - 1, gap.after + w);
+  const int w = SplineWindow(n);
+  const int from = std::max(0, gap.before - std::min(w, context.before));
+  const int to = std::min(m.num_frames - 1, gap.after + std::min(w, context.after));
   MarkerTrajectories local;
   local.frame_rate = m.frame_rate;
   local.labels = {m.labels[gap.marker]};
@@ -162,29 +205,43 @@ bool LocalSplineFill(const MarkerTrajectories& m, const Gap& gap, std::vector<Ei
   for (int f = from; f <= to; ++f) {
     const bool hole = f > gap.before && f < gap.after;
     if (hole || !Anchor(m.state(f, gap.marker))) continue;
-    local.positions[f - from] = m.position(f, gap.marker);
+    if (donor >= 0 && !Anchor(m.state(f, donor))) continue;
+    local.positions[f - from] =
+        m.position(f, gap.marker) - (donor >= 0 ? m.position(f, donor) : Eigen::Vector3d::Zero());
     local.states[f - from] = SampleState::kMeasured;
   }
   FillShortGaps(n, &local);
   fill->clear();
+  const double len_a = donor >= 0 ? (m.position(gap.before, gap.marker) - m.position(gap.before, donor)).norm() : 0;
+  const double len_b = donor >= 0 ? (m.position(gap.after, gap.marker) - m.position(gap.after, donor)).norm() : 0;
   for (int f = gap.before + 1; f < gap.after; ++f) {
     if (!local.valid(f - from, 0)) return false;
-    fill->push_back(local.position(f - from, 0));
+    Eigen::Vector3d offset = local.position(f - from, 0);
+    if (donor >= 0 && offset.norm() > 0) {
+      const double s = double(f - gap.before) / (gap.after - gap.before);
+      offset *= ((1 - s) * len_a + s * len_b) / offset.norm();
+    }
+    fill->push_back(offset + (donor >= 0 ? m.position(f, donor) : Eigen::Vector3d::Zero()));
   }
   return true;
 }
 
-enum class Method { kRigid, kPattern, kSpline };
+enum class Method { kRigid, kPattern, kPatternSpline, kSpline };
 
 bool FillBy(Method method, const MarkerTrajectories& m, const Gap& gap, const std::vector<int>& mates,
-            const GapFillOptions& options, std::vector<Eigen::Vector3d>* fill) {
+            const GapFillOptions& options, const Context& context, std::vector<Eigen::Vector3d>* fill) {
   switch (method) {
     case Method::kRigid:
       return options.use_rigid && RigidFill(m, gap, mates, options.min_rigid_neighbours, fill);
     case Method::kPattern:
       return options.use_pattern && PatternFill(m, gap, mates, fill);
+    case Method::kPatternSpline: {
+      if (!options.use_curved_pattern || std::min(context.before, context.after) < kMinSplineContext) return false;
+      const int donor = Donor(m, gap, mates);
+      return donor >= 0 && LocalSplineFill(m, gap, donor, context, fill);
+    }
     case Method::kSpline:
-      return LocalSplineFill(m, gap, fill);
+      return std::min(context.before, context.after) >= kMinSplineContext && LocalSplineFill(m, gap, -1, context, fill);
   }
   return false;
 }
@@ -198,14 +255,16 @@ bool FillBy(Method method, const MarkerTrajectories& m, const Gap& gap, const st
 double TrialError(Method method, const MarkerTrajectories& m, const Gap& gap, const std::vector<int>& mates,
                   const GapFillOptions& options) {
   const int n = gap.length();
+  // Each pretend hole reads no more context than the real gap has.
+  const Context context = GapContext(m, gap);
   double worst = -1;
   std::vector<Eigen::Vector3d> fill;
-  for (const int before : {gap.before - 2 * (n + 1), gap.before - 3 * (n + 1), gap.after + (n + 1),
-                           gap.after + 2 * (n + 1)}) {
+  for (const int before :
+       {gap.before - 2 * (n + 1), gap.before - 3 * (n + 1), gap.after + (n + 1), gap.after + 2 * (n + 1)}) {
     const Gap trial{gap.marker, before, before + n + 1};
     if (trial.before < 0 || trial.after >= m.num_frames) continue;
     if (!AnchoredThrough(m, gap.marker, trial.before, trial.after)) continue;
-    if (!FillBy(method, m, trial, mates, options, &fill)) continue;
+    if (!FillBy(method, m, trial, mates, options, context, &fill)) continue;
     double sum2 = 0;
     for (int i = 0; i < n; ++i) sum2 += (fill[i] - m.position(trial.before + 1 + i, gap.marker)).squaredNorm();
     worst = std::max(worst, std::sqrt(sum2 / n));
@@ -266,24 +325,35 @@ Status FillGaps(const MarkerSet& marker_set, const GapFillOptions& options, Mark
     // Every method that can fill this gap is tried on pretend holes of the
     // same length beside it; the one with the least trial error fills it,
     // unless even that error is above max_trial_error_m (then it stays missing).
+    // The curved pattern fill only where no rigid frame exists (a segment
+    // with fewer than three markers in view): where one does, the rigid fill
+    // is the physical model, and on the real jumping take the curved one won
+    // some pelvis trials only to miss by 27 mm where the rigid one left the
+    // gap missing.
     Method best = Method::kSpline;
     double best_error = INFINITY;
-    for (Method method : {Method::kRigid, Method::kPattern, Method::kSpline}) {
+    const Context context = GapContext(m, gap);
+    bool rigid = false;
+    for (Method method : {Method::kRigid, Method::kPattern, Method::kPatternSpline, Method::kSpline}) {
+      if (method == Method::kPatternSpline && rigid) continue;
       if (method != Method::kSpline && mates[gap.marker].empty()) continue;
-      if (!FillBy(method, m, gap, mates[gap.marker], options, &fill)) continue;
+      if (!FillBy(method, m, gap, mates[gap.marker], options, context, &fill)) continue;
+      if (method == Method::kRigid) rigid = true;
       const double error = TrialError(method, m, gap, mates[gap.marker], options);
       if (error < best_error) {
         best_error = error;
         best = method;
       }
     }
-    if (!(best_error <= options.max_trial_error_m) || !FillBy(best, m, gap, mates[gap.marker], options, &fill)) {
+    if (!(best_error <= options.max_trial_error_m) ||
+        !FillBy(best, m, gap, mates[gap.marker], options, context, &fill)) {
       ++s.gaps_left;
       if (std::isfinite(best_error)) ++s.gaps_left_untrusted;
       continue;
     }
-    (best == Method::kRigid ? s.gaps_filled_rigid : best == Method::kPattern ? s.gaps_filled_pattern
-                                                                             : s.gaps_filled_spline)++;
+    (best == Method::kRigid    ? s.gaps_filled_rigid
+     : best == Method::kSpline ? s.gaps_filled_spline
+                               : s.gaps_filled_pattern)++;
     s.worst_trial_error_m = std::max(s.worst_trial_error_m, best_error);
     for (int i = 0; i < n; ++i) {
       const size_t at = out.Index(gap.before + 1 + i, gap.marker);

@@ -24,11 +24,24 @@
 //    s (p(b) - donor(b)): the donor's shape, offset blended to meet both ends.
 //    Exact when the segment translates; it does not follow a turn, so on fast
 //    limbs it can be worse than the spline (see tests/capture/gap_fill_test.cpp).
+//  - curved pattern fill, where no rigid fill applies (a segment with fewer
+//    than three other markers in view: a thigh's LTHI-LKNE, a shank's
+//    LSHN-LANK): the same donor; the marker's offset from it is splined over
+//    the frames around the gap (the local window below), scaled to the length
+//    blended between the two ends (the mates keep their distance; a spline
+//    through a turning vector shortens it), and added to the donor. It follows
+//    the limb's turn about its mate, which the straight blend cannot (the
+//    8-camera round trip's 0.2 s LKNE gap: 2.9 mm against 6.8 by the best of
+//    the others).
 //  - between the two limits the method is not fixed by the rules above: each
-//    one that applies (rigid, pattern, or the spline over a local window) is
-//    tried on pretend holes of the same length in the marker's own measured
-//    samples beside the gap, and the least trial error wins; a gap whose best
+//    one that applies (rigid, pattern, curved pattern, or the spline over a
+//    local window) is tried on pretend holes of the same length in the
+//    marker's own measured samples beside the gap, and the least trial error
+//    wins; a gap whose best
 //    trial error is above max_trial_error_m stays missing (see GapFillOptions).
+//    A pretend hole reads no more context than its gap has, and the spline
+//    fills need two anchored samples beyond each end (a gap with one sample
+//    between it and the end of the take would be extrapolated).
 //  - longer gaps, gaps whose marker is not in `marker_set` (no segment: only
 //    the spline applies), or gaps no method covers stay kMissing.
 //
@@ -47,11 +60,12 @@
 namespace mocap {
 
 struct GapFillOptions {
-  double max_spline_gap_s = 0.1;   // >= 0; 0 = no spline fill
-  double max_fill_gap_s = 0.3;     // >= max_spline_gap_s; longer gaps stay missing
-  int min_rigid_neighbours = 3;    // >= 3 (a rigid frame needs three points)
+  double max_spline_gap_s = 0.1;  // >= 0; 0 = no spline fill
+  double max_fill_gap_s = 0.3;    // >= max_spline_gap_s; longer gaps stay missing
+  int min_rigid_neighbours = 3;   // >= 3 (a rigid frame needs three points)
   bool use_rigid = true;
   bool use_pattern = true;
+  bool use_curved_pattern = true;  // the pattern fill with a splined offset (below)
   // Gaps longer than max_spline_gap_s: each applicable method (rigid, pattern,
   // and the spline itself) is tried on pretend holes of the same length in the
   // marker's own measured samples just before and after the gap; the least
@@ -62,15 +76,15 @@ struct GapFillOptions {
 };
 
 struct GapFillSummary {
-  int gaps_found = 0;           // interior gaps (ends excluded)
+  int gaps_found = 0;  // interior gaps (ends excluded)
   int gaps_filled_spline = 0;
   int gaps_filled_rigid = 0;
-  int gaps_filled_pattern = 0;
-  int gaps_left = 0;            // interior gaps left missing (too long, no method, or untrusted)
-  int gaps_left_untrusted = 0;  // of those: every method's trial error was above max_trial_error_m
+  int gaps_filled_pattern = 0;     // straight or curved
+  int gaps_left = 0;               // interior gaps left missing (too long, no method, or untrusted)
+  int gaps_left_untrusted = 0;     // of those: every method's trial error was above max_trial_error_m
   double worst_trial_error_m = 0;  // largest trial error of a gap that was filled (beyond the spline limit)
   int samples_filled = 0;
-  int samples_left_missing = 0; // all missing samples after the fill, ends included
+  int samples_left_missing = 0;  // all missing samples after the fill, ends included
   std::string OneLine() const;
 };
 

@@ -69,9 +69,9 @@ TEST(GapFill, RefusesBadOptionsAndInputs) {
   m.labels = {"a"};
   m.Resize(10, 1);
   const MarkerSet set = BuiltinMarkerSet();
-  EXPECT_FALSE(FillGaps(set, o, &m).ok());               // bad options
+  EXPECT_FALSE(FillGaps(set, o, &m).ok());  // bad options
   EXPECT_FALSE(FillGaps(set, GapFillOptions(), nullptr).ok());
-  m.states[3] = SampleState::kMeasured;                  // measured but NaN
+  m.states[3] = SampleState::kMeasured;  // measured but NaN
   const Status s = FillGaps(set, GapFillOptions(), &m);
   EXPECT_FALSE(s.ok());
   EXPECT_EQ(s.message().find('\n'), std::string::npos);
@@ -83,7 +83,7 @@ TEST(GapFill, RefusesBadOptionsAndInputs) {
 // on it with a hole. Rigid fill is exact (to rounding); the spline cannot be.
 TEST(GapFill, RigidFillIsExactOnARigidBody) {
   MarkerSet set;
-  for (const char* name : {"a", "b", "c", "d"}) set.markers.push_back({name, "pelvis", {}, 1.0, {}});
+  for (const char* name : {"a", "b", "c", "d"}) set.markers.push_back({name, "pelvis", {}, 1.0, 0.0, {}});
   const Eigen::Vector3d local[4] = {{0.1, 0, 0}, {0, 0.12, 0}, {0, 0, 0.09}, {0.05, -0.07, 0.11}};
   MarkerTrajectories m;
   m.frame_rate = 100;
@@ -111,17 +111,32 @@ TEST(GapFill, RigidFillIsExactOnARigidBody) {
   EXPECT_EQ(m.state(105, 3), SampleState::kMeasured);
 
   // With one neighbour gone for one frame inside the hole only two are left
-  // throughout: no rigid fill. The trial then picks between the one-donor
-  // pattern (which cannot follow this body's turn) and the spline (smooth
-  // here): the spline's pretend-hole error is the lower one.
+  // throughout: no rigid fill. The trial then picks among the one-donor
+  // pattern (its straight offset blend cannot follow this body's turn), the
+  // curved pattern (the offset from the donor splined and kept at the mates'
+  // distance) and the spline: the curved pattern's pretend-hole error is the
+  // lowest. The one-frame hole is the spline's.
   m = truth;
   Knock(&m, 3, 80, 25);
   Knock(&m, 2, 90, 1);
   ASSERT_TRUE(FillGaps(set, GapFillOptions(), &m, &summary).ok());
   EXPECT_EQ(summary.gaps_found, 2);
   EXPECT_EQ(summary.gaps_filled_rigid, 0) << summary.OneLine();
+  EXPECT_EQ(summary.gaps_filled_pattern, 1) << summary.OneLine();
+  EXPECT_EQ(summary.gaps_filled_spline, 1) << summary.OneLine();
+  const double curved = FillRms(m, truth, 3, 80, 25);
+  MarkerTrajectories by_spline = truth;
+  Knock(&by_spline, 3, 80, 25);
+  Knock(&by_spline, 2, 90, 1);
+  GapFillOptions spline_only;
+  spline_only.use_pattern = spline_only.use_curved_pattern = false;
+  ASSERT_TRUE(FillGaps(set, spline_only, &by_spline, &summary).ok());
   EXPECT_EQ(summary.gaps_filled_spline, 2) << summary.OneLine();
-  EXPECT_LT(FillRms(m, truth, 3, 80, 25), 1e-3);
+  const double spline = FillRms(by_spline, truth, 3, 80, 25);
+  std::printf("turning body, 0.25 s, two neighbours: curved pattern %.4f mm, spline %.4f mm\n", 1e3 * curved,
+              1e3 * spline);
+  EXPECT_LT(curved, 1e-3);
+  EXPECT_LT(curved, spline);
   // Filled samples (marker 2 at frame 90) never serve as neighbours, so the
   // result does not depend on which gap is filled first.
   EXPECT_EQ(m.state(90, 2), SampleState::kFilled);
@@ -130,7 +145,7 @@ TEST(GapFill, RigidFillIsExactOnARigidBody) {
 // Pattern fill is exact when the segment only translates.
 TEST(GapFill, PatternFillIsExactOnATranslatingPair) {
   MarkerSet set;
-  for (const char* name : {"a", "b"}) set.markers.push_back({name, "hand_l", {}, 1.0, {}});
+  for (const char* name : {"a", "b"}) set.markers.push_back({name, "hand_l", {}, 1.0, 0.0, {}});
   MarkerTrajectories m;
   m.frame_rate = 100;
   m.labels = {"a", "b"};
@@ -199,7 +214,7 @@ void RunCases(const MarkerSet& set, const MarkerTrajectories& truth, const std::
       GapFillSummary s;
       ASSERT_TRUE(FillGaps(set, GapFillOptions(), &m, &s).ok());
       ++*total;
-      const std::string method = s.gaps_filled_spline   ? "spline"
+      const std::string method = s.gaps_filled_spline    ? "spline"
                                  : s.gaps_filled_rigid   ? "rigid"
                                  : s.gaps_filled_pattern ? "pattern"
                                                          : "none";
@@ -255,13 +270,12 @@ TEST_F(CmuGaps, SplineFillsShortGapsWithinThreeMillimetres) {
   double worst, mean;
   int filled, total;
   RunCases(set_, truth_, {{"LFWT", 0.05}, {"LKNE", 0.05}, {"LWRA", 0.05}}, "spline", &worst, &mean, &filled, &total);
-  std::printf("spline 0.05 s: %d/%d filled, mean RMS %.2f mm, worst %.2f mm\n", filled, total, mean * 1e3,
-              worst * 1e3);
+  std::printf("spline 0.05 s: %d/%d filled, mean RMS %.2f mm, worst %.2f mm\n", filled, total, mean * 1e3, worst * 1e3);
   EXPECT_EQ(filled, total);
   EXPECT_LE(worst, 3e-3);
   RunCases(set_, truth_, {{"RTOE", 0.1}, {"LFHD", 0.1}, {"RFIN", 0.1}}, "spline", &worst, &mean, &filled, &total);
-  std::printf("spline 0.1 s (target missed on fast markers): %d/%d filled, mean RMS %.2f mm, worst %.2f mm\n",
-              filled, total, mean * 1e3, worst * 1e3);
+  std::printf("spline 0.1 s (target missed on fast markers): %d/%d filled, mean RMS %.2f mm, worst %.2f mm\n", filled,
+              total, mean * 1e3, worst * 1e3);
   EXPECT_EQ(filled, total);
 }
 
@@ -270,15 +284,17 @@ TEST_F(CmuGaps, RigidFillsMediumGapsBetterThanTheSpline) {
   int filled, total;
   // Head (4 markers on a headband): rigid.
   RunCases(set_, truth_, {{"RBHD", 0.2}}, "rigid", &worst, &mean, &filled, &total, &spline_mean);
-  std::printf("rigid head 0.2 s: %d/%d filled, mean RMS %.2f mm (spline alone %.2f mm), worst %.2f mm\n", filled,
-              total, mean * 1e3, spline_mean * 1e3, worst * 1e3);
+  std::printf("rigid head 0.2 s: %d/%d filled, mean RMS %.2f mm (spline alone %.2f mm), worst %.2f mm\n", filled, total,
+              mean * 1e3, spline_mean * 1e3, worst * 1e3);
   EXPECT_EQ(filled, total);
   EXPECT_LE(worst, 3e-3);
   // Pelvis belt (4) and chest (5) flex; head at 0.3 s is just over 3 mm.
-  RunCases(set_, truth_, {{"LFWT", 0.2}, {"RBWT", 0.3}, {"LFHD", 0.3}, {"CLAV", 0.3}, {"T10", 0.3}}, "", &worst,
-           &mean, &filled, &total, &spline_mean);
-  std::printf("rigid or spline by trial 0.2-0.3 s (target missed): %d/%d filled, mean RMS %.2f mm (spline alone %.2f mm), worst %.2f mm\n",
-              filled, total, mean * 1e3, spline_mean * 1e3, worst * 1e3);
+  RunCases(set_, truth_, {{"LFWT", 0.2}, {"RBWT", 0.3}, {"LFHD", 0.3}, {"CLAV", 0.3}, {"T10", 0.3}}, "", &worst, &mean,
+           &filled, &total, &spline_mean);
+  std::printf(
+      "rigid or spline by trial 0.2-0.3 s (target missed): %d/%d filled, mean RMS %.2f mm (spline alone %.2f mm), "
+      "worst %.2f mm\n",
+      filled, total, mean * 1e3, spline_mean * 1e3, worst * 1e3);
   // Gaps whose best worst-trial error is above 10 mm are left missing by design
   // (27 of 40 are filled here); what is filled must not be far off its trial.
   EXPECT_GE(filled, total / 2);
@@ -294,8 +310,8 @@ TEST_F(CmuGaps, RigidFillsMediumGapsBetterThanTheSpline) {
 TEST_F(CmuGaps, MediumGapsOnFastLimbsAreFilledOnlyWhenATrialSaysSo) {
   double worst, mean, spline_mean;
   int filled, total;
-  RunCases(set_, truth_, {{"LWRA", 0.2}, {"RWRB", 0.3}, {"LANK", 0.2}, {"RHEE", 0.3}, {"LTHI", 0.3}, {"RELB", 0.2}},
-           "", &worst, &mean, &filled, &total, &spline_mean);
+  RunCases(set_, truth_, {{"LWRA", 0.2}, {"RWRB", 0.3}, {"LANK", 0.2}, {"RHEE", 0.3}, {"LTHI", 0.3}, {"RELB", 0.2}}, "",
+           &worst, &mean, &filled, &total, &spline_mean);
   std::printf("fast limbs 0.2-0.3 s: %d/%d filled, mean RMS %.2f mm (spline alone on all %.2f mm), worst %.2f mm\n",
               filled, total, mean * 1e3, spline_mean * 1e3, worst * 1e3);
   EXPECT_GT(filled, 0);

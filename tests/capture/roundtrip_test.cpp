@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
+#include "capture/gap_fill.h"
 #include "capture/points2d.h"
 #include "capture/track_pipeline.h"
 #include "data/camera_files.h"
@@ -271,7 +272,9 @@ TEST(Roundtrip, EightCamerasFromFootage) {
   std::vector<FrameBlobs> frames;
   double rate = 0;
   int blobs = 0;
-  ASSERT_TRUE(DetectFootageBlobs(t.dir + "/videos", t.rig, BlobOptions(), Options().min_blob_quality, 2, {}, &frames, &rate, &blobs).ok());
+  ASSERT_TRUE(DetectFootageBlobs(t.dir + "/videos", t.rig, BlobOptions(), Options().min_blob_quality, 2, {}, &frames,
+                                 &rate, &blobs)
+                  .ok());
   EXPECT_NEAR(rate, kFps, 1e-6);
   ASSERT_EQ(static_cast<int>(frames.size()), t.truth.num_frames);
 
@@ -318,10 +321,11 @@ TEST(Roundtrip, EightCamerasFromFootage) {
     }
   }
   const int points = ms.points;
-  std::printf("8 cameras, footage: %s\n  %d ghost points, %d biased by 5-20 mm, %d/%d fully visible markers found, "
-              "%.3f mm RMS (points within 5 mm)\n",
-              ms.OneLine().c_str(), ghosts, biased, found, recoverable,
-              1e3 * std::sqrt(sum2 / std::max(1, points - ghosts - biased)));
+  std::printf(
+      "8 cameras, footage: %s\n  %d ghost points, %d biased by 5-20 mm, %d/%d fully visible markers found, "
+      "%.3f mm RMS (points within 5 mm)\n",
+      ms.OneLine().c_str(), ghosts, biased, found, recoverable,
+      1e3 * std::sqrt(sum2 / std::max(1, points - ghosts - biased)));
   EXPECT_EQ(ghosts, 0);
   EXPECT_EQ(found, recoverable);
   EXPECT_GT(ms.blobs_unused, 0);  // the ghost reflections are there, and unused
@@ -341,11 +345,11 @@ TEST(Roundtrip, EightCamerasFromFootage) {
 
 // Gaps: two markers hidden from every camera, one for 0.2 s (filled, <= 3 mm
 // RMS) and one for 0.5 s (longer than max_fill_gap_s: left missing).
-// DISABLED (issue 4 open): the 0.2 s gap is filled at 6.8 mm RMS (target 3):
-// LKNE shares its thigh segment with LTHI alone, so the fill is a pattern
-// fill from one donor, which cannot follow the bending knee. (No sample is
-// mislabelled since the start-up names sparse segments by joint distances.)
-TEST(Roundtrip, DISABLED_GapsFilledUpToTheLimitAndNoFurther) {
+// LKNE shares its thigh segment with LTHI alone, so no rigid fill applies;
+// the curved pattern fill (its offset from LTHI splined) gives 2.91 mm, where
+// the straight one-donor pattern, which cannot follow the bending knee, gave
+// 6.8 mm and kept this test disabled.
+TEST(Roundtrip, GapsFilledUpToTheLimitAndNoFurther) {
   const Take& t = StudioTake();
   ASSERT_TRUE(t.status.ok()) << t.status.message();
   const int short_gap = static_cast<int>(0.2 * kFps), long_gap = static_cast<int>(0.5 * kFps);
@@ -371,6 +375,64 @@ TEST(Roundtrip, DISABLED_GapsFilledUpToTheLimitAndNoFurther) {
   std::printf("gaps: 0.2 s gap filled %.3f mm RMS; %s\n", rms_mm, summary.gaps.OneLine().c_str());
   EXPECT_LE(rms_mm, 3.0);
   EXPECT_EQ(c.mislabelled, 0);
+}
+
+// Every 0.2 s hole that fits in the tracked 8-camera take (each marker, a hole
+// every 6 frames where the marker was measured throughout), filled and
+// compared with the truth: the curved pattern fill against the same fill
+// without it (GapFillOptions::use_curved_pattern).
+TEST(Roundtrip, ShortGapsAcrossTheTakeAgainstTheTruth) {
+  const Take& t = StudioTake();
+  ASSERT_TRUE(t.status.ok()) << t.status.message();
+  const std::vector<FrameBlobs> frames = TruthBlobs(t, {0, 1, 2, 3, 4, 5, 6, 7}, 0.02, {}, 3);
+  MarkerTrajectories tracked;
+  TrackSummary summary;
+  ASSERT_TRUE(TrackBlobs(frames, t.rig, t.skeleton, t.marker_set, Options(), {}, &tracked, &summary).ok());
+  const int n = static_cast<int>(0.2 * kFps);
+  struct Sweep {
+    int gaps = 0, left = 0, within_3mm = 0;
+    double sum2 = 0;
+    long samples = 0;
+    double rms_mm() const { return 1e3 * std::sqrt(sum2 / std::max<long>(samples, 1)); }
+  };
+  auto sweep = [&](const GapFillOptions& options) {
+    Sweep w;
+    for (int k = 0; k < tracked.num_markers(); ++k) {
+      const int truth_k = t.truth.Find(tracked.labels[k]);
+      for (int start = 6; start + n + 6 <= tracked.num_frames; start += 6) {
+        bool measured = true;
+        for (int f = start - 1; f <= start + n; ++f)
+          measured = measured && tracked.state(f, k) == SampleState::kMeasured;
+        if (!measured) continue;
+        MarkerTrajectories m = tracked;
+        for (int f = start; f < start + n; ++f) m.states[m.Index(f, k)] = SampleState::kMissing;
+        GapFillSummary gs;
+        EXPECT_TRUE(FillGaps(t.marker_set, options, &m, &gs).ok());
+        ++w.gaps;
+        if (m.state(start, k) != SampleState::kFilled) {
+          ++w.left;
+          continue;
+        }
+        double sum2 = 0;
+        for (int f = start; f < start + n; ++f) sum2 += (m.position(f, k) - t.truth.position(f, truth_k)).squaredNorm();
+        w.sum2 += sum2;
+        w.samples += n;
+        w.within_3mm += std::sqrt(sum2 / n) <= 0.003;
+      }
+    }
+    return w;
+  };
+  GapFillOptions straight;
+  straight.use_curved_pattern = false;
+  const Sweep with = sweep(GapFillOptions()), without = sweep(straight);
+  for (const auto& [name, w] :
+       {std::pair<const char*, const Sweep&>{"with the curved pattern", with}, {"without it", without}})
+    std::printf("0.2 s holes, %s: %d holes, %d left missing, %d filled within 3 mm, filled RMS %.2f mm\n", name, w.gaps,
+                w.left, w.within_3mm, w.rms_mm());
+  ASSERT_GT(with.gaps, 300);
+  EXPECT_LT(with.rms_mm(), 0.85 * without.rms_mm());
+  EXPECT_GT(with.within_3mm, without.within_3mm);
+  EXPECT_LE(with.left, without.left);
 }
 
 // 4 of the 8 cameras (every other one around the ring), centroid noise 0.3 px.
