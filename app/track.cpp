@@ -18,6 +18,7 @@
 #include "data/camera_files.h"
 #include "data/formats.h"
 #include "data/model_files.h"
+#include "solve/model_fill.h"
 
 namespace mocap::app {
 namespace {
@@ -37,6 +38,7 @@ struct Args {
   double epipolar_gate = 2, reprojection_gate = 2;
   double max_spline_gap = 0.1, max_fill_gap = 0.3;
   bool keep_spikes = false;
+  bool model_fill = false;
   int init_frame = -1;
 };
 
@@ -86,8 +88,8 @@ nlohmann::json ReportJson(const TrackSummary& s, const MarkerTrajectories* marke
   j["samples_filled"] = s.gaps.samples_filled;
   j["samples_left_missing"] = s.gaps.samples_left_missing;
   j["samples_filtered"] = s.samples_filtered;
-  j["seconds"] = {{"detect", s.detect_seconds}, {"match", s.match_seconds}, {"label", s.label_seconds},
-                  {"fill", s.fill_seconds}};
+  j["seconds"] = {
+      {"detect", s.detect_seconds}, {"match", s.match_seconds}, {"label", s.label_seconds}, {"fill", s.fill_seconds}};
   j["per_camera"] = nlohmann::json::array();
   for (size_t c = 0; c < s.matching.cameras.size() && c < rig.cameras.size(); ++c) {
     const CameraMatchStats& m = s.matching.cameras[c];
@@ -120,9 +122,10 @@ int Run(const Args& a) {
   if (Status s = LoadBuiltinSkeleton(&skeleton); !s.ok()) return ReportError(s.message());
   MarkerSet marker_set;
   std::string set_path = a.markerset;
-  if (set_path.empty() && std::filesystem::exists(a.take + "/markerset.json", ec)) set_path = a.take + "/markerset.json";
-  const Status set_status =
-      set_path.empty() ? LoadBuiltinMarkerSet(skeleton, &marker_set) : ReadMarkerSetJson(set_path, skeleton, &marker_set);
+  if (set_path.empty() && std::filesystem::exists(a.take + "/markerset.json", ec))
+    set_path = a.take + "/markerset.json";
+  const Status set_status = set_path.empty() ? LoadBuiltinMarkerSet(skeleton, &marker_set)
+                                             : ReadMarkerSetJson(set_path, skeleton, &marker_set);
   if (!set_status.ok()) return ReportError(set_status.message());
 
   TrackOptions options;
@@ -169,14 +172,36 @@ int Run(const Args& a) {
     ReportError(status.message());
     return 1;
   }
+  ModelFillSummary model_fill;
+  if (a.model_fill) {
+    ModelFillOptions mo;
+    mo.max_gap_s = std::max(a.max_fill_gap, 1e-9);
+    mo.solve.smoother_threads = options.threads;
+    if (Status s = FillGapsFromModel(Subject{skeleton, marker_set}, mo, &markers, &model_fill); !s.ok()) {
+      // Good input, a stage that could not run (the solve refused the take): a failed stage.
+      (void)UpdateReportStage(report_path, ReportJson(summary, nullptr, rig, labels, out, s.message()));
+      ReportError(a.take + ": " + s.message());
+      return 1;
+    }
+  }
+  nlohmann::json entry = ReportJson(summary, &markers, rig, labels, out, "");
+  if (a.model_fill) {
+    int missing = 0;
+    for (SampleState state : markers.states) missing += state == SampleState::kMissing;
+    entry["samples_left_missing"] = missing;
+    entry["model_fill"] = {
+        {"gaps_found", model_fill.gaps_found},         {"gaps_filled", model_fill.gaps_filled},
+        {"gaps_replaced", model_fill.gaps_replaced},   {"gaps_untrusted", model_fill.gaps_untrusted},
+        {"samples_filled", model_fill.samples_filled}, {"solve_rms_mm", 1000 * model_fill.solve_rms}};
+  }
   if (Status s = WriteMarkerFile(out, markers); !s.ok()) return ReportError(s.message());
-  if (Status s = UpdateReportStage(report_path, ReportJson(summary, &markers, rig, labels, out, "")); !s.ok())
-    return ReportError(s.message());
+  if (Status s = UpdateReportStage(report_path, entry); !s.ok()) return ReportError(s.message());
   std::cout << summary.matching.OneLine() << "\n"
             << summary.labelling.OneLine() << "\n"
             << summary.gaps.OneLine() << "\n"
-            << summary.OneLine() << "\nwrote " << out << " (" << markers.num_markers() << " markers, "
-            << markers.num_frames << " frames) and " << report_path << "\n";
+            << (a.model_fill ? model_fill.OneLine() + "\n" : std::string()) << summary.OneLine() << "\nwrote " << out
+            << " (" << markers.num_markers() << " markers, " << markers.num_frames << " frames) and " << report_path
+            << "\n";
   return 0;
 }
 
@@ -205,7 +230,9 @@ void RegisterTrack(CLI::App& app, int* exit_code) {
   cmd->add_option("--fps", a->fps, "Frame rate in Hz (default: the videos' own; required for PNGs and CSVs)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--threads", a->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 256));
-  cmd->add_option("--threshold", a->threshold, "Blob threshold, grey level")->capture_default_str()->check(CLI::Range(0, 254));
+  cmd->add_option("--threshold", a->threshold, "Blob threshold, grey level")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 254));
   cmd->add_option("--min-cameras", a->min_cameras, "Cameras a new 3D point needs (ghosts have two)")
       ->capture_default_str()
       ->check(CLI::Range(2, 64));
@@ -222,9 +249,13 @@ void RegisterTrack(CLI::App& app, int* exit_code) {
                   "Gaps up to this many seconds: rigid-body or pattern fill; longer stay missing")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--model-fill", a->model_fill,
+                "After the capture's fills, fill gaps up to --max-fill-gap from the skeleton solved to the take "
+                "(the subject calibrated first), where the solve follows the marker around the gap "
+                "(solve/model_fill.h)");
   cmd->add_flag("--keep-spikes", a->keep_spikes,
-               "Keep one-frame spikes (a sample off its own track while its segment's distances jump); by "
-               "default they are removed and the one-frame gap filled");
+                "Keep one-frame spikes (a sample off its own track while its segment's distances jump); by "
+                "default they are removed and the one-frame gap filled");
   cmd->add_option("--init-frame", a->init_frame,
                   "Frame (from 0) the labelling starts from, the subject standing with every marker in view "
                   "(default: the stillest well-fitting frame, found automatically)")

@@ -37,6 +37,6 @@ if(TARGET app_tests)
 endif()
 # capture tests write videos and PNGs with OpenCV and render studio calibration footage (calibration_test.cpp).
 if(TARGET capture_tests)
-  target_link_libraries(capture_tests PRIVATE mocap_playback ${OpenCV_LIBS})
+  target_link_libraries(capture_tests PRIVATE mocap_playback mocap_solve ${OpenCV_LIBS})
   add_dependencies(capture_tests mocap)  # the triangulate command tests run the binary
 endif()

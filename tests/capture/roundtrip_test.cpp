@@ -16,6 +16,7 @@
 #include "data/formats.h"
 #include "data/model_files.h"
 #include "playback/studio.h"
+#include "solve/model_fill.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
@@ -377,6 +378,22 @@ TEST(Roundtrip, GapsFilledUpToTheLimitAndNoFurther) {
   EXPECT_EQ(c.mislabelled, 0);
 }
 
+// The 8-camera take tracked once (0.02 px centroid noise, nothing hidden),
+// for the gap-fill tests that knock holes into it; empty when it fails.
+const MarkerTrajectories& TrackedStudioTake() {
+  static const MarkerTrajectories tracked = [] {
+    const Take& t = StudioTake();
+    MarkerTrajectories m;
+    if (!t.status.ok()) return m;
+    const std::vector<FrameBlobs> frames = TruthBlobs(t, {0, 1, 2, 3, 4, 5, 6, 7}, 0.02, {}, 3);
+    TrackSummary summary;
+    if (!TrackBlobs(frames, t.rig, t.skeleton, t.marker_set, Options(), {}, &m, &summary).ok())
+      return MarkerTrajectories();
+    return m;
+  }();
+  return tracked;
+}
+
 // Every 0.2 s hole that fits in the tracked 8-camera take (each marker, a hole
 // every 6 frames where the marker was measured throughout), filled and
 // compared with the truth: the curved pattern fill against the same fill
@@ -384,10 +401,8 @@ TEST(Roundtrip, GapsFilledUpToTheLimitAndNoFurther) {
 TEST(Roundtrip, ShortGapsAcrossTheTakeAgainstTheTruth) {
   const Take& t = StudioTake();
   ASSERT_TRUE(t.status.ok()) << t.status.message();
-  const std::vector<FrameBlobs> frames = TruthBlobs(t, {0, 1, 2, 3, 4, 5, 6, 7}, 0.02, {}, 3);
-  MarkerTrajectories tracked;
-  TrackSummary summary;
-  ASSERT_TRUE(TrackBlobs(frames, t.rig, t.skeleton, t.marker_set, Options(), {}, &tracked, &summary).ok());
+  const MarkerTrajectories& tracked = TrackedStudioTake();
+  ASSERT_GT(tracked.num_frames, 0) << "the 8-camera take did not track";
   const int n = static_cast<int>(0.2 * kFps);
   struct Sweep {
     int gaps = 0, left = 0, within_3mm = 0;
@@ -433,6 +448,87 @@ TEST(Roundtrip, ShortGapsAcrossTheTakeAgainstTheTruth) {
   EXPECT_LT(with.rms_mm(), 0.85 * without.rms_mm());
   EXPECT_GT(with.within_3mm, without.within_3mm);
   EXPECT_LE(with.left, without.left);
+}
+
+// The fill from the solved skeleton (solve/model_fill.h) on 0.3 s holes, the
+// longest the capture fills: one hole in every marker at once (at staggered
+// places), three rounds, against the truth; beside the capture's own fill of
+// the same holes (which leaves most of them missing or fills them far off).
+// Gives 115 of 117 holes within 3 mm, 0.72 mm RMS; the capture alone leaves
+// 73 of them missing and fills 15 within 3 mm.
+TEST(Roundtrip, ModelFillsPointThreeSecondHolesWithinThreeMillimetres) {
+  const Take& t = StudioTake();
+  ASSERT_TRUE(t.status.ok()) << t.status.message();
+  const MarkerTrajectories& tracked = TrackedStudioTake();
+  ASSERT_GT(tracked.num_frames, 0) << "the 8-camera take did not track";
+  const int n = static_cast<int>(0.3 * kFps);
+  const int span = tracked.num_frames - n - 8;
+  ASSERT_GT(span, 20);
+  int holes = 0, within = 0, capture_within = 0, capture_left = 0;
+  double sum2 = 0, capture_sum2 = 0;
+  long samples = 0, capture_samples = 0;
+  for (int round = 0; round < 3; ++round) {
+    MarkerTrajectories m = tracked;
+    std::vector<int> start(m.num_markers(), -1);
+    for (int k = 0; k < m.num_markers(); ++k) {
+      const int s0 = 4 + (k * 7 + round * 13) % span;
+      bool measured = true;
+      for (int f = s0 - 1; f <= s0 + n; ++f) measured = measured && m.state(f, k) == SampleState::kMeasured;
+      if (!measured) continue;
+      start[k] = s0;
+      for (int f = s0; f < s0 + n; ++f) m.states[m.Index(f, k)] = SampleState::kMissing;
+    }
+    // As `mocap track --model-fill` does: the capture's fill first, the model's over it.
+    GapFillSummary gs;
+    ASSERT_TRUE(FillGaps(t.marker_set, GapFillOptions(), &m, &gs).ok());
+    const MarkerTrajectories by_capture = m;
+    ModelFillSummary ms;
+    const Status fill = FillGapsFromModel(Subject{t.skeleton, t.marker_set}, ModelFillOptions(), &m, &ms);
+    ASSERT_TRUE(fill.ok()) << fill.message();
+    std::printf("round %d: %s\n", round, ms.OneLine().c_str());
+    // The wrists' finger markers are left to the capture: the two wrist
+    // markers lie on the wrist's axis, so nothing else sees the hand turn.
+    EXPECT_EQ(ms.gaps_untrusted, 2);
+    for (int k = 0; k < m.num_markers(); ++k) {
+      if (start[k] < 0) continue;
+      const int truth_k = t.truth.Find(m.labels[k]);
+      double hole2 = 0, capture2 = 0;
+      bool filled = true, capture_filled = true;
+      for (int f = start[k]; f < start[k] + n; ++f) {
+        filled = filled && m.state(f, k) == SampleState::kFilled;
+        capture_filled = capture_filled && by_capture.state(f, k) == SampleState::kFilled;
+        hole2 += (m.position(f, k) - t.truth.position(f, truth_k)).squaredNorm();
+        capture2 += (by_capture.position(f, k) - t.truth.position(f, truth_k)).squaredNorm();
+      }
+      const int mid = start[k] + n / 2;
+      const bool by_model = m.state(mid, k) != by_capture.state(mid, k) ||
+                            (m.valid(mid, k) && m.position(mid, k) != by_capture.position(mid, k));
+      if (!by_model) {
+        EXPECT_NE(m.labels[k].find("FIN"), std::string::npos) << m.labels[k] << " left to the capture";
+        continue;
+      }
+      ++holes;
+      EXPECT_TRUE(filled) << m.labels[k] << " at " << start[k];
+      if (!filled) continue;
+      sum2 += hole2, samples += n;
+      within += std::sqrt(hole2 / n) <= 0.003;
+      if (!capture_filled) {
+        ++capture_left;
+        continue;
+      }
+      capture_sum2 += capture2, capture_samples += n;
+      capture_within += std::sqrt(capture2 / n) <= 0.003;
+    }
+  }
+  const double rms_mm = 1e3 * std::sqrt(sum2 / std::max<long>(samples, 1));
+  std::printf(
+      "0.3 s holes: %d; from the model %d within 3 mm, RMS %.2f mm; the capture's fill: %d left missing, "
+      "%d within 3 mm, RMS %.2f mm over the ones it filled\n",
+      holes, within, rms_mm, capture_left, capture_within,
+      1e3 * std::sqrt(capture_sum2 / std::max<long>(capture_samples, 1)));
+  ASSERT_GT(holes, 80);
+  EXPECT_LE(rms_mm, 3.0);
+  EXPECT_GE(within, holes * 9 / 10);
 }
 
 // 4 of the 8 cameras (every other one around the ring), centroid noise 0.3 px.
