@@ -35,7 +35,8 @@ endif()
 if(TARGET app_tests)
   target_link_libraries(app_tests PRIVATE ${OpenCV_LIBS})
 endif()
-# capture tests write videos and PNGs with OpenCV and render studio calibration footage (calibration_test.cpp).
+# capture tests write videos and PNGs with OpenCV, render studio calibration footage (calibration_test.cpp) and
+# fill round-trip gaps from the solved skeleton (roundtrip_test.cpp: solve/model_fill.h).
 if(TARGET capture_tests)
   target_link_libraries(capture_tests PRIVATE mocap_playback mocap_solve ${OpenCV_LIBS})
   add_dependencies(capture_tests mocap)  # the triangulate command tests run the binary
