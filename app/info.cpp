@@ -27,6 +27,9 @@ void AddMarkerFacts(const MarkerTrajectories& m, Facts* f) {
   (*f)["rate_hz"] = m.frame_rate;
   (*f)["duration_s"] = m.num_frames / m.frame_rate;
   (*f)["valid_samples"] = m.CountValid();
+  long filled = 0;
+  for (SampleState s : m.states) filled += s == SampleState::kFilled;
+  (*f)["filled_samples"] = filled;  // of the valid: interpolated (a C3D residual of 0; TRC cannot say)
   (*f)["labels"] = m.labels;
 }
 
@@ -200,18 +203,26 @@ void RegisterInfo(CLI::App& app, int* exit_code) {
     facts["file"] = *file;
     const std::string ext = FileExtension(*file);
     Status status;
-    if (ext == ".c3d") status = C3dFacts(*file, &facts);
-    else if (ext == ".trc") status = TrcFacts(*file, &facts);
-    else if (ext == ".bvh") status = BvhFacts(*file, metres_per_unit, &facts);
-    else if (ext == ".glb" || ext == ".gltf") status = GltfFacts(*file, &facts);
-    else if (KindOfFile(*file) == FileKind::kCameras) status = CameraFacts(*file, &facts);
-    else status = FileError(*file, "", "unknown file type (expected .c3d .trc .bvh .glb .gltf .yaml .toml .qca.txt)");
+    if (ext == ".c3d")
+      status = C3dFacts(*file, &facts);
+    else if (ext == ".trc")
+      status = TrcFacts(*file, &facts);
+    else if (ext == ".bvh")
+      status = BvhFacts(*file, metres_per_unit, &facts);
+    else if (ext == ".glb" || ext == ".gltf")
+      status = GltfFacts(*file, &facts);
+    else if (KindOfFile(*file) == FileKind::kCameras)
+      status = CameraFacts(*file, &facts);
+    else
+      status = FileError(*file, "", "unknown file type (expected .c3d .trc .bvh .glb .gltf .yaml .toml .qca.txt)");
     if (!status.ok()) {
       *exit_code = ReportError(status.message());
       return;
     }
-    if (*json) std::cout << facts.dump(2) << "\n";
-    else PrintText(facts);
+    if (*json)
+      std::cout << facts.dump(2) << "\n";
+    else
+      PrintText(facts);
     *exit_code = 0;
   });
 }

@@ -456,8 +456,9 @@ Status ParseC3d(const std::string& name, const uint8_t* data, size_t size, C3dFi
   // (fuzzing found 855 million in a 676-byte file): at most the 16-bit header's range.
   if (frame_bytes == 0 && frames > 65535)
     return FileError(name, "POINT:FRAMES",
-                     std::to_string(frames) + " frames but no point or analog data to hold them (at most 65535 "
-                     "frames without data)");
+                     std::to_string(frames) +
+                         " frames but no point or analog data to hold them (at most 65535 "
+                         "frames without data)");
 
   // Only now, so that a lying count is reported as not fitting the file.
   if (first + frames > static_cast<uint64_t>(std::numeric_limits<int>::max()))
@@ -495,16 +496,30 @@ Status ParseC3d(const std::string& name, const uint8_t* data, size_t size, C3dFi
   // then exactly representable as floats and a float write reproduces them.
   const float int_scale = static_cast<float>(scale);
   const int markers = info.point_count;
+  // Residual 0 on a valid point marks it interpolated or computed (the C3D
+  // convention; we write filled samples so), a positive one measured. A file
+  // whose valid points all have residual 0 does not use the convention: its
+  // points are read as measured.
+  bool any_positive = false;
+  for (int f = 0; f < info.num_frames && !any_positive; ++f) {
+    const uint8_t* frame = data + data_offset + static_cast<size_t>(f) * frame_bytes;
+    for (int i = 0; i < markers && !any_positive; ++i) {
+      const uint8_t* p = frame + static_cast<size_t>(i) * point_bytes;
+      any_positive = info.float_storage ? dec.F32(p + 12) > 0.0f : (dec.I16(p + 6) >= 0 && (dec.I16(p + 6) & 0xFF) > 0);
+    }
+  }
   for (int f = 0; f < info.num_frames; ++f) {
     const uint8_t* frame = data + data_offset + static_cast<size_t>(f) * frame_bytes;
     for (int i = 0; i < markers; ++i) {
       const uint8_t* p = frame + static_cast<size_t>(i) * point_bytes;
       float x, y, z;
+      bool filled = false;
       if (info.float_storage) {
         // The residual float's integer part packs camera mask and residual;
         // only its sign matters here. NaN says nothing valid either.
         const float residual = dec.F32(p + 12);
         if (!(residual >= 0.0f)) continue;
+        filled = any_positive && residual == 0.0f;
         x = dec.F32(p);
         y = dec.F32(p + 4);
         z = dec.F32(p + 8);
@@ -514,13 +529,14 @@ Status ParseC3d(const std::string& name, const uint8_t* data, size_t size, C3dFi
       } else {
         // High byte camera mask, low byte residual; negative word = invalid.
         if (dec.I16(p + 6) < 0) continue;
+        filled = any_positive && (dec.I16(p + 6) & 0xFF) == 0;
         x = static_cast<float>(dec.I16(p)) * int_scale;
         y = static_cast<float>(dec.I16(p + 2)) * int_scale;
         z = static_cast<float>(dec.I16(p + 4)) * int_scale;
       }
       const size_t index = m.Index(f, i);
       m.positions[index] = WorldAxesFromFile(x, y, z, up) * metres_per_unit;
-      m.states[index] = SampleState::kMeasured;
+      m.states[index] = filled ? SampleState::kFilled : SampleState::kMeasured;
     }
   }
   return Status::Ok();
@@ -748,7 +764,8 @@ Status SerializeC3d(const std::string& name, const MarkerTrajectories& markers, 
                          "coordinate beyond float range in " + options.units);
       }
       for (int k = 0; k < 3; ++k) PutF32(&out, static_cast<float>(p[k]));
-      PutF32(&out, 0.0f);
+      // Residual 0: interpolated (filled); 1 (x |POINT:SCALE|, 1 unit): measured or filtered from measured.
+      PutF32(&out, markers.states[index] == SampleState::kFilled ? 0.0f : 1.0f);
     }
   out.resize((out.size() + kBlockBytes - 1) / kBlockBytes * kBlockBytes, '\0');
   return Status::Ok();

@@ -28,7 +28,11 @@
 //               points; skipped.
 // A sample is missing when its residual word is negative (integer storage:
 // the int16 word; float storage: the 4th float); missing samples are kMissing
-// with NaN positions. A valid float sample with a non-finite coordinate is
+// with NaN positions. A valid sample whose residual is 0 (integer storage: its
+// low byte) is kFilled, the C3D convention for interpolated or computed
+// points (Qualisys writes its gap fills so), unless no valid sample of the
+// file has a positive residual: then the file does not use the convention
+// and every valid sample is kMeasured. A valid float sample with a non-finite coordinate is
 // refused ("frame F marker 'L': coordinate is not finite", F counted from 0).
 // Every count is checked against the file size before anything is allocated.
 #pragma once
@@ -99,7 +103,9 @@ struct C3dWriteOptions {
 // is in TRIAL:ACTUAL_START_FIELD/ACTUAL_END_FIELD and POINT:LONG_FRAMES),
 // DATA_START, UNITS, LABELS (+LABELS2.. beyond 255), DESCRIPTIONS (blank),
 // X_SCREEN/Y_SCREEN; ANALOG: USED 0. Missing samples are written as (0, 0, 0)
-// with residual -1, valid ones with residual 0. The header's first frame is
+// with residual -1, filled ones with residual 0, measured (and filtered) ones
+// with residual 1 (x |POINT:SCALE|: 1 mm), so a read gives back the states
+// (filtered reads as measured). The header's first frame is
 // markers.first_frame (at least 1).
 // Data read from any C3D reads back as the same doubles after a write.
 // Refuses (the Status form) invalid trajectories (MarkerTrajectories::Validate),

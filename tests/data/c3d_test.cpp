@@ -162,8 +162,10 @@ std::string ToIntegerStorage(const std::string& intel, float scale, int frames, 
         out.push_back(static_cast<char>(v & 0xFF));
         out.push_back(static_cast<char>((v >> 8) & 0xFF));
       }
-      // Residual word: -1 missing; valid: camera mask 0x03, residual 7 counts.
-      const uint16_t r = GetF32(intel, at + 12) < 0 ? 0xFFFF : 0x0307;
+      // Residual word: -1 missing; valid: camera mask 0x03, residual 7 counts
+      // (0 counts where the float file says interpolated).
+      const float residual = GetF32(intel, at + 12);
+      const uint16_t r = residual < 0 ? 0xFFFF : residual == 0 ? 0x0300 : 0x0307;
       out.push_back(static_cast<char>(r & 0xFF));
       out.push_back(static_cast<char>(r >> 8));
     }
@@ -217,7 +219,8 @@ MarkerTrajectories MakeMarkers(int frames, int markers, unsigned seed = 7) {
       if ((f * 7 + i * 3) % 11 == 5) continue;  // missing
       const size_t k = m.Index(f, i);
       m.positions[k] = Eigen::Vector3d(u(rng), u(rng) + 2.0, u(rng));
-      m.states[k] = SampleState::kMeasured;
+      // Some filled (interpolated) samples: residual 0 in the file, read back as filled.
+      m.states[k] = (f * 5 + i) % 13 == 2 ? SampleState::kFilled : SampleState::kMeasured;
     }
   return m;
 }
@@ -349,13 +352,16 @@ TEST(C3dWrite, HeaderAndParametersFollowTheSpec) {
   EXPECT_EQ(GetU16(b, items.back().offset_at), 0);
   EXPECT_LE(items.back().data_at, 512u * (1 + blocks));
 
-  // Residual words: 0 for valid samples, -1 for missing ones, whose xyz are 0.
+  // Residual words: 1 (x |POINT:SCALE| = 1 mm) for measured samples, 0 for
+  // filled (interpolated) ones, -1 for missing ones, whose xyz are 0.
   const size_t data_at = (data_start - 1) * 512;
+  int filled = 0;
   for (int f = 0; f < 9; ++f)
     for (int i = 0; i < 5; ++i) {
       const size_t at = data_at + (f * 5 + i) * 16;
       if (m.valid(f, i)) {
-        EXPECT_EQ(GetF32(b, at + 12), 0.0f);
+        filled += m.state(f, i) == SampleState::kFilled;
+        EXPECT_EQ(GetF32(b, at + 12), m.state(f, i) == SampleState::kFilled ? 0.0f : 1.0f);
         const Eigen::Vector3d mm = C3dFileFromWorld(m.position(f, i), "Z", 0.001);
         EXPECT_EQ(GetF32(b, at), static_cast<float>(mm.x()));
         EXPECT_EQ(GetF32(b, at + 4), static_cast<float>(mm.y()));
@@ -365,6 +371,27 @@ TEST(C3dWrite, HeaderAndParametersFollowTheSpec) {
         EXPECT_EQ(GetF32(b, at), 0.0f);
       }
     }
+  EXPECT_GT(filled, 0);
+}
+
+// A file whose valid points all carry residual 0 does not use the residual
+// to mark interpolation (the convention needs measured points above 0): its
+// points read as measured, not filled.
+TEST(C3dRead, AllZeroResidualsMeanMeasured) {
+  MarkerTrajectories m = MakeMarkers(10, 4);
+  for (SampleState& s : m.states)
+    if (s == SampleState::kFilled) s = SampleState::kMeasured;
+  std::string b = SerializeC3d(m);
+  const size_t data_at = (GetU16(b, 16) - 1) * 512;
+  for (size_t k = 0; k < m.states.size(); ++k)
+    if (m.states[k] == SampleState::kMeasured) {
+      const float zero = 0.0f;
+      std::memcpy(&b[data_at + k * 16 + 12], &zero, 4);
+    }
+  C3dFile file;
+  ASSERT_TRUE(Parse(b, &file).ok());
+  ExpectSameSamples(m, file.markers, 5e-7);
+  // The real Qualisys sample marks its interpolated samples so; CMU and Vicon have none.
 }
 
 TEST(C3dWrite, RoundTripIsBitExactInEveryUnitAndAxis) {
