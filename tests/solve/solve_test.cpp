@@ -314,11 +314,11 @@ TEST(SolveReal, Cmu85_02First400Frames) {
   EXPECT_LE(summary.max, 0.030);
 }
 
-// The whole clip: FAILS the max gate today (worst 87.2 mm, RMS 6.76 mm since the
-// knee and ankle priors; before them 89 mm, RFWT at frame 580;
-// T10 / RBAC 38-56 mm in frames 440-620, the crouches) and takes minutes (7 beside a CI run), so it
-// is disabled; run it with --gtest_also_run_disabled_tests for the per-frame
-// worst-marker table. The cause is in the data, not a local minimum
+// The whole clip: FAILS the max gate today (worst 83.4 mm, RFWT at frame 580,
+// RMS 6.49 mm on the solve's own LM loops; 87.2 / 6.76 through Ceres; RBAC,
+// T10 and RFWT 20-50 mm in frames 440-620, the crouches), so it is disabled
+// (it takes 10 s); run it with --gtest_also_run_disabled_tests for the
+// per-frame worst-marker table. The cause is in the data, not a local minimum
 // (re-initialising those frames finds nothing better): the markers of one
 // rigid segment do not keep their distances there (RFWT-LBWT 263 -> 222 mm,
 // RBAC-C7 183 -> 131 mm, T10-C7 233 -> 196 mm), so a rigid-segment model must
