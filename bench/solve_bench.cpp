@@ -228,7 +228,11 @@ namespace {
 // value coupled to itself one and two frames away (second differences).
 struct BandedFixture {
   mocap::solve_internal::BandedSystem system;
-  Eigen::SparseMatrix<double> sparse;  // the same H, both halves
+  // The same H, both halves. Indices are long, not Ceres' int: Ceres is
+  // linked statically, and an int instantiation of Eigen's sparse Cholesky
+  // here would stand in for Ceres' own, built with other allocation settings
+  // (under ASan Ceres then freed what this one allocated: a bad free).
+  Eigen::SparseMatrix<double, Eigen::ColMajor, long> sparse;
   std::vector<Eigen::VectorXd> b;
   Eigen::VectorXd b_flat;
 };
@@ -252,7 +256,7 @@ const BandedFixture& Banded() {
         f.system.d[k - 1](i, i) += s * s, f.system.d[k](i, i) += 4 * s * s, f.system.d[k + 1](i, i) += s * s;
         f.system.e1[k - 1](i, i) -= 2 * s * s, f.system.e1[k](i, i) -= 2 * s * s, f.system.e2[k - 1](i, i) += s * s;
       }
-    std::vector<Eigen::Triplet<double>> t;
+    std::vector<Eigen::Triplet<double, long>> t;
     auto add = [&](int row_frame, int col_frame, const Eigen::MatrixXd& m, bool lower_only) {
       for (int r = 0; r < n; ++r)
         for (int c = 0; c < (lower_only ? r + 1 : n); ++c) {
@@ -295,7 +299,8 @@ BENCHMARK(BM_SmootherBandedCholesky)->Unit(benchmark::kMillisecond)->UseRealTime
 // Baseline: Eigen's simplicial LDLT (AMD ordering), as Ceres' EIGEN_SPARSE uses, on the same matrix.
 void BM_SmootherSparseLdltBaseline(benchmark::State& state) {
   const BandedFixture& f = Banded();
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double, Eigen::ColMajor, long>, Eigen::Lower, Eigen::AMDOrdering<long>>
+      ldlt;
   ldlt.analyzePattern(f.sparse);
   for (auto _ : state) {
     ldlt.factorize(f.sparse);
