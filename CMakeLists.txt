@@ -21,6 +21,13 @@ option(MOCAP_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
 if(MOCAP_SANITIZE OR MOCAP_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # Under ASan Eigen stops trusting malloc's alignment and switches to its
+  # handmade aligned allocator (pointer + 16); Ceres, linked in prebuilt
+  # without ASan, frees Eigen buffers with plain free(). Once the linker took
+  # our out-of-line Eigen aligned_malloc for Ceres' calls, every sparse
+  # Cholesky in Ceres freed a pointer it had not got from malloc. ASan's malloc
+  # is 16-byte aligned here, as glibc's: tell Eigen so, as in Ceres' build.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(MOCAP_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
