@@ -228,10 +228,9 @@ namespace {
 // value coupled to itself one and two frames away (second differences).
 struct BandedFixture {
   mocap::solve_internal::BandedSystem system;
-  // The same H, both halves. Indices are long, not Ceres' int: Ceres is
-  // linked statically, and an int instantiation of Eigen's sparse Cholesky
-  // here would stand in for Ceres' own, built with other allocation settings
-  // (under ASan Ceres then freed what this one allocated: a bad free).
+  // The same H, both halves. Indices are long, not Ceres' int, so this
+  // instantiation of Eigen's sparse Cholesky stays apart from the one inside
+  // statically linked Ceres, which is built with other flags (no sanitizers).
   Eigen::SparseMatrix<double, Eigen::ColMajor, long> sparse;
   std::vector<Eigen::VectorXd> b;
   Eigen::VectorXd b_flat;
