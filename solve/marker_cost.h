@@ -6,11 +6,10 @@
 #include <ceres/rotation.h>
 #include <glog/logging.h>
 
-#include <algorithm>
-#include <cmath>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "data/skeleton.h"
@@ -25,13 +24,16 @@ inline void QuietCeresLogging(bool verbose) {
   FLAGS_logtostderr = true;  // never log files in /tmp
 }
 
+// An angle in radians brought into (-pi, pi].
+inline double WrapAngle(double angle) {
+  angle = std::remainder(angle, 2 * M_PI);  // [-pi, pi]
+  return angle <= -M_PI ? angle + 2 * M_PI : angle;
+}
+
 // Hinge angle (about the axis, relative to rest) of a local rotation: its twist, in (-pi, pi].
 inline double HingeAngle(const Joint& joint, const Eigen::Quaterniond& local) {
   const Eigen::Quaterniond rel = joint.rest_rotation.conjugate() * local;
-  double angle = 2.0 * std::atan2(rel.vec().dot(joint.axis.normalized()), rel.w());
-  if (angle > M_PI) angle -= 2 * M_PI;
-  if (angle < -M_PI) angle += 2 * M_PI;
-  return angle;
+  return WrapAngle(2.0 * std::atan2(rel.vec().dot(joint.axis.normalized()), rel.w()));
 }
 
 // Right Jacobian of the SO(3) exponential: R Exp(d + e) ~= R Exp(d) Exp(Jr(d) e).

@@ -104,7 +104,12 @@ WindowResult SmoothWindowCeres(const Subject& subject, const MarkerTrajectories&
     for (int i = 0; i < 3; ++i) s.params[i] = initial.translation(f, 0)[i];
     for (int j = 0; j < nj; ++j) {
       s.ref[j] = initial.rotation(f, j);
-      if (size[j] == 1) s.params[offset[j]] = HingeAngle(sk.joints[j], initial.rotation(f, j));
+      if (size[j] == 1) {
+        // Unwrapped over the window, as the own minimiser's (SmootherProblem).
+        const double angle = HingeAngle(sk.joints[j], initial.rotation(f, j));
+        const double before = k == 0 ? angle : states[k - 1].params[offset[j]];
+        s.params[offset[j]] = before + WrapAngle(angle - before);
+      }
     }
   }
   std::vector<Eigen::Vector3d> measured(static_cast<size_t>(nf) * nm);
@@ -248,7 +253,12 @@ class BandedSmoother {
       x_[k].head<3>() = initial.translation(f, 0);
       for (int j = 0; j < nj; ++j) {
         ref_[static_cast<size_t>(k) * nj + j] = initial.rotation(f, j);
-        if (layout_.size[j] == 1) x_[k][layout_.offset[j]] = HingeAngle(sk_.joints[j], initial.rotation(f, j));
+        if (layout_.size[j] == 1) {
+          // Unwrapped over the window, so the acceleration terms never see a 2 pi jump.
+          const double angle = HingeAngle(sk_.joints[j], initial.rotation(f, j));
+          const int o = layout_.offset[j];
+          x_[k][o] = k == 0 ? angle : x_[k - 1][o] + WrapAngle(angle - x_[k - 1][o]);
+        }
       }
       prior_[k] = x_[k];
       prior_[k].head<3>().setZero();  // the near term leaves the translation free

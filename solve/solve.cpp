@@ -462,9 +462,14 @@ class Tracker {
         if (have_previous) step = LogMap(motion->rotation(f - 1, j).conjugate() * now);
         for (int i = 0; i < 3; ++i) b[i] = predicted_[state_.offset[j] + i] = step[i];
       } else if (state_.size[j] == 1) {
-        const double angle = b[0];
+        // The angle as written, in (-pi, pi], and the step as the shorter way
+        // round: an angle that went once past +-pi (a hinge in a wrong basin)
+        // otherwise made a step of ~2 pi, which the next frame doubled, and so
+        // on until the angle's size stopped every LM step (its parameter
+        // tolerance is relative to |x|) and the whole body drifted away.
+        const double angle = solve_internal::HingeAngle(joint, motion->rotation(f, j));
+        const double step = have_previous ? solve_internal::WrapAngle(angle - previous_hinge_[j]) : 0.0;
         previous_hinge_[j] = angle;
-        const double step = have_previous ? angle - solve_internal::HingeAngle(joint, motion->rotation(f - 1, j)) : 0.0;
         b[0] = predicted_[state_.offset[j]] = angle + step;
       }
     }

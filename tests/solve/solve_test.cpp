@@ -243,6 +243,50 @@ namespace {
 
 // Calibration from a subject whose scales are off by up to 5% and offsets by up
 // to 1 cm: the limb and pelvis bones come back within 1 mm of the truth.
+// A hinge that turns on past half a turn (here the left elbow, a whole turn and
+// a fifth over the clip, as a wheel or a hinge in a wrong basin does): its
+// warm start must go on from the angle it has, not run away. The step from
+// frame to frame was once taken between the unwrapped angle and the wrapped
+// one of the frame before: past +-pi it was ~2 pi, the next frame doubled it,
+// and once the angle was ~1e10 every LM step counted as converged (its
+// parameter tolerance is relative to |x|) and the whole body drifted off.
+TEST(Solve, HingePastHalfATurnKeepsTracking) {
+  const Subject s = BuiltinSubject();
+  Motion truth = TruthWalk(s.skeleton, 200, 2);
+  const int elbow = s.skeleton.FindJoint("elbow_l");
+  ASSERT_GE(elbow, 0);
+  const Joint& joint = s.skeleton.joints[elbow];
+  for (int f = 0; f < truth.num_frames; ++f) {
+    const double angle = 0.3 + 2.4 * M_PI * f / (truth.num_frames - 1);
+    truth.rotation(f, elbow) =
+        Canonical(joint.rest_rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, joint.axis.normalized())));
+  }
+  for (const bool smoother : {false, true}) {
+    SolveOptions options;
+    if (!smoother) options.smoother_weight = 0;
+    Motion solved;
+    SolveSummary summary;
+    ASSERT_TRUE(SolveMotion(s, TruthMarkers(s, truth), options, &solved, &summary).ok());
+    double worst = 0;
+    for (int f = 0; f < truth.num_frames; ++f)
+      worst = std::max(worst, AngleBetween(solved.rotation(f, elbow), truth.rotation(f, elbow)) * 180 / M_PI);
+    std::printf("elbow turning 1.2 turns, smoother %s: %s; elbow worst %.4f deg\n", smoother ? "on" : "off",
+                summary.BriefReport().c_str(), worst);
+    // The elbow against the truth: 0.0006 / 0.03 degrees (the smoother's
+    // acceleration terms cost 0.03); before the fix the per-frame solve ran
+    // hundreds of mm off from frame 101 and the smoother had the elbow 0.69
+    // degrees off where the angle passed pi (its hinge values were not unwrapped).
+    EXPECT_LT(worst, 0.1);
+    if (!smoother) {
+      EXPECT_LE(summary.max, 0.0005);
+    }
+    // With the smoother the walk's own frames 116-119 are 2.5 mm off, elbow or no elbow.
+    if (smoother) {
+      EXPECT_LE(summary.rms, 0.0001);
+    }
+  }
+}
+
 TEST(Calibrate, RecoversBoneLengthsFromPerturbedSubject) {
   const Subject truth_subject = BuiltinSubject();
   const Motion truth = TruthWalk(truth_subject.skeleton, 300, 2);
