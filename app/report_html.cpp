@@ -118,9 +118,11 @@ std::string GateTable(const std::vector<GateRow>& rows, ReportHtmlSummary* summa
     s += "<tr>" + Cell(g.stage) + Cell(g.figure) +
          (g.key.empty() ? Cell(Fmt(g.value), "num") : FigureCell(g.key, g.value, g.unit == "count" ? 0 : 2)) +
          Cell(std::isfinite(g.budget) ? "≤ " + Fmt(g.budget) : "—", "num") + Cell(g.unit) +
-         Cell(g.note.empty() ? g.source : g.note) +
-         "<td class=\"" + (g.verdict == 1 ? "pass" : g.verdict == 0 ? "fail" : "info") + "\">" + verdict +
-         "</td></tr>\n";
+         Cell(g.note.empty() ? g.source : g.note) + "<td class=\"" +
+         (g.verdict == 1   ? "pass"
+          : g.verdict == 0 ? "fail"
+                           : "info") +
+         "\">" + verdict + "</td></tr>\n";
   }
   return s + "</table>\n";
 }
@@ -153,9 +155,12 @@ GateRow StatusRow(const std::string& stage, const Json* entry) {
 // Per marker and frame: 0 present (measured), 1 gap-filled, 2 missing.
 int CoverageState(SampleState s) {
   switch (s) {
-    case SampleState::kMissing: return 2;
-    case SampleState::kFilled: return 1;
-    default: return 0;
+    case SampleState::kMissing:
+      return 2;
+    case SampleState::kFilled:
+      return 1;
+    default:
+      return 0;
   }
 }
 
@@ -193,10 +198,10 @@ std::string CoverageSection(Page* page, const MarkerTrajectories& t, const Json*
   }
   const double total = std::max(1.0, static_cast<double>(nm) * nf);
   std::string h = "<table><tr><th>figure</th><th>value</th><th>unit</th></tr>\n";
-  h += "<tr>" + Cell("samples present or filled / all") + FigureCell("coverage.valid_fraction", (present + filled) / total, 4) +
-       Cell("fraction") + "</tr>\n";
-  h += "<tr>" + Cell("samples gap-filled (as flagged in the file)") + FigureCell("coverage.filled_fraction", filled / total, 4) +
-       Cell("fraction") + "</tr>\n";
+  h += "<tr>" + Cell("samples present or filled / all") +
+       FigureCell("coverage.valid_fraction", (present + filled) / total, 4) + Cell("fraction") + "</tr>\n";
+  h += "<tr>" + Cell("samples gap-filled (as flagged in the file)") +
+       FigureCell("coverage.filled_fraction", filled / total, 4) + Cell("fraction") + "</tr>\n";
   h += "<tr>" + Cell("gaps left (runs of missing samples)") + FigureCell("coverage.gaps", gaps, 0) + Cell("count") +
        "</tr>\n";
   h += "<tr>" + Cell("longest gap left") + FigureCell("coverage.longest_gap_s", longest / t.frame_rate, 3) + Cell("s") +
@@ -333,7 +338,9 @@ std::string ResidualSection(Page* page, const Residuals& r, const Json* solve, d
     line.series[1].x.push_back(f / rate);
     line.series[1].y.push_back(worst);
   }
-  std::string h = "<table><tr><th>figure</th><th>this report (FK of the solved motion)</th><th>solve's entry</th><th>unit</th></tr>\n";
+  std::string h =
+      "<table><tr><th>figure</th><th>this report (FK of the solved motion)</th><th>solve's "
+      "entry</th><th>unit</th></tr>\n";
   h += "<tr>" + Cell("marker RMS over every present sample") + FigureCell("residual.rms_mm", r.rms, 3) +
        FigureCell("solve.marker_rms_mm", Number(solve, "marker_rms_mm"), 3) + Cell("mm") + "</tr>\n";
   h += "<tr>" + Cell("worst sample") + FigureCell("residual.max_mm", r.max, 3) +
@@ -349,6 +356,22 @@ std::string ResidualSection(Page* page, const Residuals& r, const Json* solve, d
   for (size_t i = 0; i < per_marker.size() && i < 5; ++i)
     h += (i ? ", " : "") + XmlEscape(per_marker[i].second) + " " + Fmt(per_marker[i].first, 1);
   h += ". RMS gate " + Fmt(gate_rms, 0) + " mm, max gate " + Fmt(gate_max, 0) + " mm.</p>\n";
+  // The solve's outlying runs: where a marker was mostly left out of the fit.
+  if (solve && solve->contains("outlying_runs") && solve->at("outlying_runs").is_array() &&
+      !solve->at("outlying_runs").empty()) {
+    const Json& runs = solve->at("outlying_runs");
+    h += "<p>Outlying samples (further than " + Fmt(Number(solve, "outlier_threshold_mm"), 0) +
+         " mm from the model; they weigh under a tenth in the fit): ";
+    for (size_t i = 0; i < runs.size() && i < 12; ++i) {
+      const Json& run = runs[i];
+      if (!run.is_object()) continue;
+      h += (i ? "; " : "") + XmlEscape(String(&run, "marker")) + " frames " + Fmt(Number(&run, "first_frame"), 0) +
+           "-" + Fmt(Number(&run, "last_frame"), 0) + " (peak " + Fmt(Number(&run, "peak_mm"), 1) + " mm at " +
+           Fmt(Number(&run, "peak_frame"), 0) + ")";
+    }
+    if (runs.size() > 12) h += "; and " + std::to_string(runs.size() - 12) + " more";
+    h += ".</p>\n";
+  }
   return h;
 }
 
@@ -438,7 +461,8 @@ std::string AngleSection(Page* page, const JointAngles& solved, const JointAngle
           const double v = AtTime(*truth, k, t);
           ts.x.push_back(t);
           ts.y.push_back(v);
-          if (std::isfinite(v) && std::isfinite(solved.deg[k][f])) s2 += (v - solved.deg[k][f]) * (v - solved.deg[k][f]), ++n;
+          if (std::isfinite(v) && std::isfinite(solved.deg[k][f]))
+            s2 += (v - solved.deg[k][f]) * (v - solved.deg[k][f]), ++n;
         }
       }
       rms[k] = n ? std::sqrt(s2 / n) : kNaN;
@@ -451,7 +475,8 @@ std::string AngleSection(Page* page, const JointAngles& solved, const JointAngle
     h += "<table><tr><th>joint</th><th>RMS solved - truth</th><th>unit</th></tr>\n";
     for (int k = 0; k < JointAngles::kCount; ++k)
       h += "<tr>" + Cell(JointAngles::kNames[k]) +
-           FigureCell(std::string("angles.") + JointAngles::kNames[k] + ".rms_deg", rms[k], 2) + Cell("degrees") + "</tr>\n";
+           FigureCell(std::string("angles.") + JointAngles::kNames[k] + ".rms_deg", rms[k], 2) + Cell("degrees") +
+           "</tr>\n";
     h += "</table>\n";
   } else {
     h += "<p class=\"na\">not available: truth angles (the take has no truth/motion.glb)</p>\n";
@@ -538,10 +563,13 @@ std::string FeetSection(Page* page, const FootTrack& ft, const Json& retarget, d
     heights.band_colors.push_back(side ? "#ff7f0e" : "#1f77b4");
   }
   skate.y_min = 0;
-  std::string h = "<table><tr><th>figure</th><th>this report (FK of retargeted.glb)</th><th>retarget's entry</th><th>unit</th></tr>\n";
+  std::string h =
+      "<table><tr><th>figure</th><th>this report (FK of retargeted.glb)</th><th>retarget's "
+      "entry</th><th>unit</th></tr>\n";
   h += "<tr>" + Cell("max skate over the contacts") + FigureCell("feet.max_skate_mm", ft.max_skate_mm, 3) +
        FigureCell("retarget.max_skate_mm", Number(&retarget, "max_skate_mm"), 3) + Cell("mm") + "</tr>\n";
-  h += "<tr>" + Cell("lowest foot joint (negative: below the floor)") + FigureCell("feet.min_height_mm", ft.min_height_mm, 2) +
+  h += "<tr>" + Cell("lowest foot joint (negative: below the floor)") +
+       FigureCell("feet.min_height_mm", ft.min_height_mm, 2) +
        FigureCell("retarget.max_penetration_mm", Number(&retarget, "max_penetration_mm"), 3) + Cell("mm") + "</tr>\n";
   h += "<tr>" + Cell("contacts") + FigureCell("feet.contacts", static_cast<double>(ft.contacts.size()), 0) + Cell("") +
        Cell("") + "</tr>\n</table>\n";
@@ -664,7 +692,8 @@ constexpr const char* kStyle =
     "text-align:left}td.num{text-align:right;font-variant-numeric:tabular-nums}"
     "td.pass{background:#d8f0d8;font-weight:bold}td.fail{background:#f6d0d0;font-weight:bold}"
     "td.info{color:#666}p.na{color:#8a5a00;background:#fff4dc;padding:4px 8px}p.note{color:#555;font-size:12px}"
-    ".chart{margin:8px 0}.stills figure{display:inline-block;margin:0 6px 6px 0}.stills img{border:1px solid #999;display:block}"
+    ".chart{margin:8px 0}.stills figure{display:inline-block;margin:0 6px 6px 0}.stills img{border:1px solid "
+    "#999;display:block}"
     ".verdict-pass{color:#1a7a1a}.verdict-fail{color:#b01010}";
 
 Status LoadReport(const std::string& path, Json* report) {
@@ -695,7 +724,8 @@ bool ReportHtmlOptions::IsValid(std::string* error) const {
   if (still_width < 16 || still_width > 1920 || still_height < 16 || still_height > 1080)
     return fail("still size must be within 16x16 .. 1920x1080");
   if (still_camera != "orbit" && still_camera != "pov") return fail("still_camera must be orbit or pov");
-  if (max_heatmap_columns < 10 || max_heatmap_columns > 10000) return fail("max_heatmap_columns must be in [10, 10000]");
+  if (max_heatmap_columns < 10 || max_heatmap_columns > 10000)
+    return fail("max_heatmap_columns must be in [10, 10000]");
   return true;
 }
 
@@ -781,8 +811,9 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
       for (size_t i = 0; i < names.size(); ++i) {
         h += "<tr>" + Cell(names[i]);
         for (size_t k = 0; k < bars.series.size(); ++k)
-          h += FigureCell("cameras." + std::string(k == 0 && have_cal ? "calibration." : "track.") + names[i] + ".rms_px",
-                          bars.series[k].y[i], 3);
+          h += FigureCell(
+              "cameras." + std::string(k == 0 && have_cal ? "calibration." : "track.") + names[i] + ".rms_px",
+              bars.series[k].y[i], 3);
         h += "</tr>\n";
       }
       h += "</table>\n";
@@ -825,7 +856,8 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
   Status solved_status = Status::Error("no solve entry in report.json");
   if (solve) {
     const std::string solved_file = Resolve(String(solve, "output"), o.out_dir);
-    solved_status = solved_file.empty() ? Status::Error("the solve entry names no output") : ReadAnimationFile(solved_file, &solved);
+    solved_status = solved_file.empty() ? Status::Error("the solve entry names no output")
+                                        : ReadAnimationFile(solved_file, &solved);
   }
   {
     Status st = solved_status.ok() ? markers_status : solved_status;
@@ -900,11 +932,11 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
     if (ts.ok() && n > 0) {
       sum.truth = true;
       const std::string info = "information (no budget)";
-      gates.push_back(Budget("track vs truth", "marker RMS (tracked - truth/markers.c3d)", "mm", std::sqrt(s2 / n), kNaN,
-                             info, "truth.marker_rms_mm"));
+      gates.push_back(Budget("track vs truth", "marker RMS (tracked - truth/markers.c3d)", "mm", std::sqrt(s2 / n),
+                             kNaN, info, "truth.marker_rms_mm"));
       gates.push_back(Budget("track vs truth", "worst marker sample", "mm", worst, kNaN, info, "truth.marker_max_mm"));
-      gates.push_back(Budget("track vs truth", "samples > 50 mm off (mislabelled)", "count", far, kNaN, info,
-                             "truth.samples_far"));
+      gates.push_back(
+          Budget("track vs truth", "samples > 50 mm off (mislabelled)", "count", far, kNaN, info, "truth.samples_far"));
     }
   }
 
@@ -913,7 +945,8 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
   Status retargeted_status = Status::Error("no retarget entry in report.json");
   if (retarget) {
     const std::string file = Resolve(String(retarget, "output"), o.out_dir);
-    retargeted_status = file.empty() ? Status::Error("the retarget entry names no output") : ReadAnimationFile(file, &retargeted);
+    retargeted_status =
+        file.empty() ? Status::Error("the retarget entry names no output") : ReadAnimationFile(file, &retargeted);
   }
   {
     FootTrack ft;
@@ -942,14 +975,14 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
     if (st.ok()) {
       std::string h = "<div class=\"stills\">";
       for (size_t i = 0; i < pngs.size(); ++i) {
-        h += "<figure><img width=\"" + std::to_string(o.still_width) +
-             "\" height=\"" + std::to_string(o.still_height) + "\" alt=\"torus still at " + Fmt(times[i], 2) +
-             " s\" src=\"data:image/png;base64," + Base64(pngs[i]) + "\"><figcaption>t = " + Fmt(times[i], 2) +
-             " s</figcaption></figure>";
+        h += "<figure><img width=\"" + std::to_string(o.still_width) + "\" height=\"" + std::to_string(o.still_height) +
+             "\" alt=\"torus still at " + Fmt(times[i], 2) + " s\" src=\"data:image/png;base64," + Base64(pngs[i]) +
+             "\"><figcaption>t = " + Fmt(times[i], 2) + " s</figcaption></figure>";
         ++sum.stills;
       }
       h += "</div>\n<p class=\"note\">The retargeted motion wrapped onto the torus ring with the floor's foot IK, "
-           "as `mocap play` does (" + o.still_camera + " camera; no jump).</p>\n";
+           "as `mocap play` does (" +
+           o.still_camera + " camera; no jump).</p>\n";
       page.Section("stills", "Torus playback stills", h);
     } else {
       page.NotAvailable("stills", "Torus playback stills", st.message());
@@ -965,12 +998,15 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
   page.Section("stages", "Stage entries (report.json)", StagesSection(report));
 
   const bool all_pass = sum.gates_failed == 0;
-  std::string html = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>mocap report: " +
-                     XmlEscape(o.out_dir) + "</title><link rel=\"icon\" href=\"data:,\"><style>" + kStyle +
-                     "</style></head><body>\n";
+  std::string html =
+      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>mocap report: " + XmlEscape(o.out_dir) +
+      "</title><link rel=\"icon\" href=\"data:,\"><style>" + kStyle + "</style></head><body>\n";
   html += "<h1>mocap report</h1>\n<p>Output folder: <code>" + XmlEscape(o.out_dir) + "</code>; take: <code>" +
           XmlEscape(take.empty() ? "unknown" : take) + "</code>; truth: " +
-          (sum.truth ? "yes (synthetic take)" : has_truth ? "folder found, unreadable" : "none") + ".</p>\n";
+          (sum.truth   ? "yes (synthetic take)"
+           : has_truth ? "folder found, unreadable"
+                       : "none") +
+          ".</p>\n";
   html += "<p class=\"" + std::string(all_pass ? "verdict-pass" : "verdict-fail") + "\"><b>" +
           std::to_string(sum.gates_passed) + " gates passed, " + std::to_string(sum.gates_failed) +
           " failed.</b></p>\n";

@@ -68,7 +68,8 @@ Status ReadSubject(const std::string& path, Subject* s) {
   } catch (const std::exception& e) {
     return FileError(path, "", std::string("not JSON: ") + e.what());
   }
-  if (!j.is_object() || StringField(j, "format") != "mocap-subject" || !j.contains("skeleton") || !j.contains("markerset"))
+  if (!j.is_object() || StringField(j, "format") != "mocap-subject" || !j.contains("skeleton") ||
+      !j.contains("markerset"))
     return FileError(path, "", "not a mocap-subject file (needs format, skeleton, markerset)");
   MOCAP_RETURN_IF_ERROR(ParseSkeletonJson(path + ": skeleton", j["skeleton"].dump(), &s->skeleton));
   MOCAP_RETURN_IF_ERROR(ParseMarkerSetJson(path + ": markerset", j["markerset"].dump(), s->skeleton, &s->markers));
@@ -99,6 +100,15 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
   r["per_frame_worst"] = worst;
   r["struggled_threshold_mm"] = 1000 * c.solve.struggle_threshold;
   r["struggled_frames"] = s.struggled_frames;
+  r["outlier_threshold_mm"] = 1000 * c.solve.outlier_threshold;
+  Json runs = Json::array();
+  for (const OutlyingRun& run : s.outlying_runs)
+    runs.push_back({{"marker", s.markers[run.marker].name},
+                    {"first_frame", run.first_frame},
+                    {"last_frame", run.last_frame},
+                    {"peak_frame", run.peak_frame},
+                    {"peak_mm", 1000 * run.peak}});
+  r["outlying_runs"] = runs;
   Json bones = Json::object();
   const std::vector<double> lengths = BoneLengths(subject.skeleton);
   for (int j = 1; j < subject.skeleton.num_joints(); ++j) bones[subject.skeleton.joints[j].name] = lengths[j];
@@ -234,9 +244,10 @@ void RegisterSolve(CLI::App& app, int* exit_code) {
                   "Whole-clip smoother weight, m per rad/s^2 of joint acceleration (default 2e-6; 0 = off)")
       ->check(CLI::NonNegativeNumber);
   c->solve.smoother_threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 256u));
-  cmd->add_option("--smoother-window", c->solve.smoother_window,
-                  "Clips longer than this many frames are smoothed in overlapping windows (default 600, at least 160; memory "
-                  "stays at one window per thread)")
+  cmd->add_option(
+         "--smoother-window", c->solve.smoother_window,
+         "Clips longer than this many frames are smoothed in overlapping windows (default 600, at least 160; memory "
+         "stays at one window per thread)")
       ->check(CLI::Range(160, 1000000));
   cmd->add_option("--threads", c->solve.smoother_threads, "Windows smoothed at once (default: all cores)")
       ->check(CLI::Range(1, 256));

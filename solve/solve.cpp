@@ -35,6 +35,7 @@ bool SolveOptions::IsValid(std::string* error) const {
   if (!(reference_sigma > 0) || !std::isfinite(reference_sigma)) return fail("reference_sigma must be > 0");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
   if (!(struggle_threshold > 0)) return fail("struggle_threshold must be > 0");
+  if (!(outlier_threshold > 0)) return fail("outlier_threshold must be > 0");
   if (!(smoother_weight >= 0) || !std::isfinite(smoother_weight)) return fail("smoother_weight must be >= 0");
   if (smoother_iterations < 1) return fail("smoother_iterations must be >= 1");
   if (!(smoother_tolerance > 0) || !(smoother_tolerance < 1)) return fail("smoother_tolerance must be in (0, 1)");
@@ -562,6 +563,11 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
   double total2 = 0.0;
   long total_n = 0;
   std::vector<Rigid3d> world;
+  std::vector<OutlyingRun> running(nm);  // per marker: the run going on (marker -1: none)
+  auto close = [&](int m) {
+    if (running[m].marker >= 0) s.outlying_runs.push_back(running[m]);
+    running[m] = OutlyingRun{};
+  };
   for (int f = 0; f < markers.num_frames; ++f) {
     ForwardKinematics(subject.skeleton, *motion, f, &world);
     FrameFit& ff = s.frame_fits[f];
@@ -577,13 +583,25 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
       ++mf.samples;
       sum2[m] += e * e;
       mf.max = std::max(mf.max, e);
+      if (e > options.outlier_threshold) {
+        OutlyingRun& run = running[m];
+        if (run.marker < 0) run = OutlyingRun{m, f, f, f, e};
+        run.last_frame = f;
+        if (e > run.peak) run.peak = e, run.peak_frame = f;
+      }
     }
+    for (int m = 0; m < nm; ++m)
+      if (running[m].marker >= 0 && running[m].last_frame != f) close(m);
     if (ff.markers > 0) ff.rms = std::sqrt(frame2 / ff.markers);
     total2 += frame2;
     total_n += ff.markers;
     s.max = std::max(s.max, ff.worst_error);
     if (ff.worst_error > options.struggle_threshold) s.struggled_frames.push_back(f);
   }
+  for (int m = 0; m < nm; ++m) close(m);
+  std::sort(s.outlying_runs.begin(), s.outlying_runs.end(), [](const OutlyingRun& a, const OutlyingRun& b) {
+    return a.marker != b.marker ? a.marker < b.marker : a.first_frame < b.first_frame;
+  });
   for (int m = 0; m < nm; ++m)
     if (s.markers[m].samples > 0) s.markers[m].rms = std::sqrt(sum2[m] / s.markers[m].samples);
   s.rms = total_n > 0 ? std::sqrt(total2 / total_n) : 0.0;

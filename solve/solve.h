@@ -107,8 +107,14 @@ struct SolveOptions {
   // from the previous pose and from a fresh start (the lower cost wins); 0 = never.
   double reinit_threshold = 0.05;
   double struggle_threshold = 0.03;  // m; a frame whose worst marker is above this "struggled"
-  int min_markers = 3;               // frames with fewer matched markers keep the prediction
-  bool verbose = false;              // let Ceres log (glog) to stderr; off: the solve prints nothing
+  // m; a sample further than this from its marker's place on the solved
+  // skeleton is reported as outlying (SolveSummary::outlying_runs). The
+  // default is 3 Cauchy scales: such a sample weighs under a tenth of a fitted
+  // one, so the pose mostly follows the other markers there (a slipped or
+  // pushed marker, a wrong label).
+  double outlier_threshold = 0.045;
+  int min_markers = 3;   // frames with fewer matched markers keep the prediction
+  bool verbose = false;  // let Ceres log (glog) to stderr; off: the solve prints nothing
   bool IsValid(std::string* error) const;
 };
 
@@ -127,17 +133,28 @@ struct FrameFit {
   int iterations = 0;
 };
 
+// A stretch of consecutive frames in which one marker's samples are all
+// outlying (further than SolveOptions::outlier_threshold from the model).
+struct OutlyingRun {
+  int marker = -1;      // index into SolveSummary::markers
+  int first_frame = 0;  // inclusive
+  int last_frame = 0;   // inclusive
+  int peak_frame = 0;   // where the error is largest
+  double peak = 0.0;    // m
+};
+
 struct SolveSummary {
   int frames = 0;
   int matched_labels = 0;  // file labels that found a marker in the set
   std::vector<std::string> unmatched_labels;
-  double rms = 0.0;                   // m, over every present sample
-  double max = 0.0;                   // m
-  std::vector<MarkerFit> markers;     // one per subject marker
-  std::vector<FrameFit> frame_fits;   // one per frame
-  std::vector<int> struggled_frames;  // worst marker above SolveOptions::struggle_threshold
-  int smoother_iterations = 0;        // LM iterations of the whole-clip smoother (0: off)
-  double seconds = 0.0;               // wall time of the per-frame solves and the smoother
+  double rms = 0.0;                        // m, over every present sample
+  double max = 0.0;                        // m
+  std::vector<MarkerFit> markers;          // one per subject marker
+  std::vector<FrameFit> frame_fits;        // one per frame
+  std::vector<int> struggled_frames;       // worst marker above SolveOptions::struggle_threshold
+  std::vector<OutlyingRun> outlying_runs;  // by marker, then frame; a missing sample ends a run
+  int smoother_iterations = 0;             // LM iterations of the whole-clip smoother (0: off)
+  double seconds = 0.0;                    // wall time of the per-frame solves and the smoother
   double ms_per_frame() const { return frames > 0 ? 1000.0 * seconds / frames : 0.0; }
   std::string BriefReport() const;  // one line
 };

@@ -62,8 +62,12 @@ std::vector<uint8_t> Base64Decode(const std::string& s) {
   uint32_t acc = 0;
   int bits = 0;
   for (char c : s) {
-    int v = c >= 'A' && c <= 'Z' ? c - 'A' : c >= 'a' && c <= 'z' ? c - 'a' + 26 : c >= '0' && c <= '9' ? c - '0' + 52
-            : c == '+' ? 62 : c == '/' ? 63 : -1;
+    int v = c >= 'A' && c <= 'Z'   ? c - 'A'
+            : c >= 'a' && c <= 'z' ? c - 'a' + 26
+            : c >= '0' && c <= '9' ? c - '0' + 52
+            : c == '+'             ? 62
+            : c == '/'             ? 63
+                                   : -1;
     if (v < 0) break;
     acc = (acc << 6) | v;
     bits += 6;
@@ -88,8 +92,8 @@ TEST(ReportHtml, RefusesBadInput) {
   EXPECT_TRUE(one_line(r)) << r.err;
   EXPECT_NE(r.err.find("report.json"), std::string::npos) << r.err;
   // JSON that is not a report; a report cut short; an entry without its stage name.
-  for (const std::string text : {"{\"foo\": 1}", "[1, 2]", "{\"stages\": [{\"stage\": \"tr", "{\"stages\": [{\"x\": 1}]}",
-                                 "\x01\x02not json at all"}) {
+  for (const std::string text : {"{\"foo\": 1}", "[1, 2]", "{\"stages\": [{\"stage\": \"tr",
+                                 "{\"stages\": [{\"x\": 1}]}", "\x01\x02not json at all"}) {
     std::ofstream(dir + "/report.json", std::ios::binary) << text;
     r = RunMocap({"report", dir});
     EXPECT_EQ(r.exit_code, 2) << text;
@@ -117,8 +121,8 @@ class ReportHtmlRun : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new std::string(testing::TempDir());
     const std::string take = *dir_ + "/take", rig = *dir_ + "/stocky.glb";
-    auto r = RunMocap({"studio", "--motion", testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh"),
-                       "--out", take, "--seconds", "1", "--size", "640x480", "--no-calibration"});
+    auto r = RunMocap({"studio", "--motion", testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh"), "--out",
+                       take, "--seconds", "1", "--size", "640x480", "--no-calibration"});
     if (r.exit_code != 0) return Fail("studio: " + r.err);
     fs::copy_file(take + "/truth/cameras.yaml", take + "/cameras.yaml");  // no calibrate stage
     r = RunMocap({"rig", "--preset", "stocky", "--out", rig});
@@ -269,6 +273,34 @@ void FieldPaths(const nlohmann::json& j, const nlohmann::json::json_pointer& at,
   }
 }
 
+// The solve's outlying runs: none on the clean studio take; a run in the entry
+// is listed under the residual charts with its marker, frames and peak.
+TEST_F(ReportHtmlRun, OutlyingRunsAreListed) {
+  std::ifstream in(Out() + "/report.json");
+  nlohmann::json report = nlohmann::json::parse(in);
+  nlohmann::json* solve = nullptr;
+  for (auto& s : report["stages"])
+    if (s.is_object() && s.value("stage", "") == "solve") solve = &s;
+  ASSERT_NE(solve, nullptr);
+  ASSERT_TRUE((*solve)["outlying_runs"].is_array());
+  EXPECT_TRUE((*solve)["outlying_runs"].empty()) << (*solve)["outlying_runs"].dump();
+  EXPECT_EQ((*solve)["outlier_threshold_mm"], 45.0);
+  EXPECT_EQ(Slurp(Out() + "/report.html").find("Outlying samples"), std::string::npos);
+
+  const std::string dir = testing::TempDir() + "/outlying";
+  fs::remove_all(dir);
+  fs::copy(Out(), dir, fs::copy_options::recursive);
+  (*solve)["outlying_runs"] = nlohmann::json::array(
+      {{{"marker", "RFWT"}, {"first_frame", 12}, {"last_frame", 20}, {"peak_frame", 17}, {"peak_mm", 83.4}}});
+  std::ofstream(dir + "/report.json") << report.dump();
+  const auto r = RunMocap({"report", dir, "--stills", "0"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string html = Slurp(dir + "/report.html");
+  EXPECT_NE(html.find("Outlying samples (further than 45 mm from the model; they weigh under a tenth in the fit): "
+                      "RFWT frames 12-20 (peak 83.4 mm at 17)."),
+            std::string::npos);
+}
+
 TEST_F(ReportHtmlRun, HandEditedReportNeverAborts) {
   std::ifstream in(Out() + "/report.json");
   const nlohmann::json report = nlohmann::json::parse(in);
@@ -300,7 +332,8 @@ TEST_F(ReportHtmlRun, HandEditedReportNeverAborts) {
   broken["stages"].push_back({{"stage", 5}, {"status", nullptr}});
   broken["stages"].push_back("not an entry");
   std::ofstream(dir + "/report.json") << broken.dump();
-  const auto r = RunMocap({"solve", Out() + "/markers.c3d", "--out", dir + "/solved.glb", "--report", dir + "/report.json"});
+  const auto r =
+      RunMocap({"solve", Out() + "/markers.c3d", "--out", dir + "/solved.glb", "--report", dir + "/report.json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream again(dir + "/report.json");
   const nlohmann::json after = nlohmann::json::parse(again);
@@ -314,10 +347,11 @@ TEST_F(ReportHtmlRun, HandEditedReportNeverAborts) {
 
 // Runs headless Chromium on `url`; returns its exit status, stderr in *log and the DOM in *dom.
 int Chromium(const std::string& url, const std::string& dir, std::string* log, std::string* dom) {
-  const std::string cmd = "/usr/bin/chromium --headless=new --no-sandbox --disable-gpu --disable-background-networking "
-                          "--disable-component-update --disable-sync --no-first-run --user-data-dir=" + dir +
-                          "/profile --enable-logging=stderr --v=0 --virtual-time-budget=3000 --dump-dom '" + url +
-                          "' >" + dir + "/dom 2>" + dir + "/log </dev/null";
+  const std::string cmd =
+      "/usr/bin/chromium --headless=new --no-sandbox --disable-gpu --disable-background-networking "
+      "--disable-component-update --disable-sync --no-first-run --user-data-dir=" +
+      dir + "/profile --enable-logging=stderr --v=0 --virtual-time-budget=3000 --dump-dom '" + url + "' >" + dir +
+      "/dom 2>" + dir + "/log </dev/null";
   const int status = std::system(cmd.c_str());
   *log = Slurp(dir + "/log");
   *dom = Slurp(dir + "/dom");

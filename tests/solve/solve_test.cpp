@@ -145,6 +145,7 @@ TEST(Solve, KnownSubjectRecoversTheTruthMotion) {
   EXPECT_LT(rms, 0.5);
   EXPECT_LE(summary.rms, 0.0005);
   EXPECT_TRUE(summary.struggled_frames.empty());
+  EXPECT_TRUE(summary.outlying_runs.empty());
   ASSERT_TRUE(solved.Validate(s.skeleton).ok());
 }
 
@@ -213,6 +214,19 @@ TEST(Solve, SwappedMarkersDoNotDragThePose) {
               1000 * worst_other, max);
   EXPECT_LT(worst_other, 0.005);
   EXPECT_LT(max, 2.0);
+  // The report names the two knees as outlying over exactly the swapped frames
+  // (the knees are ~0.2 m apart; nothing else is near the 45 mm threshold).
+  ASSERT_EQ(summary.outlying_runs.size(), 2u);
+  for (const OutlyingRun& run : summary.outlying_runs) {
+    const std::string& name = summary.markers[run.marker].name;
+    EXPECT_TRUE(name == "LKNE" || name == "RKNE") << name;
+    EXPECT_EQ(run.first_frame, 60) << name;
+    EXPECT_EQ(run.last_frame, 79) << name;
+    EXPECT_GE(run.peak_frame, 60);
+    EXPECT_LE(run.peak_frame, 79);
+    EXPECT_GT(run.peak, 0.1) << name;
+  }
+  EXPECT_NE(summary.outlying_runs[0].marker, summary.outlying_runs[1].marker);
 }
 
 TEST(Solve, FullTurnHasNoFlips) {
@@ -393,6 +407,9 @@ TEST(SolveReal, DISABLED_Cmu85_02WholeClip) {
                   ff.worst_marker >= 0 ? summary.markers[ff.worst_marker].name.c_str() : "-", 1000 * ff.worst_error,
                   1000 * ff.rms);
   }
+  for (const OutlyingRun& run : summary.outlying_runs)
+    std::printf("  outlying: %s frames %d-%d, peak %.1f mm at %d\n", summary.markers[run.marker].name.c_str(),
+                run.first_frame, run.last_frame, 1000 * run.peak, run.peak_frame);
   EXPECT_EQ(summary.frames, 810);
   EXPECT_GE(summary.matched_labels, 41);
   EXPECT_LE(summary.rms, 0.010);
