@@ -255,8 +255,6 @@ TEST(Solve, FullTurnHasNoFlips) {
 namespace mocap {
 namespace {
 
-// Calibration from a subject whose scales are off by up to 5% and offsets by up
-// to 1 cm: the limb and pelvis bones come back within 1 mm of the truth.
 // A hinge that turns on past half a turn (here the left elbow, a whole turn and
 // a fifth over the clip, as a wheel or a hinge in a wrong basin does): its
 // warm start must go on from the angle it has, not run away. The step from
@@ -291,16 +289,17 @@ TEST(Solve, HingePastHalfATurnKeepsTracking) {
     // hundreds of mm off from frame 101 and the smoother had the elbow 0.69
     // degrees off where the angle passed pi (its hinge values were not unwrapped).
     EXPECT_LT(worst, 0.1);
-    if (!smoother) {
-      EXPECT_LE(summary.max, 0.0005);
-    }
-    // With the smoother the walk's own frames 116-119 are 2.5 mm off, elbow or no elbow.
     if (smoother) {
+      // The walk's own frames 116-119 are 2.5 mm off with the smoother, elbow or no elbow.
       EXPECT_LE(summary.rms, 0.0001);
+    } else {
+      EXPECT_LE(summary.max, 0.0005);
     }
   }
 }
 
+// Calibration from a subject whose scales are off by up to 5% and offsets by up
+// to 1 cm: the limb and pelvis bones come back within 1 mm of the truth.
 TEST(Calibrate, RecoversBoneLengthsFromPerturbedSubject) {
   const Subject truth_subject = BuiltinSubject();
   const Motion truth = TruthWalk(truth_subject.skeleton, 300, 2);
