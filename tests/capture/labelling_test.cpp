@@ -6,7 +6,6 @@
 // spike removal that follows the labelling (capture/spikes.h) is tested here
 // too, on the same walk and on a real CMU take.
 #include "capture/labelling.h"
-#include "capture/spikes.h"
 
 #include <gtest/gtest.h>
 
@@ -18,6 +17,7 @@
 #include <map>
 #include <random>
 
+#include "capture/spikes.h"
 #include "data/animation.h"
 #include "data/formats.h"
 #include "data/joint_map.h"
@@ -73,11 +73,11 @@ const MarkerTrajectories& WalkTruth() {
 }
 
 struct Corruption {
-  int first = 0, frames = 0;     // the window of the truth used
-  double noise_m = 0.0003;       // per axis, 1 sigma
-  int ghosts_per_frame = 0;      // uniform in a box around the subject
-  int occlusion_runs = 0;        // runs of 5..40 frames on random markers
-  double yaw = 0;                // whole scene about +Y
+  int first = 0, frames = 0;  // the window of the truth used
+  double noise_m = 0.0003;    // per axis, 1 sigma
+  int ghosts_per_frame = 0;   // uniform in a box around the subject
+  int occlusion_runs = 0;     // runs of 5..40 frames on random markers
+  double yaw = 0;             // whole scene about +Y
   uint64_t seed = 1;
   std::vector<std::string> hidden_at_start;  // markers hidden from every camera for the first `hidden_frames`
   int hidden_frames = 0;
@@ -87,7 +87,7 @@ struct Corruption {
 struct Input {
   PointCloudSequence clouds;
   std::vector<std::vector<int>> source;
-  MarkerTrajectories truth;  // rotated, noise-free
+  MarkerTrajectories truth;                 // rotated, noise-free
   std::vector<std::vector<char>> occluded;  // per frame, per marker
 };
 
@@ -164,8 +164,10 @@ Score Evaluate(const Input& in, const MarkerTrajectories& out) {
         if (in.clouds.frames[f][q].position == out.position(f, m)) src = in.source[f][q];
       if (src == -1) ++s.ghosts_labelled;
       const int truth_m = in.truth.Find(out.labels[m]);
-      if (src == truth_m) ++s.correct;
-      else ++s.wrong;
+      if (src == truth_m)
+        ++s.correct;
+      else
+        ++s.wrong;
     }
   }
   // Occlusion runs: is the marker labelled again within 3 frames of reappearing?
@@ -310,13 +312,14 @@ void RunAndCheck(const Corruption& c, const char* what, Score* score_out, Labell
   ASSERT_EQ(out.num_markers(), 41);
   for (int m = 0; m < 41; ++m) EXPECT_EQ(out.labels[m], model.marker_set.markers[m].name);
   const Score sc = Evaluate(in, out);
-  std::printf("[%s] %s\n[%s] %d frames in %.3f s (%.0f frames/s incl. init); labelled %d, correct %.4f%%, "
-              "coverage of visible %.3f%%, ghosts labelled %d, reacquired within 3 frames %d/%d\n",
-              what, summary.OneLine().c_str(), what, c.frames, secs, c.frames / secs, sc.labelled,
-              100 * sc.Correct(), 100 * sc.Coverage(), sc.ghosts_labelled, sc.reacquired_within_3, sc.reacquire_runs);
+  std::printf(
+      "[%s] %s\n[%s] %d frames in %.3f s (%.0f frames/s incl. init); labelled %d, correct %.4f%%, "
+      "coverage of visible %.3f%%, ghosts labelled %d, reacquired within 3 frames %d/%d\n",
+      what, summary.OneLine().c_str(), what, c.frames, secs, c.frames / secs, sc.labelled, 100 * sc.Correct(),
+      100 * sc.Coverage(), sc.ghosts_labelled, sc.reacquired_within_3, sc.reacquire_runs);
   for (const LabelRepair& r : summary.repairs)
-    std::printf("[%s] repair %s %s<->%s frames %d..%d\n", what, r.what.c_str(), r.label_a.c_str(),
-                r.label_b.c_str(), r.first_frame, r.last_frame);
+    std::printf("[%s] repair %s %s<->%s frames %d..%d\n", what, r.what.c_str(), r.label_a.c_str(), r.label_b.c_str(),
+                r.first_frame, r.last_frame);
   if (sc.wrong > 0) {  // which labels went wrong, and where first
     for (int m = 0; m < out.num_markers(); ++m) {
       int wrong = 0, first = -1;
@@ -332,7 +335,8 @@ void RunAndCheck(const Corruption& c, const char* what, Score* score_out, Labell
     int unlabelled = 0, first = -1;
     for (int f = 0; f < out.num_frames; ++f)
       if (!in.occluded[f][m] && !out.valid(f, m)) first = first < 0 ? f : first, ++unlabelled;
-    if (unlabelled) std::printf("[%s] unlabelled %s: %d frames from %d\n", what, out.labels[m].c_str(), unlabelled, first);
+    if (unlabelled)
+      std::printf("[%s] unlabelled %s: %d frames from %d\n", what, out.labels[m].c_str(), unlabelled, first);
   }
   // Every point's label comes from the truth; ghosts never labelled.
   EXPECT_EQ(sc.wrong, 0);
@@ -638,8 +642,9 @@ void CheckSpikeRemoval(const MarkerSet& ms, MarkerTrajectories clean, MarkerTraj
       std::printf("  kept: frame %zu %s, %.1f mm off, largest partner distance change %.1f mm\n",
                   i / spiky.num_markers(), spiky.labels[i % spiky.num_markers()].c_str(),
                   1e3 * (spiky_before.positions[i] - clean_before.positions[i]).norm(), 1e3 * change);
-    if (change >= 0.007) EXPECT_TRUE(went) << "frame " << i / spiky.num_markers() << " "
-                                           << spiky.labels[i % spiky.num_markers()];
+    if (change >= 0.007) {
+      EXPECT_TRUE(went) << "frame " << i / spiky.num_markers() << " " << spiky.labels[i % spiky.num_markers()];
+    }
   }
   EXPECT_GE(static_cast<int>(gone.size()), min_removed);
   SpikeOptions off;

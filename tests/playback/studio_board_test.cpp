@@ -30,12 +30,11 @@ namespace fs = std::filesystem;
 // the pixel scale of the default 1280x1024, 60 degree cameras 3-5 m away.
 CameraRig TestRig() {
   CameraRig rig;
-  const double k[3][5] = {{-0.20, 0.08, 0.0008, -0.0006, 0.0},
-                          {-0.12, 0.03, -0.0005, 0.0004, -0.01},
-                          {0.05, -0.02, 0.0, 0.0, 0.0}};
+  const double k[3][5] = {
+      {-0.20, 0.08, 0.0008, -0.0006, 0.0}, {-0.12, 0.03, -0.0005, 0.0004, -0.01}, {0.05, -0.02, 0.0, 0.0, 0.0}};
   for (int i = 0; i < 3; ++i) {
     Camera c;
-    char name[8];
+    char name[16];
     std::snprintf(name, sizeof name, "cam%02d", i + 1);
     c.name = name;
     c.width = 640, c.height = 512;
@@ -148,8 +147,9 @@ TEST(StudioBoard, FamilyTableMatchesTheAprilTagLibrary) {
     apriltag_family_t* (*create)();
     void (*destroy)(apriltag_family_t*);
   };
-  for (const Fam& f : {Fam{"tag36h11", tag36h11_create, tag36h11_destroy}, Fam{"tag25h9", tag25h9_create, tag25h9_destroy},
-                       Fam{"tag16h5", tag16h5_create, tag16h5_destroy}}) {
+  for (const Fam& f :
+       {Fam{"tag36h11", tag36h11_create, tag36h11_destroy}, Fam{"tag25h9", tag25h9_create, tag25h9_destroy},
+        Fam{"tag16h5", tag16h5_create, tag16h5_destroy}}) {
     apriltag_family_t* fam = f.create();
     const TagFamilyInfo* info = FindTagFamily(f.name);
     ASSERT_NE(info, nullptr) << f.name;
@@ -253,28 +253,29 @@ TEST(StudioBoard, RenderedTagsAreDetectedAtTheProjectedCorners) {
             ASSERT_TRUE(pinhole.Project(in_world, &ideal));
             worst_pinhole = std::max(worst_pinhole, (d.corners[k] - ideal).norm());
             const double bound = angle <= kFacingDeg ? 0.3 : angle <= kMaxViewAngleDeg ? 0.5 : 2.0;
-            EXPECT_LT(e, bound) << "camera " << c << " frame " << f << " id " << d.id << " corner " << k
-                                << " seen at " << angle << " deg";
+            EXPECT_LT(e, bound) << "camera " << c << " frame " << f << " id " << d.id << " corner " << k << " seen at "
+                                << angle << " deg";
           }
         }
       }
     }
     bias /= std::max(within60.corners, 1);
-    std::printf("[ figures  ] noise %.1f: %d tags detected (%d on the floor); %d of the %d in view within %.0f deg "
-                "found. Corner error, within %.0f deg: RMS %.3f px, max %.3f (%d corners); within %.0f deg: RMS "
-                "%.3f, max %.3f, mean (%+.4f, %+.4f) (%d corners); floor frames: RMS %.3f, max %.3f; beyond %.0f "
-                "deg: RMS %.3f, max %.3f (%d corners). Ignoring the lens the worst corner would be off %.1f px\n",
-                noise, detected, floor_detected, expected_found, expected, kMaxViewAngleDeg, kFacingDeg, facing.rms(),
-                facing.worst, facing.corners, kMaxViewAngleDeg, within60.rms(), within60.worst, bias.x(), bias.y(),
-                within60.corners, floor_stats.rms(), floor_stats.worst, kMaxViewAngleDeg, oblique.rms(),
-                oblique.worst, oblique.corners, worst_pinhole);
+    std::printf(
+        "[ figures  ] noise %.1f: %d tags detected (%d on the floor); %d of the %d in view within %.0f deg "
+        "found. Corner error, within %.0f deg: RMS %.3f px, max %.3f (%d corners); within %.0f deg: RMS "
+        "%.3f, max %.3f, mean (%+.4f, %+.4f) (%d corners); floor frames: RMS %.3f, max %.3f; beyond %.0f "
+        "deg: RMS %.3f, max %.3f (%d corners). Ignoring the lens the worst corner would be off %.1f px\n",
+        noise, detected, floor_detected, expected_found, expected, kMaxViewAngleDeg, kFacingDeg, facing.rms(),
+        facing.worst, facing.corners, kMaxViewAngleDeg, within60.rms(), within60.worst, bias.x(), bias.y(),
+        within60.corners, floor_stats.rms(), floor_stats.worst, kMaxViewAngleDeg, oblique.rms(), oblique.worst,
+        oblique.corners, worst_pinhole);
     EXPECT_EQ(expected_found, expected);
     EXPECT_GE(floor_detected, 3 * 20);  // the floor view fixes the world frame: nearly every tag in every camera
     EXPECT_GE(facing.corners, 200);
     EXPECT_LT(facing.worst, 0.3);
     EXPECT_LT(within60.rms(), 0.15);
     EXPECT_LT(within60.worst, 0.5);
-    EXPECT_LT(bias.norm(), 0.02);  // no shift: the +0.5 px convention and the projection agree
+    EXPECT_LT(bias.norm(), 0.02);   // no shift: the +0.5 px convention and the projection agree
     EXPECT_GT(worst_pinhole, 2.0);  // the lens matters: without it corners are off by many tolerances
   }
 }
@@ -282,8 +283,7 @@ TEST(StudioBoard, RenderedTagsAreDetectedAtTheProjectedCorners) {
 // Area of the image region bounded by the board rectangle [x0, x1] x [z0, z1]
 // (board frame) at world_from_board, through the lens: shoelace over 64
 // projected points per side (the sides are curved by the distortion), px^2.
-double ProjectedArea(const Camera& cam, const Rigid3d& world_from_board, double x0, double z0, double x1,
-                     double z1) {
+double ProjectedArea(const Camera& cam, const Rigid3d& world_from_board, double x0, double z0, double x1, double z1) {
   const Eigen::Vector3d corners[4] = {{x0, 0, z0}, {x1, 0, z0}, {x1, 0, z1}, {x0, 0, z1}};
   std::vector<Eigen::Vector2d> ring;
   for (int side = 0; side < 4; ++side) {
@@ -346,9 +346,10 @@ TEST(StudioBoard, ImageCoverageMatchesTheProjectedAreas) {
       }
       const double expected = (235.0 - 51.0) * sheet - (235.0 - 13.0) * black;
       const double offset_px = (measured - expected) / (222.0 * black_edges + 184.0 * 4 * std::sqrt(sheet));
-      std::printf("[ figures  ] %s frame %d: brightness sum %.0f, from projected areas %.0f (%+.4f%%), as a uniform "
-                  "edge offset %+.5f px\n",
-                  cam.name.c_str(), f, measured, expected, 100 * (measured - expected) / expected, offset_px);
+      std::printf(
+          "[ figures  ] %s frame %d: brightness sum %.0f, from projected areas %.0f (%+.4f%%), as a uniform "
+          "edge offset %+.5f px\n",
+          cam.name.c_str(), f, measured, expected, 100 * (measured - expected) / expected, offset_px);
       EXPECT_LT(std::abs(measured - expected) / expected, 1e-3);
       EXPECT_LT(std::abs(offset_px), 0.002);
     }
@@ -419,7 +420,8 @@ TEST(StudioBoard, FootageFilesAreLosslessAndReproducible) {
       ASSERT_EQ(bgr.type(), CV_8UC3);
       std::vector<cv::Mat> channels;
       cv::split(bgr, channels);
-      for (const cv::Mat& ch : channels) EXPECT_EQ(cv::norm(ch, rendered, cv::NORM_INF), 0.0) << cam.name << " frame " << f;
+      for (const cv::Mat& ch : channels)
+        EXPECT_EQ(cv::norm(ch, rendered, cv::NORM_INF), 0.0) << cam.name << " frame " << f;
 
       char name[32];
       std::snprintf(name, sizeof name, "/%06d.png", f);

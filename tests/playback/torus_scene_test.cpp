@@ -8,14 +8,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "data/pman.h"
-#include "tests/support/test_paths.h"
 #include "tests/support/gl_test_context.h"
+#include "tests/support/test_paths.h"
 
 namespace mocap {
 namespace {
@@ -88,8 +87,8 @@ TEST(TorusScene, RoomPixelsMatchAnalyticPhong) {
       const Eigen::Vector3d dir = (world_from_cam.rotation * ray_cam).normalized();
       Eigen::Vector3d hit;
       ASSERT_TRUE(HitTorus(g, eye, dir, &hit)) << u << "," << v;
-      const Eigen::Vector3f expect = ShadeRoomReference(so.shading, hit.cast<float>(), g.Up(hit).cast<float>(),
-                                                        eye.cast<float>(), lights);
+      const Eigen::Vector3f expect =
+          ShadeRoomReference(so.shading, hit.cast<float>(), g.Up(hit).cast<float>(), eye.cast<float>(), lights);
       const unsigned char* px = &rgba[(v * 320 + u) * 4];
       for (int c = 0; c < 3; ++c) errors.push_back(std::abs(px[c] / 255.0 - expect[c]));
     }
@@ -131,7 +130,8 @@ TEST(TorusScene, PovCameraLooksAtTheBallAndFramesAreDeterministic) {
       EXPECT_GT(to_ball.dot(d), 0);
       *miss = std::max(*miss, off_axis / player.ball().radius());
     }
-    // The centre pixel shows the ball (its colours are red, white or blue; the room is beige/blue-grey tiles under warm light).
+    // The centre pixel shows the ball (its colours are red, white or blue; the room is beige/blue-grey tiles under warm
+    // light).
     const unsigned char* px = &rgba[(48 * 160 + 80) * 4];
     *centre_pixel_redness = px[0] - 0.5 * (px[1] + px[2]);
     *last = rgba;
@@ -169,7 +169,7 @@ TEST(TorusScene, ClickOnTheFloorJumpsTowardsIt) {
   int checked = 0;
   double worst = 0;
   Eigen::Vector2d click_pixel(-1, -1);
-  Eigen::Vector3d click_point;
+  Eigen::Vector3d click_point = Eigen::Vector3d::Constant(NAN);  // set with click_pixel
   for (const TorusCameraKind kind : {TorusCameraKind::kPov, TorusCameraKind::kOrbit}) {
     player.SetCamera(kind);
     const Camera cam = player.CurrentCamera();
@@ -215,7 +215,8 @@ TEST(TorusScene, ClickOnTheFloorJumpsTowardsIt) {
   while (player.character().in_flight()) player.Advance(1.0 / 240);
   const Eigen::Vector3d off = player.character().body().position - player.character().ClipCentreOfMass(player.time());
   EXPECT_NEAR(off.norm(), po.jump.jump_distance, 0.02);
-  EXPECT_GT(off.normalized().dot(expected), std::cos(2.0 * M_PI / 180)) << off.transpose() << " vs " << expected.transpose();
+  EXPECT_GT(off.normalized().dot(expected), std::cos(2.0 * M_PI / 180))
+      << off.transpose() << " vs " << expected.transpose();
 }
 
 // Frames of the pman walk in the torus from both cameras, `frames` steps of 1/10 s.
@@ -281,7 +282,9 @@ TEST(TorusScene, GoldenFrames) {
     cv::cvtColor(cv::Mat(po.height, po.width, CV_8UC4, const_cast<unsigned char*>(rgba.data())), rgb,
                  cv::COLOR_RGBA2BGR);
     const std::string path = testing::TestFile(std::string("playback/golden/") + names[k]);
-    if (update) ASSERT_TRUE(cv::imwrite(path, rgb));
+    if (update) {
+      ASSERT_TRUE(cv::imwrite(path, rgb));
+    }
     const cv::Mat golden = cv::imread(path, cv::IMREAD_COLOR);
     ASSERT_FALSE(golden.empty()) << path;
     ASSERT_EQ(golden.size(), rgb.size());
