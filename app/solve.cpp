@@ -100,6 +100,7 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
   r["per_frame_worst"] = worst;
   r["struggled_threshold_mm"] = 1000 * c.solve.struggle_threshold;
   r["struggled_frames"] = s.struggled_frames;
+  r["backward_pass"] = {{"frames", s.backward_frames}, {"kept", s.backward_kept}};
   r["outlier_threshold_mm"] = 1000 * c.solve.outlier_threshold;
   Json runs = Json::array();
   for (const OutlyingRun& run : s.outlying_runs)

@@ -49,10 +49,11 @@ bool SolveOptions::IsValid(std::string* error) const {
 
 std::string SolveSummary::BriefReport() const {
   char line[256];
-  std::snprintf(
-      line, sizeof(line),
-      "solve: %d frames, %d labels matched, marker RMS %.2f mm, max %.2f mm, %zu frames struggled, %.3f ms/frame",
-      frames, matched_labels, 1000 * rms, 1000 * max, struggled_frames.size(), ms_per_frame());
+  std::snprintf(line, sizeof(line),
+                "solve: %d frames, %d labels matched, marker RMS %.2f mm, max %.2f mm, %zu frames struggled, %d solved "
+                "backwards (%d kept), %.3f ms/frame",
+                frames, matched_labels, 1000 * rms, 1000 * max, struggled_frames.size(), backward_frames, backward_kept,
+                ms_per_frame());
   return line;
 }
 
@@ -202,8 +203,11 @@ class Tracker {
   // Index of the subject marker each file marker feeds, -1 when none.
   void SetLabels(const std::vector<int>& file_to_subject) { file_to_subject_ = file_to_subject; }
 
-  // Solves frame f of `t` and writes the pose into `motion`. Returns the iterations.
-  int SolveFrame(const MarkerTrajectories& t, int f, Motion* motion) {
+  // Solves frame f of `t` and writes the pose into frame mf of `motion` (f
+  // when mf < 0; the warm start comes from frames mf - 1 and mf). Returns the
+  // iterations.
+  int SolveFrame(const MarkerTrajectories& t, int f, Motion* motion, int mf = -1) {
+    if (mf < 0) mf = f;
     const Skeleton& sk = subject_.skeleton;
     std::fill(scale_.begin(), scale_.end(), 0.0);
     int present = 0;
@@ -234,12 +238,19 @@ class Tracker {
       const Joint& joint = sk.joints[j];
       const Eigen::Quaterniond local =
           Canonical(solve_internal::LocalRotation(joint, state_.ref[j], block(j)).normalized());
-      motion->rotation(f, j) = local;
-      motion->translation(f, j) =
+      motion->rotation(mf, j) = local;
+      motion->translation(mf, j) =
           j == 0 ? Eigen::Vector3d(state_.params[0], state_.params[1], state_.params[2]) : joint.rest_translation;
     }
-    Recentre(motion, f);
+    Recentre(motion, mf);
     return iterations;
+  }
+
+  // Carries on from frame f of `motion` as if it had just been solved (no
+  // velocity yet): the start of a backward pass.
+  void Seed(const Motion& motion, int f) {
+    frames_done_ = 1;
+    Recentre(&motion, f);
   }
 
  private:
@@ -514,6 +525,108 @@ class Tracker {
   Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 
+// Copies frame `from` of `a` into frame `to` of `b` (same skeleton).
+void CopyFrame(const Motion& a, int from, Motion* b, int to) {
+  for (int j = 0; j < a.num_joints; ++j) {
+    b->rotation(to, j) = a.rotation(from, j);
+    b->translation(to, j) = a.translation(from, j);
+  }
+}
+
+// The robust marker part of a frame's cost, as the tracker weighs it, and the
+// model's marker places (every subject marker, present or not).
+class FrameScore {
+ public:
+  FrameScore(const Subject& subject, const MarkerTrajectories& t, const std::vector<int>& file_to_subject,
+             const SolveOptions& options)
+      : subject_(subject), t_(t), file_to_subject_(file_to_subject), options_(options) {
+    for (const MarkerDef& def : subject.markers.markers) segment_.push_back(subject.skeleton.FindJoint(def.segment));
+  }
+
+  // Cost of frame mf of `motion` against frame f of the trajectories; worst
+  // present marker's error (m) in `worst`, marker places in `points`.
+  double Cost(const Motion& motion, int mf, int f, double* worst, std::vector<Eigen::Vector3d>* points) {
+    ForwardKinematics(subject_.skeleton, motion, mf, &world_);
+    points->resize(segment_.size());
+    for (size_t m = 0; m < segment_.size(); ++m)
+      (*points)[m] = world_[segment_[m]] * subject_.markers.markers[m].offset;
+    const double b = options_.robust_scale * options_.robust_scale;
+    double cost = 0.0;
+    *worst = 0.0;
+    for (int i = 0; i < t_.num_markers(); ++i) {
+      const int m = file_to_subject_[i];
+      if (m < 0 || !t_.valid(f, i)) continue;
+      const Eigen::Vector3d e = (*points)[m] - t_.position(f, i);
+      double c = 1.0;
+      if (!t_.uncertainty.empty()) {
+        const double sigma = t_.uncertainty[t_.Index(f, i)];
+        if (std::isfinite(sigma) && sigma > options_.reference_sigma) c = options_.reference_sigma / sigma;
+      }
+      const double w = subject_.markers.markers[m].weight * c * c;
+      cost += 0.5 * solve_internal::CauchyRho(w * e.squaredNorm(), b);
+      *worst = std::max(*worst, e.norm());
+    }
+    return cost;
+  }
+
+ private:
+  const Subject& subject_;
+  const MarkerTrajectories& t_;
+  const std::vector<int>& file_to_subject_;
+  const SolveOptions& options_;
+  std::vector<int> segment_;
+  std::vector<Rigid3d> world_;
+};
+
+// SolveOptions::backward_pass over the forward pass's `motion`. Stretches are
+// taken from the clip's end back; each pass starts at the good frame after its
+// stretch and stops, past the stretch, where both passes agree (every marker
+// within 1 mm), so no frame is solved backwards twice.
+void SolveBackwards(const Subject& subject, const MarkerTrajectories& t, const std::vector<int>& file_to_subject,
+                    const SolveOptions& options, Motion* motion, SolveSummary* s) {
+  const int n = t.num_frames;
+  FrameScore score(subject, t, file_to_subject, options);
+  std::vector<Eigen::Vector3d> points, other;
+  std::vector<char> struggled(n);
+  for (int f = 0; f < n; ++f) {
+    double worst = 0.0;
+    score.Cost(*motion, f, f, &worst, &points);
+    struggled[f] = worst > options.struggle_threshold;
+  }
+  Tracker tracker(subject, options);
+  tracker.SetLabels(file_to_subject);
+  Motion scratch;  // frame 0: the pose solved last, frame 1: the one being solved
+  scratch.InitRest(subject.skeleton, 2, motion->frame_rate);
+  constexpr double kAgree = 0.001;  // m
+  for (int b = n - 2; b >= 0;) {
+    if (!struggled[b] || struggled[b + 1]) {
+      --b;
+      continue;
+    }
+    int a = b;
+    while (a > 0 && struggled[a - 1]) --a;
+    CopyFrame(*motion, b + 1, &scratch, 1);
+    tracker.Seed(scratch, 1);
+    int f = b;
+    for (; f >= 0; --f) {
+      CopyFrame(scratch, 1, &scratch, 0);
+      tracker.SolveFrame(t, f, &scratch, 1);
+      ++s->backward_frames;
+      double worst_forward = 0.0, worst_backward = 0.0;
+      const double forward = score.Cost(*motion, f, f, &worst_forward, &points);
+      const double backward = score.Cost(scratch, 1, f, &worst_backward, &other);
+      double apart = 0.0;
+      for (size_t m = 0; m < points.size(); ++m) apart = std::max(apart, (points[m] - other[m]).norm());
+      if (backward < forward && apart > 0) {
+        CopyFrame(scratch, 1, motion, f);
+        ++s->backward_kept;
+      }
+      if (f < a && apart < kAgree) break;
+    }
+    b = f - 1;
+  }
+}
+
 }  // namespace
 
 Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, const SolveOptions& options,
@@ -548,6 +661,7 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
   s.frame_fits.resize(markers.num_frames);
   const auto start = std::chrono::steady_clock::now();
   for (int f = 0; f < markers.num_frames; ++f) s.frame_fits[f].iterations = tracker.SolveFrame(markers, f, motion);
+  if (options.backward_pass) SolveBackwards(subject, markers, file_to_subject, options, motion, &s);
   if (options.smoother_weight > 0)
     s.smoother_iterations = solve_internal::SmoothMotion(subject, markers, file_to_subject, options, motion);
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

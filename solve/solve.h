@@ -17,7 +17,12 @@
 // and cannot flip by 180 degrees. Warm start: the constant-velocity prediction.
 // A warm-started frame whose worst marker exceeds reinit_threshold is solved
 // again from the previous pose and from a fresh rigid-fit start; the lowest
-// cost wins. Then (smoother_weight > 0) the whole clip is refined in one sparse
+// cost wins. A stretch of struggling frames (worst marker above
+// struggle_threshold) followed by a frame that did not struggle is solved again
+// backwards from that frame (backward_pass): a take that starts in a wrong
+// basin, which the forward pass only leaves when the motion lets it, is found
+// again from the right one; each frame keeps the pose of lower marker cost.
+// Then (smoother_weight > 0) the whole clip is refined in one sparse
 // problem with a joint-acceleration penalty (solve/smoother.h).
 // Cost (all in metres):
 //   sum_m rho( |sqrt(w_m) * c_m * (p_m(pose) - x_m)|^2 )     markers present this frame
@@ -107,6 +112,10 @@ struct SolveOptions {
   // from the previous pose and from a fresh start (the lower cost wins); 0 = never.
   double reinit_threshold = 0.05;
   double struggle_threshold = 0.03;  // m; a frame whose worst marker is above this "struggled"
+  // Struggling stretches solved again backwards from the good frame after
+  // them (see the header comment); the backward pass goes on past the stretch
+  // until both passes agree (every marker within 1 mm) or the clip starts.
+  bool backward_pass = true;
   // m; a sample further than this from its marker's place on the solved
   // skeleton is reported as outlying (SolveSummary::outlying_runs). The
   // default is 3 Cauchy scales: such a sample weighs under a tenth of a fitted
@@ -152,6 +161,8 @@ struct SolveSummary {
   std::vector<MarkerFit> markers;          // one per subject marker
   std::vector<FrameFit> frame_fits;        // one per frame
   std::vector<int> struggled_frames;       // worst marker above SolveOptions::struggle_threshold
+  int backward_frames = 0;                 // frames solved again by the backward pass
+  int backward_kept = 0;                   // of those, frames whose backward pose was kept
   std::vector<OutlyingRun> outlying_runs;  // by marker, then frame; a missing sample ends a run
   int smoother_iterations = 0;             // LM iterations of the whole-clip smoother (0: off)
   double seconds = 0.0;                    // wall time of the per-frame solves and the smoother

@@ -145,6 +145,7 @@ TEST(Solve, KnownSubjectRecoversTheTruthMotion) {
   EXPECT_LT(rms, 0.5);
   EXPECT_LE(summary.rms, 0.0005);
   EXPECT_TRUE(summary.struggled_frames.empty());
+  EXPECT_EQ(summary.backward_frames, 0);  // nothing struggled: no backward pass
   EXPECT_TRUE(summary.outlying_runs.empty());
   ASSERT_TRUE(solved.Validate(s.skeleton).ok());
 }
@@ -369,6 +370,50 @@ TEST(SolveReal, Cmu85_02First400Frames) {
   EXPECT_GT(summary.smoother_iterations, 0);
   EXPECT_LE(summary.rms, 0.010);
   EXPECT_LE(summary.max, 0.030);
+}
+
+// A take whose first frame lands in a wrong basin: at a Cauchy scale of 30 mm
+// the solve from the rest pose twists the left upper arm on cmu_85_02's first
+// frame (LFRM 49 mm, LUPA 41 mm off), and warm starts keep it there until the
+// motion lets it go at frame 421. The backward pass solves frames 421..0 again
+// from the first good frame after them: the arm is in place from the start.
+TEST(SolveReal, Cmu85_02WrongStartBasinIsLeftBackwards) {
+  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MarkerTrajectories all;
+  ASSERT_TRUE(ReadMarkerFile(path, &all).ok());
+  Subject calibrated;
+  SubjectCalibrationSummary cs;
+  ASSERT_TRUE(CalibrateSubject(BuiltinSubject(), all, SubjectCalibrationOptions{}, &calibrated, &cs).ok());
+  MarkerTrajectories t = all;
+  t.num_frames = std::min(480, all.num_frames);
+  const size_t n = static_cast<size_t>(t.num_frames) * t.num_markers();
+  t.positions.resize(n);
+  t.states.resize(n);
+  if (!t.uncertainty.empty()) t.uncertainty.resize(n);
+  SolveOptions options;
+  options.robust_scale = 0.03;
+  options.smoother_weight = 0;
+  auto arm_worst = [&](const SolveSummary& s) {
+    double worst = 0;
+    for (const MarkerFit& m : s.markers)
+      if (m.name == "LFRM" || m.name == "LUPA") worst = std::max(worst, m.max);
+    return worst;
+  };
+  Motion solved;
+  SolveSummary forward, both;
+  options.backward_pass = false;
+  ASSERT_TRUE(SolveMotion(calibrated, t, options, &solved, &forward).ok());
+  options.backward_pass = true;
+  ASSERT_TRUE(SolveMotion(calibrated, t, options, &solved, &both).ok());
+  std::printf("forward only: %s; left arm worst %.1f mm\nwith the backward pass: %s; left arm worst %.1f mm\n",
+              forward.BriefReport().c_str(), 1000 * arm_worst(forward), both.BriefReport().c_str(),
+              1000 * arm_worst(both));
+  // The case itself: the forward pass alone starts in the wrong basin.
+  ASSERT_GT(arm_worst(forward), 0.040) << "the first frame no longer lands in the wrong basin: this test tests nothing";
+  EXPECT_LT(arm_worst(both), 0.025);
+  EXPECT_GT(both.backward_kept, 400);
+  EXPECT_LT(both.struggled_frames.size(), forward.struggled_frames.size() / 4);
+  EXPECT_LT(both.rms, forward.rms);
 }
 
 // The whole clip: FAILS the max gate today (worst 83.4 mm, RFWT at frame 580,
