@@ -338,6 +338,17 @@ TEST(Calibrate, RecoversBoneLengthsFromPerturbedSubject) {
 namespace mocap {
 namespace {
 
+// The first `frames` frames of `all`.
+MarkerTrajectories FirstFrames(const MarkerTrajectories& all, int frames) {
+  MarkerTrajectories t = all;
+  t.num_frames = std::min(frames, all.num_frames);
+  const size_t n = static_cast<size_t>(t.num_frames) * t.num_markers();
+  t.positions.resize(n);
+  t.states.resize(n);
+  if (!t.uncertainty.empty()) t.uncertainty.resize(n);
+  return t;
+}
+
 // Real capture (CMU 85_02, jumps and crouches, 810 frames; labels Male:XXX).
 // The first 400 frames (walking, the first jumps): calibrate on them, solve
 // them with the smoother, the gate (RMS <= 10 mm, no frame's worst
@@ -346,12 +357,7 @@ TEST(SolveReal, Cmu85_02First400Frames) {
   MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories all;
   ASSERT_TRUE(ReadMarkerFile(path, &all).ok());
-  MarkerTrajectories t = all;
-  t.num_frames = std::min(400, all.num_frames);
-  const size_t n = static_cast<size_t>(t.num_frames) * t.num_markers();
-  t.positions.resize(n);
-  t.states.resize(n);
-  if (!t.uncertainty.empty()) t.uncertainty.resize(n);
+  const MarkerTrajectories t = FirstFrames(all, 400);
   const Subject s = BuiltinSubject();
   Subject calibrated;
   SubjectCalibrationSummary cs;
@@ -384,12 +390,7 @@ TEST(SolveReal, Cmu85_02WrongStartBasinIsLeftBackwards) {
   Subject calibrated;
   SubjectCalibrationSummary cs;
   ASSERT_TRUE(CalibrateSubject(BuiltinSubject(), all, SubjectCalibrationOptions{}, &calibrated, &cs).ok());
-  MarkerTrajectories t = all;
-  t.num_frames = std::min(480, all.num_frames);
-  const size_t n = static_cast<size_t>(t.num_frames) * t.num_markers();
-  t.positions.resize(n);
-  t.states.resize(n);
-  if (!t.uncertainty.empty()) t.uncertainty.resize(n);
+  const MarkerTrajectories t = FirstFrames(all, 480);
   SolveOptions options;
   options.robust_scale = 0.03;
   options.smoother_weight = 0;
