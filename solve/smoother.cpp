@@ -133,12 +133,7 @@ WindowResult SmoothWindowCeres(const Subject& subject, const MarkerTrajectories&
       if (m < 0 || !markers.valid(f, i)) continue;
       const size_t idx = static_cast<size_t>(k) * nm + m;
       measured[idx] = markers.position(f, i);
-      double c = 1.0;
-      if (!markers.uncertainty.empty()) {
-        const double sigma = markers.uncertainty[markers.Index(f, i)];
-        if (std::isfinite(sigma) && sigma > options.reference_sigma) c = options.reference_sigma / sigma;
-      }
-      scale[idx] = std::sqrt(subject.markers.markers[m].weight) * c;
+      scale[idx] = SampleScale(subject, markers, options, f, i, m);
       std::vector<double*> blocks{s.params.data()};
       for (int j : chain[m])
         if (size[j] > 0) blocks.push_back(s.params.data() + offset[j]);
@@ -276,12 +271,7 @@ class BandedSmoother {
       for (int i = 0; i < markers.num_markers(); ++i) {
         const int m = file_to_subject[i];
         if (m < 0 || !markers.valid(f, i)) continue;
-        double c = 1.0;
-        if (!markers.uncertainty.empty()) {
-          const double sigma = markers.uncertainty[markers.Index(f, i)];
-          if (std::isfinite(sigma) && sigma > options.reference_sigma) c = options.reference_sigma / sigma;
-        }
-        obs_.push_back({m, markers.position(f, i), std::sqrt(subject.markers.markers[m].weight) * c});
+        obs_.push_back({m, markers.position(f, i), SampleScale(subject, markers, options, f, i, m)});
       }
       first_[k + 1] = static_cast<int>(obs_.size());
     }

@@ -2,6 +2,7 @@
 // solution (see SolveOptions::smoother_weight in solve/solve.h).
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include "data/marker_trajectories.h"
@@ -9,6 +10,20 @@
 #include "solve/solve.h"
 
 namespace mocap::solve_internal {
+
+// sqrt(w_m) c_fm, the scale of present sample (frame f, file marker i) feeding
+// subject marker m, as the per-frame solve and the smoother weigh it: the
+// marker set's weight, and c = min(1, reference_sigma / sigma) when the
+// trajectories carry the sample's uncertainty sigma.
+inline double SampleScale(const Subject& subject, const MarkerTrajectories& t, const SolveOptions& options, int f,
+                          int i, int m) {
+  double c = 1.0;
+  if (!t.uncertainty.empty()) {
+    const double sigma = t.uncertainty[t.Index(f, i)];
+    if (std::isfinite(sigma) && sigma > options.reference_sigma) c = options.reference_sigma / sigma;
+  }
+  return std::sqrt(subject.markers.markers[m].weight) * c;
+}
 
 // One sparse Ceres problem over every frame of `motion` (which holds the
 // per-frame solution and is overwritten with the refined one):

@@ -215,12 +215,7 @@ class Tracker {
       const int m = file_to_subject_[i];
       if (m < 0 || !t.valid(f, i)) continue;
       measured_[m] = t.position(f, i);
-      double c = 1.0;
-      if (!t.uncertainty.empty()) {
-        const double sigma = t.uncertainty[t.Index(f, i)];
-        if (std::isfinite(sigma) && sigma > options_.reference_sigma) c = options_.reference_sigma / sigma;
-      }
-      scale_[m] = std::sqrt(subject_.markers.markers[m].weight) * c;
+      scale_[m] = solve_internal::SampleScale(subject_, t, options_, f, i, m);
       ++present;
     }
     int iterations = 0;
@@ -543,28 +538,24 @@ class FrameScore {
     for (const MarkerDef& def : subject.markers.markers) segment_.push_back(subject.skeleton.FindJoint(def.segment));
   }
 
-  // Cost of frame mf of `motion` against frame f of the trajectories; worst
-  // present marker's error (m) in `worst`, marker places in `points`.
-  double Cost(const Motion& motion, int mf, int f, double* worst, std::vector<Eigen::Vector3d>* points) {
+  // Cost of frame mf of `motion` against frame f of the trajectories; marker
+  // places in `points`, and (when not null) the worst present marker's error
+  // (m) in `worst`.
+  double Cost(const Motion& motion, int mf, int f, std::vector<Eigen::Vector3d>* points, double* worst = nullptr) {
     ForwardKinematics(subject_.skeleton, motion, mf, &world_);
     points->resize(segment_.size());
     for (size_t m = 0; m < segment_.size(); ++m)
       (*points)[m] = world_[segment_[m]] * subject_.markers.markers[m].offset;
     const double b = options_.robust_scale * options_.robust_scale;
     double cost = 0.0;
-    *worst = 0.0;
+    if (worst) *worst = 0.0;
     for (int i = 0; i < t_.num_markers(); ++i) {
       const int m = file_to_subject_[i];
       if (m < 0 || !t_.valid(f, i)) continue;
       const Eigen::Vector3d e = (*points)[m] - t_.position(f, i);
-      double c = 1.0;
-      if (!t_.uncertainty.empty()) {
-        const double sigma = t_.uncertainty[t_.Index(f, i)];
-        if (std::isfinite(sigma) && sigma > options_.reference_sigma) c = options_.reference_sigma / sigma;
-      }
-      const double w = subject_.markers.markers[m].weight * c * c;
-      cost += 0.5 * solve_internal::CauchyRho(w * e.squaredNorm(), b);
-      *worst = std::max(*worst, e.norm());
+      const double scale = solve_internal::SampleScale(subject_, t_, options_, f, i, m);
+      cost += 0.5 * solve_internal::CauchyRho(scale * scale * e.squaredNorm(), b);
+      if (worst) *worst = std::max(*worst, e.norm());
     }
     return cost;
   }
@@ -590,7 +581,7 @@ void SolveBackwards(const Subject& subject, const MarkerTrajectories& t, const s
   std::vector<char> struggled(n);
   for (int f = 0; f < n; ++f) {
     double worst = 0.0;
-    score.Cost(*motion, f, f, &worst, &points);
+    score.Cost(*motion, f, f, &points, &worst);
     struggled[f] = worst > options.struggle_threshold;
   }
   Tracker tracker(subject, options);
@@ -612,12 +603,11 @@ void SolveBackwards(const Subject& subject, const MarkerTrajectories& t, const s
       CopyFrame(scratch, 1, &scratch, 0);
       tracker.SolveFrame(t, f, &scratch, 1);
       ++s->backward_frames;
-      double worst_forward = 0.0, worst_backward = 0.0;
-      const double forward = score.Cost(*motion, f, f, &worst_forward, &points);
-      const double backward = score.Cost(scratch, 1, f, &worst_backward, &other);
+      const double forward = score.Cost(*motion, f, f, &points);
+      const double backward = score.Cost(scratch, 1, f, &other);
       double apart = 0.0;
       for (size_t m = 0; m < points.size(); ++m) apart = std::max(apart, (points[m] - other[m]).norm());
-      if (backward < forward && apart > 0) {
+      if (backward < forward) {
         CopyFrame(scratch, 1, motion, f);
         ++s->backward_kept;
       }
