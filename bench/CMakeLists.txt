@@ -7,7 +7,9 @@
 #   build/bin/mocap bench [--json]                   the table of bench_table.h (app/bench.cpp)
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
 add_library(mocap_bench_cases OBJECT ${bench_sources} ${CMAKE_CURRENT_SOURCE_DIR}/bench_table.cpp)
-target_compile_definitions(mocap_bench_cases PRIVATE MOCAP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data/real")
+# Real files: the in-repo copies (tests/data/real) and the shared set (where the GPL ones stay).
+target_compile_definitions(mocap_bench_cases PRIVATE MOCAP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data/real"
+  MOCAP_REPO_REAL_DATA="${PROJECT_SOURCE_DIR}/tests/data/real")
 target_link_libraries(mocap_bench_cases
   PUBLIC mocap_data mocap_capture mocap_solve mocap_retarget mocap_playback ${OpenCV_LIBS} Ceres::ceres
     benchmark::benchmark

@@ -30,7 +30,7 @@ struct Case {
 const Case& Gait() {
   static const Case c = [] {
     Case k;
-    const std::string dir = std::string(MOCAP_SHARED_DATA) + "/opensim_gait2354_subject01/";
+    const std::string dir = std::string(MOCAP_REPO_REAL_DATA) + "/opensim_gait2354_subject01/";
     OsimIkSetup setup;
     TrcInfo info;
     if (!ReadOsimModel(dir + "subject01_simbody.osim", &k.model).ok() ||

@@ -10,8 +10,11 @@
 namespace mocap::testing {
 
 std::string SharedFile(const std::string& relative) {
-  const std::string path = std::string(MOCAP_SHARED_DATA) + "/" + relative;
-  return std::filesystem::exists(path) ? path : std::string();
+  for (const std::string& root : {std::string(MOCAP_TEST_DATA) + "/data/real", std::string(MOCAP_SHARED_DATA)}) {
+    const std::string path = root + "/" + relative;
+    if (std::filesystem::exists(path)) return path;
+  }
+  return std::string();
 }
 
 std::string TestFile(const std::string& relative) { return std::string(MOCAP_TEST_DATA) + "/" + relative; }

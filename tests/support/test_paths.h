@@ -1,6 +1,9 @@
-// Where test inputs live. Real shared files are read from ../shared/data/real
-// (never copied when their licence forbids); tests that need one skip with a
-// message when it is absent.
+// Where test inputs live. Real public files are copied into tests/data/real/
+// (the layout of ../shared/data/real, with its MANIFESTs) where their licence
+// allows it (CMU, MIT, BSD, CC BY, CC BY-SA), so a fresh clone tests them. The
+// GPL files (the ezc3d samples) stay out of the repo: they are read from
+// ../shared/data/real, and a test that needs one skips, naming the file, when
+// it is absent. tests/data/real/README.md lists what is copied.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -9,7 +12,9 @@
 
 namespace mocap::testing {
 
-// Path under ../shared/data/real, or "" when that file does not exist.
+// A real data file by its path in the shared layout ("c3d/cmu_85_02.c3d"):
+// the in-repo copy under tests/data/real, else ../shared/data/real, else ""
+// when neither has it.
 std::string SharedFile(const std::string& relative);
 // Path under tests/ (fixtures copied into the repo).
 std::string TestFile(const std::string& relative);
@@ -24,7 +29,10 @@ std::string ReadBytes(const std::string& path);
 
 }  // namespace mocap::testing
 
-// Skips the current test when a shared real file is absent.
-#define MOCAP_SHARED_OR_SKIP(var, relative)                                              \
-  const std::string var = ::mocap::testing::SharedFile(relative);                        \
-  if (var.empty()) GTEST_SKIP() << "shared data file absent: ../shared/data/real/" << (relative)
+// Skips the current test when a real file is in neither place (only the GPL
+// files can be missing: they are never copied into the repo).
+#define MOCAP_SHARED_OR_SKIP(var, relative)                                       \
+  const std::string var = ::mocap::testing::SharedFile(relative);                 \
+  if (var.empty())                                                                \
+  GTEST_SKIP() << "real data file absent: ../shared/data/real/" << (relative)     \
+               << " (GPL, not copied into tests/data/real: put the shared set beside the clone)"
