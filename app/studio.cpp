@@ -29,7 +29,8 @@ void RegisterStudio(CLI::App& app, int* exit_code) {
   cmd->add_option("--sensor-noise", o->sensor_noise, "Gaussian image noise, grey levels (default 0)");
   cmd->add_option("--ghosts", o->ghosts, "Static ghost reflections per camera (default 0)");
   cmd->add_option("--exposure", o->exposure, "Exposure time in seconds for motion blur (default 0: none)");
-  cmd->add_option("--marker-diameter", o->marker_diameter, "Marker diameter in metres (default 0.014)");
+  cmd->add_option("--marker-diameter", o->marker_diameter,
+                  "Marker diameter in metres (default: 0.014, larger where markers would be under 3 px across)");
   cmd->add_option("--markerset", o->markerset_path, "Marker-set JSON (default: the built-in full-body set)");
   cmd->add_option("--fov", o->fov_deg, "Horizontal field of view in degrees (default 60)");
   cmd->add_option("--threads", o->threads, "Worker threads (default: all cores)");
@@ -60,9 +61,14 @@ void RegisterStudio(CLI::App& app, int* exit_code) {
       return;
     }
     if (tty)
-      std::fprintf(stderr, "studio: %d cameras x %d frames at %g Hz, %.1f%% of markers visible, %.1f s (+ %.1f s calibration)\n",
+      std::fprintf(stderr,
+                   "studio: %d cameras x %d frames at %g Hz, %.1f%% of markers visible, %.0f mm markers, %.0f mm "
+                   "tags, %.1f s (+ %.1f s calibration)\n",
                    summary.cameras, summary.frames, summary.fps, 100 * summary.visible_fraction,
-                   summary.render_seconds, summary.calibration_seconds);
+                   1000 * summary.marker_diameter, 1000 * summary.board.tag_size, summary.render_seconds,
+                   summary.calibration_seconds);
+    // What the studio could not make as asked is said whether or not on a TTY.
+    for (const std::string& note : summary.notes) std::fprintf(stderr, "studio: note: %s\n", note.c_str());
     *exit_code = 0;
   });
 }

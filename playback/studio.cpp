@@ -105,7 +105,8 @@ bool StudioOptions::IsValid(std::string* error) const {
   if (!(fov_deg > 10 && fov_deg < 150)) return fail("field of view must be 10..150 degrees");
   if (!(fps >= 0 && fps <= 10000) || !std::isfinite(fps)) return fail("--fps: must be 0 (the motion's) or positive");
   if (!(seconds >= 0) || !std::isfinite(seconds)) return fail("--seconds: must be >= 0");
-  if (!(marker_diameter > 0 && marker_diameter < 0.2)) return fail("--marker-diameter: must be in (0, 0.2) m");
+  if (!(marker_diameter >= 0 && marker_diameter < 0.2))
+    return fail("--marker-diameter: must be in (0, 0.2) m, or 0 for the studio's choice");
   if (!(noise_px >= 0 && noise_px <= 10)) return fail("--noise: must be 0..10 px");
   if (!(sensor_noise >= 0 && sensor_noise <= 64)) return fail("--sensor-noise: must be 0..64 grey levels");
   if (ghosts < 0 || ghosts > 1000) return fail("--ghosts: must be 0..1000");
@@ -132,6 +133,12 @@ Status PlaceStudioCameras(const Eigen::AlignedBox3d& volume, int num_cameras, in
     return Status::Error("studio: the capture volume is empty or not finite");
   if (num_cameras < 1 || width < 1 || height < 1) return Status::Error("studio: bad camera count or size");
   const Eigen::Vector3d centre = volume.center();
+  // The image corner's squared normalised radius, against a 60-degree lens's.
+  auto corner_r2 = [&](double fov) {
+    const double x = std::tan(0.5 * fov * M_PI / 180.0), y = x * height / width;
+    return x * x + y * y;
+  };
+  const double radial_scale = fov_deg == 60 ? 1.0 : corner_r2(60) / corner_r2(fov_deg);
   CameraRig out;
   for (int i = 0; i < num_cameras; ++i) {
     Camera c;
@@ -143,7 +150,11 @@ Status PlaceStudioCameras(const Eigen::AlignedBox3d& volume, int num_cameras, in
     auto u = [&](int k) { return Uniform(Key(seed, kCameras, i, k)); };
     const double f = 0.5 * width / std::tan(0.5 * fov_deg * M_PI / 180.0) * (0.98 + 0.04 * u(0));
     c.K << f, 0, 0.5 * (width - 1) + 16 * (u(1) - 0.5), 0, f, 0.5 * (height - 1) + 16 * (u(2) - 0.5), 0, 0, 1;
-    c.distortion = {-0.1 + 0.15 * u(3), -0.02 + 0.04 * u(4), 4e-4 * (u(5) - 0.5), 4e-4 * (u(6) - 0.5), 0.0};
+    // Radial terms scaled with the lens so that every field of view bends its
+    // image corners as much as a 60-degree lens with k1 in [-0.1, 0.05] and
+    // k2 in [-0.02, 0.02] does (a wide lens with those terms folds over).
+    c.distortion = {(-0.1 + 0.15 * u(3)) * radial_scale, (-0.02 + 0.04 * u(4)) * radial_scale * radial_scale,
+                    4e-4 * (u(5) - 0.5), 4e-4 * (u(6) - 0.5), 0.0};
     const double height_m = (num_cameras >= 6 ? (i % 2 ? 2.9 : 2.2) : 2.5) + std::max(0.0, centre.y() - 1.0);
     const double angle = 2 * M_PI * i / num_cameras + 0.3 * (u(7) - 0.5) / std::max(1, num_cameras / 4);
     const Eigen::Vector3d dir(std::sin(angle), 0, std::cos(angle));
@@ -166,6 +177,32 @@ Status PlaceStudioCameras(const Eigen::AlignedBox3d& volume, int num_cameras, in
   MOCAP_RETURN_IF_ERROR(out.Validate());
   *rig = std::move(out);
   return Status::Ok();
+}
+
+double StudioMarkerDiameter(const CameraRig& rig, const Eigen::AlignedBox3d& volume, double min_pixels,
+                            std::vector<std::string>* notes) {
+  // Per camera, the diameter that spans min_pixels at the volume's centre.
+  std::vector<std::pair<double, std::string>> need;
+  for (const Camera& cam : rig.cameras) {
+    const double depth = (cam.cam_from_world * volume.center()).z();
+    const double f = std::min(cam.K(0, 0), cam.K(1, 1));
+    if (depth > 0 && f > 0) need.emplace_back(min_pixels * depth / f, cam.name);
+  }
+  if (need.empty()) return kDefaultMarkerDiameter;
+  std::nth_element(need.begin(), need.begin() + need.size() / 2, need.end());
+  const auto& [median, name] = need[need.size() / 2];
+  double d = std::max(kDefaultMarkerDiameter, median);
+  if (d > kMaxAutoMarkerDiameter) {
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "%.0f mm markers would be needed to span %.0f px at the volume's centre in the median camera (%s); "
+                  "they are %.0f mm, %.1f px there",
+                  1000 * d, min_pixels, name.c_str(), 1000 * kMaxAutoMarkerDiameter,
+                  min_pixels * kMaxAutoMarkerDiameter / d);
+    if (notes) notes->push_back(text);
+    d = kMaxAutoMarkerDiameter;
+  }
+  return d == kDefaultMarkerDiameter ? d : std::ceil(d * 1000) / 1000;  // whole millimetres
 }
 
 bool UndistortPixel(const Camera& camera, const Eigen::Vector2d& pixel, Eigen::Vector2d* normalized) {
@@ -517,6 +554,7 @@ struct TakeData {
   MarkerSet marker_set;
   Motion motion;
   StudioBody body;
+  double marker_diameter = 0;  // m, as rendered
 };
 
 Status LoadTake(const StudioOptions& o, TakeData* take) {
@@ -546,7 +584,6 @@ Status LoadTake(const StudioOptions& o, TakeData* take) {
   Status drive = DriveSkeleton(anim.skeleton, anim.motion, take->skeleton, map, &driven);
   if (!drive.ok()) return FileError(o.motion_path, "motion", drive.message());
   take->motion = ResampleMotion(driven, o.fps > 0 ? o.fps : driven.frame_rate, o.seconds);
-  MOCAP_RETURN_IF_ERROR(BuildStudioBody(take->skeleton, take->marker_set, 0.5 * o.marker_diameter, 0.003, &take->body));
   take->has_body = true;
 
   const Motion& mo = take->motion;
@@ -558,23 +595,34 @@ Status LoadTake(const StudioOptions& o, TakeData* take) {
   t.Resize(mo.num_frames, static_cast<int>(t.labels.size()));
   std::vector<int> segment;
   for (const MarkerDef& m : take->marker_set.markers) segment.push_back(take->skeleton.FindJoint(m.segment));
-  take->occluders.resize(mo.num_frames);
   std::vector<Rigid3d> world;
-  std::vector<Eigen::Quaterniond> rot(mo.num_joints);
-  std::vector<Eigen::Vector3d> tra(mo.num_joints);
   for (int f = 0; f < mo.num_frames; ++f) {
     ForwardKinematics(take->skeleton, mo, f, &world);
     for (int m = 0; m < t.num_markers(); ++m) {
       t.positions[t.Index(f, m)] = world[segment[m]] * take->marker_set.markers[m].offset;
       t.states[t.Index(f, m)] = SampleState::kMeasured;
     }
+  }
+  return Status::Ok();
+}
+
+// The body's capsules (thinned round markers of `marker_radius`) and the
+// occluders of every frame; a marker-only take has none.
+Status BuildOccluders(double marker_radius, TakeData* take) {
+  if (!take->has_body) return Status::Ok();
+  MOCAP_RETURN_IF_ERROR(BuildStudioBody(take->skeleton, take->marker_set, marker_radius, 0.003, &take->body));
+  const Motion& mo = take->motion;
+  take->occluders.assign(mo.num_frames, {});
+  std::vector<Eigen::Quaterniond> rot(mo.num_joints);
+  std::vector<Eigen::Vector3d> tra(mo.num_joints);
+  for (int f = 0; f < mo.num_frames; ++f) {
     for (int j = 0; j < mo.num_joints; ++j) rot[j] = mo.rotation(f, j), tra[j] = mo.translation(f, j);
     take->body.Capsules(rot, tra, &take->occluders[f]);
   }
   return Status::Ok();
 }
 
-Eigen::AlignedBox3d CaptureVolume(const MarkerTrajectories& t) {
+Eigen::AlignedBox3d CaptureVolume(const MarkerTrajectories& t, const BoardLayout& board) {
   Eigen::AlignedBox3d box;
   for (size_t i = 0; i < t.positions.size(); ++i)
     if (t.states[i] != SampleState::kMissing) box.extend(t.positions[i]);
@@ -584,7 +632,6 @@ Eigen::AlignedBox3d CaptureVolume(const MarkerTrajectories& t) {
   box.min().y() = std::min(0.0, box.min().y());
   // The calibration board lies on the floor at the world origin for the frames
   // that define the world: every camera must see it there too.
-  const BoardLayout board = DefaultBoard();
   box.extend(Eigen::Vector3d(-0.1, 0, -0.1));
   box.extend(Eigen::Vector3d(board.width() + 0.1, 0, board.height() + 0.1));
   return box;
@@ -603,7 +650,7 @@ Status RenderCamera(const StudioOptions& o, const TakeData& take, int cam, const
   const Camera& camera = take.rig.cameras[cam];
   MarkerImager imager;
   MarkerImageOptions mo;
-  mo.marker_radius = 0.5 * o.marker_diameter;
+  mo.marker_radius = 0.5 * take.marker_diameter;
   mo.supersample = o.supersample;
   mo.background = o.background;
   mo.peak = o.peak;
@@ -736,10 +783,27 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
   if (!options.IsValid(&error)) return Status::Error(error);
   TakeData take;
   MOCAP_RETURN_IF_ERROR(LoadTake(options, &take));
-  const Eigen::AlignedBox3d volume = CaptureVolume(take.truth);
+  // Cameras round the volume, then the board they can read (a larger one for
+  // low-resolution or distant cameras, which moves the cameras out a little
+  // to keep it in view on the floor), then markers they can see.
+  BoardLayout board = DefaultBoard();
+  std::vector<std::string> notes;
+  Eigen::AlignedBox3d volume = CaptureVolume(take.truth, board);
   if (volume.isEmpty()) return FileError(options.motion_path, "", "no marker position to frame the cameras on");
-  MOCAP_RETURN_IF_ERROR(
-      PlaceStudioCameras(volume, options.num_cameras, options.width, options.height, options.fov_deg, options.seed, &take.rig));
+  for (int pass = 0; pass < 2; ++pass) {
+    MOCAP_RETURN_IF_ERROR(PlaceStudioCameras(volume, options.num_cameras, options.width, options.height,
+                                             options.fov_deg, options.seed, &take.rig));
+    notes.clear();
+    const BoardLayout sized = StudioBoardFor(take.rig, volume.center(), &notes);
+    if (sized.tag_size == board.tag_size) break;
+    board = sized;
+    volume = CaptureVolume(take.truth, board);
+  }
+  const double marker_diameter = options.marker_diameter > 0
+                                     ? options.marker_diameter
+                                     : StudioMarkerDiameter(take.rig, volume, kMinMarkerPixels, &notes);
+  take.marker_diameter = marker_diameter;
+  MOCAP_RETURN_IF_ERROR(BuildOccluders(0.5 * marker_diameter, &take));
 
   const std::string dir = options.take_dir;
   const std::string tmp = dir + "/.studio-tmp-" + std::to_string(::getpid());
@@ -820,7 +884,7 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
     cal.png = options.png;
     cal.threads = options.threads;
     if (progress) cal.progress = [&](int d, int t) { progress("calibration", d, t); };
-    MOCAP_RETURN_IF_ERROR(RenderCalibrationFootage(take.rig, DefaultBoard(), cal, dir));
+    MOCAP_RETURN_IF_ERROR(RenderCalibrationFootage(take.rig, board, cal, dir));
     calibration_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
   }
 
@@ -835,6 +899,9 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
     summary->visible_fraction = valid > 0 ? vis / (static_cast<double>(valid) * cams) : 0.0;
     summary->render_seconds = render_seconds;
     summary->calibration_seconds = calibration_seconds;
+    summary->marker_diameter = marker_diameter;
+    summary->board = board;
+    summary->notes = notes;
   }
   return Status::Ok();
 }

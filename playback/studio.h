@@ -52,6 +52,7 @@
 #include "data/marker_set.h"
 #include "data/marker_trajectories.h"
 #include "data/motion.h"
+#include "data/board.h"
 #include "data/skeleton.h"
 #include "data/skinned_mesh.h"
 #include "data/status.h"
@@ -67,7 +68,9 @@ struct StudioOptions {
   double fov_deg = 60;         // horizontal field of view, degrees
   double fps = 0;              // camera rate; 0 = the motion's own rate
   double seconds = 0;          // > 0: at most this long
-  double marker_diameter = 0.014;  // m
+  // m; 0 = the studio's choice: 14 mm, or larger (up to kMaxAutoMarkerDiameter)
+  // where that would be under kMinMarkerPixels across (StudioMarkerDiameter).
+  double marker_diameter = 0;
   double noise_px = 0;         // see above, pixels
   double sensor_noise = 0;     // grey levels
   int ghosts = 0;              // per camera
@@ -87,6 +90,9 @@ struct StudioSummary {
   double visible_fraction = 0;  // of marker samples, over all cameras
   double render_seconds = 0;    // marker footage, wall clock
   double calibration_seconds = 0;
+  double marker_diameter = 0;   // m, as rendered
+  BoardLayout board;            // the calibration board (StudioBoardFor), as written to board.json
+  std::vector<std::string> notes;  // what the studio could not make as asked (markers or tags too small)
 };
 
 // stage: "markers" or "calibration"; done/total camera-frames.
@@ -105,10 +111,27 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
 // looking at the volume's centre, each as far out as needed for all 8 corners
 // of the volume to project inside its image with a 4% margin. Intrinsics:
 // square pixels, horizontal FOV fov_deg +-2%, principal point within 8 px of
-// the centre; distortion k1 in [-0.1, 0.05], k2 in [-0.02, 0.02], p1 p2 within
-// 2e-4, k3 = 0; all drawn from `seed`. Names cam01.., ordered around the ring.
+// the centre; distortion k1 in [-0.1, 0.05] s, k2 in [-0.02, 0.02] s^2 with
+// s = 1 at 60 degrees and s = (corner radius^2 at 60 degrees) / (at fov_deg)
+// otherwise (the same bend at the image corners), p1 p2 within 2e-4, k3 = 0;
+// all drawn from `seed`. Names cam01.., ordered around the ring.
 Status PlaceStudioCameras(const Eigen::AlignedBox3d& volume, int num_cameras, int width, int height, double fov_deg,
                           uint64_t seed, CameraRig* rig);
+
+// Markers at least this many pixels across, where the studio sizes them.
+constexpr double kMinMarkerPixels = 3.0;
+constexpr double kDefaultMarkerDiameter = 0.014, kMaxAutoMarkerDiameter = 0.04;  // m
+
+// The marker diameter (m) that spans at least `min_pixels` at the volume's
+// centre in the median camera of `rig` (a marker is triangulated from
+// several cameras; the farthest of them may see it smaller): 14 mm where that
+// suffices (the 8-camera 1280x1024 studio: 3.4 px), else whole millimetres up
+// to 40 mm (the largest passive markers sold). Larger markers merge where the
+// marker set packs them close (the wrist), so the studio takes no more than
+// it needs. Where even 40 mm is too small, a line saying so is appended to
+// *notes.
+double StudioMarkerDiameter(const CameraRig& rig, const Eigen::AlignedBox3d& volume, double min_pixels,
+                            std::vector<std::string>* notes);
 
 // Resamples at `rate` (slerp / lerp between neighbouring frames), keeping at
 // most `seconds` (<= 0: all). At least one frame.

@@ -139,6 +139,86 @@ Eigen::Matrix3d FrameWithNormal(const Eigen::Vector3d& normal) {
   return r;
 }
 
+// Whether image point (u, v), as fractions of the image, lies where coverage
+// pose k aims: its corner region (the outer fifth on both axes), its edge band
+// (the outer fifth across the edge), or the middle fifth for the centre.
+bool InTargetRegion(int k, double u, double v) {
+  switch (k) {
+    case 0: return u < 0.2 && v < 0.2;
+    case 1: return u > 0.8 && v < 0.2;
+    case 2: return u > 0.8 && v > 0.8;
+    case 3: return u < 0.2 && v > 0.8;
+    case 4: return v < 0.2;
+    case 5: return u > 0.8;
+    case 6: return v > 0.8;
+    case 7: return u < 0.2;
+    default: return std::abs(u - 0.5) < 0.1 && std::abs(v - 0.5) < 0.1;
+  }
+}
+
+// Coverage pose k of one camera (see the header): the board's centre on the
+// ray through an image target (a corner region, an edge midpoint or the
+// centre), as close as fills `coverage_fill` of the image, its normal tilted
+// 20-45 degrees off the line of sight. Tries come closer to the image centre
+// and the camera until a tag wholly inside the image reaches the target's
+// region (InTargetRegion), a quarter of the tags are inside, and the sheet is
+// 0.05 m above the floor; otherwise the best try is kept.
+Rigid3d CoveragePose(const Camera& cam, double max_r2, const BoardLayout& board, const CalibrationFootageOptions& o,
+                     int k, SplitMix64* rng) {
+  static constexpr double kTargets[9][2] = {{0.25, 0.25}, {0.75, 0.25}, {0.75, 0.75}, {0.25, 0.75}, {0.5, 0.22},
+                                            {0.78, 0.5},  {0.5, 0.78},  {0.22, 0.5},  {0.5, 0.5}};
+  const double m = board.margin, sheet_w = board.width() + 2 * m, sheet_h = board.height() + 2 * m;
+  const Eigen::Vector3d centre_in_board(board.width() / 2, 0, board.height() / 2);
+  const std::array<Eigen::Vector3d, 4> sheet = {
+      Eigen::Vector3d(-m, 0, -m), Eigen::Vector3d(board.width() + m, 0, -m),
+      Eigen::Vector3d(board.width() + m, 0, board.height() + m), Eigen::Vector3d(-m, 0, board.height() + m)};
+  const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
+  const Eigen::Vector3d eye = cam.center_in_world();
+  const double f = std::sqrt(cam.K(0, 0) * cam.K(1, 1));
+  Rigid3d best;
+  int best_score = -1;
+  for (int attempt = 0; attempt < 200; ++attempt) {
+    // Later tries pull the target towards the image centre and the board closer.
+    const double pull = std::min(1.0, attempt / 150.0);
+    const double tu = 0.5 + (kTargets[k][0] - 0.5) * (1 - 0.6 * pull) + rng->Uniform(-0.04, 0.04);
+    const double tv = 0.5 + (kTargets[k][1] - 0.5) * (1 - 0.6 * pull) + rng->Uniform(-0.04, 0.04);
+    Eigen::Vector2d xy;
+    if (!cam.Undistort(Eigen::Vector2d(tu * cam.width - 0.5, tv * cam.height - 0.5), &xy)) continue;
+    const Eigen::Vector3d ray = (world_from_cam.rotation * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
+    const double tilt = rng->Uniform(20, 45) * kDeg;
+    const double fill = o.coverage_fill * rng->Uniform(1.0, 1.4) * (1 + pull);
+    const double d = f * std::sqrt(sheet_w * sheet_h * std::cos(tilt) / (fill * cam.width * cam.height));
+    const Eigen::Vector3d p = eye + d * ray;
+    Eigen::Vector3d axis = ray.cross(Eigen::Vector3d(rng->Uniform(-1, 1), rng->Uniform(-1, 1), rng->Uniform(-1, 1)));
+    if (axis.norm() < 1e-6) axis = ray.unitOrthogonal();
+    const Eigen::Vector3d normal = Eigen::AngleAxisd(tilt, axis.normalized()) * (-ray);
+    const double roll = rng->Uniform(-45, 45) * kDeg;
+    const Eigen::Matrix3d r = FrameWithNormal(normal) * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitY()).matrix();
+    const Rigid3d pose(Eigen::Quaterniond(r).normalized(), p - r * centre_in_board);
+    bool above = true;
+    for (const Eigen::Vector3d& c : sheet) above = above && (pose * c).y() > 0.05;
+    if (!above) continue;
+    // Score: the target's region reached by a corner of a tag wholly in view
+    // first, then the tags in view.
+    int tags = 0;
+    bool reached = false;
+    const Eigen::Vector3d eye_in_board = pose.Inverse() * eye;
+    for (int t = 0; t < board.num_tags() && eye_in_board.y() > 0; ++t) {
+      std::array<Eigen::Vector2d, 4> px;
+      bool inside = true;
+      const auto corners = board.TagCorners(t);
+      for (int i = 0; i < 4 && inside; ++i) inside = InImage(cam, max_r2, pose * corners[i], 4.0, &px[i]);
+      if (!inside) continue;
+      ++tags;
+      for (const Eigen::Vector2d& q : px) reached = reached || InTargetRegion(k, q.x() / cam.width, q.y() / cam.height);
+    }
+    const int score = (reached ? 1000 : 0) + tags;
+    if (score > best_score) best = pose, best_score = score;
+    if (reached && 4 * tags >= board.num_tags()) break;
+  }
+  return best_score >= 0 ? best : Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 1, 0));
+}
+
 std::string Fail(const std::string& take_dir, const std::string& place, const std::string& cause) {
   return FileError(take_dir, place, cause).message();
 }
@@ -152,8 +232,12 @@ bool CalibrationFootageOptions::IsValid(std::string* error) const {
   };
   if (poses_per_camera < 0 || poses_per_camera > 10000) return fail("poses_per_camera must be in 0..10000");
   if (floor_frames < 0 || floor_frames > 10000) return fail("floor_frames must be in 0..10000");
-  if (poses_per_camera + floor_frames < 1) return fail("no frames (poses_per_camera + floor_frames = 0)");
+  if (poses_per_camera + coverage_poses_per_camera + floor_frames < 1)
+    return fail("no frames (poses_per_camera + coverage_poses_per_camera + floor_frames = 0)");
   if (!(max_tilt_deg >= 0 && max_tilt_deg <= 80)) return fail("max_tilt_deg must be in [0, 80]");
+  if (coverage_poses_per_camera < 0 || coverage_poses_per_camera > 9)
+    return fail("coverage_poses_per_camera must be in 0..9");
+  if (!(coverage_fill > 0 && coverage_fill <= 1)) return fail("coverage_fill must be in (0, 1]");
   if (!volume_center_in_world.allFinite() || !std::isfinite(volume_radius))
     return fail("the volume must be finite");
   if (!(min_height > 0) || !(max_height >= min_height) || !std::isfinite(max_height))
@@ -215,8 +299,43 @@ Status CalibrationBoardPoses(const CameraRig& rig, const BoardLayout& board,
     }
     world_from_board->push_back(pose);
   }
+  for (int c = 0; c < n; ++c)
+    for (int k = 0; k < options.coverage_poses_per_camera; ++k)
+      world_from_board->push_back(CoveragePose(rig.cameras[c], max_r2[c], board, options, k, &rng));
   for (int i = 0; i < options.floor_frames; ++i) world_from_board->push_back(Rigid3d::Identity());
   return Status::Ok();
+}
+
+BoardLayout StudioBoardFor(const CameraRig& rig, const Eigen::Vector3d& volume_centre,
+                           std::vector<std::string>* notes) {
+  BoardLayout board = DefaultBoard();
+  double scale = 1;
+  std::string worst;
+  for (const Camera& cam : rig.cameras) {
+    const double depth = (cam.cam_from_world * volume_centre).z();
+    const double f = std::min(cam.K(0, 0), cam.K(1, 1));
+    if (!(depth > 0) || !(f > 0)) continue;
+    const double need = kMinTagPixels * depth / (f * board.tag_size);
+    if (need > scale) scale = need, worst = cam.name;
+  }
+  if (scale > kMaxBoardScale) {
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "%s: its tags would need %.2f m to span %.0f px from the volume's centre; the board is capped at "
+                  "%.2f m tags, so it may not read the board there",
+                  worst.c_str(), scale * board.tag_size, kMinTagPixels, kMaxBoardScale * board.tag_size);
+    if (notes) notes->push_back(text);
+    scale = kMaxBoardScale;
+  }
+  if (scale > 1) {
+    // Round up to a millimetre of tag, the whole layout with it.
+    const double tag = std::ceil(1000 * scale * board.tag_size) / 1000;
+    scale = tag / board.tag_size;
+    board.tag_size = tag;
+    board.spacing *= scale;
+    board.margin *= scale;
+  }
+  return board;
 }
 
 Status BoardImager::Create(const Camera& camera, const BoardLayout& board, const CalibrationFootageOptions& options) {
@@ -454,12 +573,14 @@ Status RenderCalibrationFootage(const CameraRig& rig, const BoardLayout& board,
   doc["format"] = "mocap-board-poses";
   doc["frames"] = frames;
   doc["fps"] = options.fps;
+  doc["coverage_frame_begin"] = options.poses_per_camera * n;
   doc["floor_frame_begin"] = frames - options.floor_frames;
   doc["world_from_board"] = nlohmann::json::array();
   std::vector<double> max_r2;
   for (const Camera& cam : rig.cameras) max_r2.push_back(MaxImageRadius2(cam));
   CalibrationFootageSummary sum;
   sum.frames = frames;
+  sum.coverage_frame_begin = options.poses_per_camera * n;
   sum.floor_frame_begin = frames - options.floor_frames;
   sum.frames_board_whole.assign(n, 0);
   nlohmann::ordered_json in_view;

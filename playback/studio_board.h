@@ -19,13 +19,28 @@
 // added before rounding to 8-bit grey. Deterministic: the same inputs and seed
 // give the same bytes whatever the thread count.
 //
-// Frames: poses_per_camera * N carried poses, aimed at camera 0, 1, ..., N-1 in
-// turn (the board's normal points at the aimed camera, then tilts away from
-// it by 20-100% of max_tilt_deg about a random axis, rolled by up to
-// +-45 degrees; positions uniform over the volume; resampled until the aimed
-// camera sees the whole sheet and no board point is below 0.05 m), then
-// floor_frames frames of world_from_board = identity (board frame = world
-// frame, see board.h).
+// Frames, as a careful operator carries the board:
+//  1. Volume poses: poses_per_camera * N carried poses, aimed at camera 0, 1,
+//     ..., N-1 in turn (the board's normal points at the aimed camera, then
+//     tilts away from it by 20-100% of max_tilt_deg about a random axis,
+//     rolled by up to +-45 degrees; positions uniform over the volume;
+//     resampled until the aimed camera sees the whole sheet and no board point
+//     is below 0.05 m). Neighbouring cameras see these too: they chain the
+//     cameras together.
+//  2. Coverage poses: coverage_poses_per_camera per camera, camera after
+//     camera: the board brought close to the camera so that its sheet fills
+//     coverage_fill (a fraction of the image area, 0.25 = a quarter) and
+//     pushed into one image corner after another (top-left, top-right,
+//     bottom-right, bottom-left, then the four edge midpoints, then the
+//     centre), tilted 20-45 degrees about a random axis. Distortion is only
+//     known where the board was seen (calibration.h's coverage), so these
+//     take the board's corners into every corner and edge of every image.
+//     Tags may leave the image; one wholly inside reaches the corner (or edge)
+//     and at least a quarter of them stay inside, and
+//     the board stays 0.05 m above the floor (the pose comes closer or moves
+//     towards the image centre until both hold).
+//  3. floor_frames frames of world_from_board = identity (board frame = world
+//     frame, see board.h).
 //
 // Output in take_dir (created if absent; each file written under a temporary
 // name, then renamed):
@@ -56,6 +71,8 @@ struct CalibrationFootageOptions {
   int poses_per_camera = 6;   // carried poses aimed at each camera in turn, >= 0
   int floor_frames = 4;       // identity-pose frames at the end, >= 0 (need poses + floor >= 1)
   double max_tilt_deg = 50;   // [0, 80]
+  int coverage_poses_per_camera = 4;  // 0..9: corners, then edge midpoints, then the centre
+  double coverage_fill = 0.3;         // (0, 1]: the sheet's share of the image area in coverage poses
   // Capture volume the board centre moves through (world, metres). A radius
   // <= 0 derives both from the rig: the centre is the point nearest all the
   // optical axes (least squares; its height clamped into [min_height, max_height]),
@@ -82,6 +99,7 @@ struct CalibrationFootageOptions {
 
 struct CalibrationFootageSummary {
   int frames = 0;                        // per camera
+  int coverage_frame_begin = 0;          // first coverage pose (after the volume poses)
   int floor_frame_begin = 0;             // first floor frame
   std::vector<int> frames_board_whole;   // per camera: frames in which every tag faces it inside its image
 };
@@ -125,6 +143,16 @@ class BoardImager {
   bool front_ = true;
   float front_scale_ = 1, back_value_ = 0, background_value_ = 0;
 };
+
+// The board a rig can read: the built-in board (data/board.h), scaled as a
+// whole so that its tags' black squares span at least kMinTagPixels face on
+// in every camera at that camera's distance from `volume_centre` (the board
+// lies there on the floor and is carried there), up to kMaxBoardScale times
+// the built-in size (tags of 0.36 m, a 2.6 m sheet). Where the cap leaves a
+// camera below the bound, a line naming it is appended to *notes.
+constexpr double kMinTagPixels = 24.0, kMaxBoardScale = 3.0;
+BoardLayout StudioBoardFor(const CameraRig& rig, const Eigen::Vector3d& volume_centre,
+                           std::vector<std::string>* notes);
 
 // Renders the footage of every camera of `rig` and writes take_dir as above.
 // Fails (one line) on an invalid rig, board or options, or an unwritable

@@ -17,6 +17,7 @@
 
 #include "data/io.h"
 #include "playback/camera_view.h"
+#include "playback/studio.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
@@ -51,6 +52,7 @@ CameraRig TestRig() {
 CalibrationFootageOptions TestOptions() {
   CalibrationFootageOptions o;
   o.poses_per_camera = 2;
+  o.coverage_poses_per_camera = 0;  // the volume poses' rendering; the coverage plan has its own test
   o.floor_frames = 1;
   o.volume_center_in_world = Eigen::Vector3d(0.45, 1.0, 0.3);
   o.volume_radius = 0.35;
@@ -480,6 +482,119 @@ TEST(StudioBoard, NoiseIsSeededAndIndependentOfThreads) {
               std::sqrt(2 * (4 + 1 / 12.0)));
   EXPECT_LT(std::abs(mean), 0.02);
   EXPECT_NEAR(sd, std::sqrt(2 * (4 + 1 / 12.0)), 0.05);
+}
+
+}  // namespace
+}  // namespace mocap
+
+namespace mocap {
+namespace {
+
+// Every image corner region (the outer fifth on both axes) that some tag
+// corner of these poses reaches, with the tag fully inside the image.
+std::array<bool, 4> CornerRegionsReached(const Camera& cam, const BoardLayout& board, const std::vector<Rigid3d>& poses,
+                                         double* least_tag_px) {
+  std::array<bool, 4> hit{};
+  for (const Rigid3d& pose : poses) {
+    if ((pose.Inverse() * cam.center_in_world()).y() <= 0) continue;  // its back
+    for (int t = 0; t < board.num_tags(); ++t) {
+      std::array<Eigen::Vector2d, 4> px;
+      bool inside = true;
+      for (int k = 0; k < 4; ++k) {
+        const Eigen::Vector3d p = pose * board.TagCorners(t)[k];
+        inside = inside && (cam.cam_from_world * p).z() > 0 && cam.Project(p, &px[k]) && px[k].x() >= 0 &&
+                 px[k].y() >= 0 && px[k].x() <= cam.width - 1 && px[k].y() <= cam.height - 1;
+      }
+      if (!inside) continue;
+      *least_tag_px = std::min(*least_tag_px, (px[0] - px[2]).norm() / std::sqrt(2.0));
+      for (const Eigen::Vector2d& p : px) {
+        const double u = p.x() / cam.width, v = p.y() / cam.height;
+        if (u < 0.2 && v < 0.2) hit[0] = true;
+        if (u > 0.8 && v < 0.2) hit[1] = true;
+        if (u > 0.8 && v > 0.8) hit[2] = true;
+        if (u < 0.2 && v > 0.8) hit[3] = true;
+      }
+    }
+  }
+  return hit;
+}
+
+// The coverage plan takes the board into all four corners of every camera's
+// image, for rigs of 3 to 64 cameras, 320x240 to 4096x3000 sensors and 60 to
+// 120 degree lenses, with the board the studio chooses for the rig; its tags
+// stay large enough to decode and the board stays above the floor.
+TEST(StudioBoardPlan, CoveragePosesReachEveryImageCorner) {
+  struct Rig {
+    int cameras, width, height;
+    double fov;
+  };
+  const Eigen::AlignedBox3d volume(Eigen::Vector3d(-1.5, 0, -1), Eigen::Vector3d(2, 1.9, 1.5));
+  for (const Rig& r : {Rig{3, 320, 240, 60}, Rig{4, 640, 480, 60}, Rig{8, 1280, 1024, 60}, Rig{16, 2048, 2048, 90},
+                       Rig{64, 4096, 3000, 120}, Rig{6, 640, 512, 120}}) {
+    CameraRig rig;
+    ASSERT_TRUE(PlaceStudioCameras(volume, r.cameras, r.width, r.height, r.fov, 5, &rig).ok());
+    std::vector<std::string> notes;
+    const BoardLayout board = StudioBoardFor(rig, volume.center(), &notes);
+    CalibrationFootageOptions o;
+    o.poses_per_camera = 1;
+    std::vector<Rigid3d> poses;
+    ASSERT_TRUE(CalibrationBoardPoses(rig, board, o, &poses).ok());
+    const int n = r.cameras, per = o.coverage_poses_per_camera;
+    ASSERT_EQ(poses.size(), static_cast<size_t>(n * (o.poses_per_camera + per) + o.floor_frames));
+    int reached = 0;
+    double least_tag_px = 1e9;
+    for (int c = 0; c < n; ++c) {
+      const std::vector<Rigid3d> own(poses.begin() + n * o.poses_per_camera + c * per,
+                                     poses.begin() + n * o.poses_per_camera + (c + 1) * per);
+      for (const Rigid3d& pose : own) {
+        const double m = board.margin;
+        for (const Eigen::Vector3d& corner :
+             {Eigen::Vector3d(-m, 0, -m), Eigen::Vector3d(board.width() + m, 0, -m),
+              Eigen::Vector3d(-m, 0, board.height() + m), Eigen::Vector3d(board.width() + m, 0, board.height() + m)})
+          EXPECT_GT((pose * corner).y(), 0.05) << rig.cameras[c].name;
+      }
+      const std::array<bool, 4> hit = CornerRegionsReached(rig.cameras[c], board, own, &least_tag_px);
+      reached += std::count(hit.begin(), hit.end(), true);
+      EXPECT_TRUE(hit[0] && hit[1] && hit[2] && hit[3])
+          << r.cameras << " x " << r.width << "x" << r.height << " fov " << r.fov << ": " << rig.cameras[c].name
+          << " corners " << hit[0] << hit[1] << hit[2] << hit[3];
+    }
+    std::printf(
+        "[ figures  ] %d cameras %dx%d fov %.0f: tags %.3f m, %d of %d corner regions reached, least tag "
+        "%.1f px across, %zu notes\n",
+        r.cameras, r.width, r.height, r.fov, board.tag_size, reached, 4 * n, least_tag_px, notes.size());
+    EXPECT_GE(least_tag_px, 12.0);
+  }
+}
+
+// The board grows (as a whole) until every camera sees its tags at least
+// kMinTagPixels across at the volume's centre, and says so where it cannot.
+TEST(StudioBoardPlan, BoardIsSizedForTheRig) {
+  CameraRig rig;
+  Camera cam;
+  cam.name = "cam01";
+  cam.width = 640, cam.height = 480;
+  cam.K << 500, 0, 319.5, 0, 500, 239.5, 0, 0, 1;
+  cam.cam_from_world = CamFromWorldLookAt(Eigen::Vector3d(0, 1, 4), Eigen::Vector3d(0, 1, 0));
+  rig.cameras = {cam};
+  std::vector<std::string> notes;
+  // 4 m away: 0.12 m tags span 15 px, so they grow to 24 * 4 / 500 = 0.192 m.
+  BoardLayout b = StudioBoardFor(rig, Eigen::Vector3d(0, 1, 0), &notes);
+  EXPECT_NEAR(b.tag_size, 0.192, 1e-9);
+  EXPECT_NEAR(b.spacing / b.tag_size, DefaultBoard().spacing / DefaultBoard().tag_size, 1e-9);
+  EXPECT_NEAR(b.margin / b.tag_size, DefaultBoard().margin / DefaultBoard().tag_size, 1e-9);
+  EXPECT_TRUE(b.Validate().ok());
+  EXPECT_TRUE(notes.empty());
+  // 2 m away: the built-in board is read (30 px).
+  rig.cameras[0].cam_from_world = CamFromWorldLookAt(Eigen::Vector3d(0, 1, 2), Eigen::Vector3d(0, 1, 0));
+  EXPECT_EQ(SerializeBoardJson(StudioBoardFor(rig, Eigen::Vector3d(0, 1, 0), &notes)),
+            SerializeBoardJson(DefaultBoard()));
+  // 20 m away: capped at 3x, with a note naming the camera.
+  rig.cameras[0].cam_from_world = CamFromWorldLookAt(Eigen::Vector3d(0, 1, 20), Eigen::Vector3d(0, 1, 0));
+  b = StudioBoardFor(rig, Eigen::Vector3d(0, 1, 0), &notes);
+  EXPECT_NEAR(b.tag_size, 3 * DefaultBoard().tag_size, 1e-9);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_EQ(notes[0].rfind("cam01: its tags would need 0.96 m", 0), 0u) << notes[0];
 }
 
 }  // namespace
