@@ -96,6 +96,35 @@ struct Page {
   }
 };
 
+// The calibrate entry's coverage per camera (capture/calibration.h): how much
+// of each image the board reached, and the distortion terms that supports.
+// Empty when the entry predates coverage.
+std::string CoverageTable(const Json& calibrate) {
+  if (!calibrate.contains("per_camera") || !calibrate["per_camera"].is_array()) return "";
+  std::string rows;
+  for (const Json& c : calibrate["per_camera"]) {
+    if (!c.is_object() || !c.contains("coverage")) continue;
+    const std::string name = StringField(c, "name", "?");
+    int regions = 0;
+    if (c.contains("corner_regions") && c["corner_regions"].is_array())
+      for (const Json& b : c["corner_regions"]) regions += b.is_boolean() && b.get<bool>();
+    const bool under = c.contains("under_covered") && c["under_covered"].is_boolean() && c["under_covered"].get<bool>();
+    rows += "<tr>" + Cell(name) +
+            FigureCell("cameras.calibration." + name + ".coverage", 100 * NumberField(c, "coverage", kNaN), 0) +
+            Cell(std::to_string(regions) + " of 4", "num") +
+            FigureCell("cameras.calibration." + name + ".radial_reach", NumberField(c, "radial_reach", kNaN), 2) +
+            Cell(StringField(c, "distortion_terms", "?")) + Cell(under ? "under-covered" : "ok", under ? "fail" : "") +
+            "</tr>\n";
+  }
+  if (rows.empty()) return "";
+  return "<h3>Board coverage</h3>\n<p>The share of each image the board's corners reached (a grid of cells), the "
+         "image corners it reached (the outer fifth on both axes), and the least radial reach over the four "
+         "quadrants. Distortion is only known where the board went, so an under-covered camera gets fewer "
+         "distortion terms.</p>\n<table><tr><th>camera</th><th>coverage, %</th><th>corner regions</th>"
+         "<th>radial reach</th><th>distortion terms</th><th>verdict</th></tr>\n" +
+         rows + "</table>\n";
+}
+
 // ---- gates -------------------------------------------------------------------
 
 struct GateRow {
@@ -817,6 +846,7 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
         h += "</tr>\n";
       }
       h += "</table>\n";
+      if (have_cal) h += CoverageTable(*calibrate);
       if (!have_cal)
         h += "<p class=\"na\">not available: calibration reprojection (no calibrate entry: the take's "
              "cameras.yaml was used as given)</p>\n";

@@ -47,6 +47,10 @@ bool CameraCalibrationOptions::IsValid(std::string* error) const {
   if (!(max_size_ratio_error > 0)) return *error = "max_size_ratio_error must be > 0", false;
   if (!(max_rms_px > 0)) return *error = "max_rms_px must be > 0", false;
   if (threads < 1 || threads > 64) return *error = "threads must be in [1, 64]", false;
+  if (!(full_model_reach > 0 && full_model_reach <= 1.5)) return *error = "full_model_reach must be in (0, 1.5]", false;
+  if (coverage_cells < 2 || coverage_cells > 100) return *error = "coverage_cells must be in [2, 100]", false;
+  if (!(edge_px >= 0 && edge_px <= 100)) return *error = "edge_px must be in [0, 100]", false;
+  if (!(min_coverage >= 0 && min_coverage <= 1)) return *error = "min_coverage must be in [0, 1]", false;
   return true;
 }
 
@@ -74,6 +78,8 @@ double Bilinear(const unsigned char* grey, int width, double x, double y) {
 // corners. R stays inside one bit cell (the black border); tags with cells
 // under 1.5 px keep the detector's corners, and so does a corner that would
 // move more than 1 px.
+constexpr double kCurvedEdgePx = 48;
+
 void RefineTagCorners(const unsigned char* grey, int width, int height, int cells, TagDetection* tag) {
   const auto& c = tag->corners;
   const Eigen::Vector2d centre = (c[0] + c[1] + c[2] + c[3]) / 4;
@@ -85,7 +91,11 @@ void RefineTagCorners(const unsigned char* grey, int width, int height, int cell
   // cells >= 1.5 px and R = cell - 1.1 (a narrow window still beats none).
   if (cell < 1.5) return;
   const double R = std::min(2.0, cell - 1.1), h = 0.1;
-  std::array<Eigen::Vector3d, 4> lines;  // a x + b y + c = 0, (a, b) unit
+  // Per edge, its line a x + b y + c = 0 ((a, b) unit) near each end: lens
+  // distortion bends a long edge (a 100 px edge near the corner of a 60-degree
+  // lens with k1 = -0.1 sags 0.5 px), so edges of kCurvedEdgePx or more are fitted
+  // with a parabola across the edge and their tangents at both ends are used.
+  std::array<Eigen::Vector3d, 4> at_start, at_end;
   for (int k = 0; k < 4; ++k) {
     const Eigen::Vector2d a = c[k], b = c[(k + 1) % 4];
     const double len = (b - a).norm();
@@ -127,12 +137,31 @@ void RefineTagCorners(const unsigned char* grey, int width, int height, int cell
     for (const Eigen::Vector2d& p : points) scatter += (p - mean) * (p - mean).transpose();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
     const Eigen::Vector2d normal = eig.eigenvectors().col(0);  // smallest eigenvalue
-    lines[k] = Eigen::Vector3d(normal.x(), normal.y(), -normal.dot(mean));
+    at_start[k] = at_end[k] = Eigen::Vector3d(normal.x(), normal.y(), -normal.dot(mean));
+    if (len < kCurvedEdgePx) continue;
+    // s(t) = p0 + p1 t + p2 t^2 across the line, t along it from the mean.
+    const Eigen::Vector2d along(-normal.y(), normal.x());
+    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector2d& p : points) {
+      const double t = along.dot(p - mean), across = normal.dot(p - mean);
+      const Eigen::Vector3d row(1, t, t * t);
+      ata += row * row.transpose(), atb += row * across;
+    }
+    const Eigen::Vector3d q = ata.ldlt().solve(atb);
+    for (const bool start : {true, false}) {
+      // The tangent at the end of the edge nearest its corner.
+      const double t = along.dot((start ? a : b) - mean);
+      const Eigen::Vector2d point = mean + t * along + (q[0] + q[1] * t + q[2] * t * t) * normal;
+      const Eigen::Vector2d tangent = (along + (q[1] + 2 * q[2] * t) * normal).normalized();
+      const Eigen::Vector2d tn(-tangent.y(), tangent.x());
+      (start ? at_start : at_end)[k] = Eigen::Vector3d(tn.x(), tn.y(), -tn.dot(point));
+    }
   }
   std::array<Eigen::Vector2d, 4> refined;
   for (int k = 0; k < 4; ++k) {
-    // Corner k is where edge k-1 (into it) meets edge k (out of it).
-    const Eigen::Vector3d p = lines[(k + 3) % 4].cross(lines[k]);
+    // Corner k is where edge k-1 (into it, at its end) meets edge k (out of it, at its start).
+    const Eigen::Vector3d p = at_end[(k + 3) % 4].cross(at_start[k]);
     if (std::abs(p.z()) < 1e-12) return;
     refined[k] = p.head<2>() / p.z();
     if ((refined[k] - c[k]).norm() > 1.0) return;
@@ -293,6 +322,56 @@ double BestSizeScale(const View& v, const std::vector<cv::Point2f>& normalized) 
   return (a + b) / 2;
 }
 
+// Coverage of one camera's image by the corners of its used views (see
+// CameraCalibrationReport), with the principal point (cx, cy) splitting the
+// quadrants of the radial reach.
+void MeasureCoverage(const std::vector<View>& views, int width, int height, double cx, double cy, int cells,
+                     CameraCalibrationReport* report) {
+  std::vector<char> hit(static_cast<size_t>(cells) * cells, 0);
+  std::array<double, 4> reach{};  // per quadrant: farthest radius over the image corner's
+  const std::array<Eigen::Vector2d, 4> image_corner = {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(width - 0.5, -0.5),
+                                                       Eigen::Vector2d(width - 0.5, height - 0.5),
+                                                       Eigen::Vector2d(-0.5, height - 0.5)};
+  const Eigen::Vector2d pp(cx, cy);
+  report->corner_regions = {false, false, false, false};
+  for (const View& v : views)
+    for (const Eigen::Vector2d& px : v.pixels) {
+      const double fx = (px.x() + 0.5) / width, fy = (px.y() + 0.5) / height;  // 0..1 over the image
+      const int i = std::clamp(static_cast<int>(fx * cells), 0, cells - 1);
+      const int j = std::clamp(static_cast<int>(fy * cells), 0, cells - 1);
+      hit[static_cast<size_t>(j) * cells + i] = 1;
+      const bool left = fx<0.2, right = fx> 0.8, top = fy<0.2, bottom = fy> 0.8;
+      if (top && left) report->corner_regions[0] = true;
+      if (top && right) report->corner_regions[1] = true;
+      if (bottom && right) report->corner_regions[2] = true;
+      if (bottom && left) report->corner_regions[3] = true;
+      const int q = px.y() < cy ? (px.x() < cx ? 0 : 1) : (px.x() < cx ? 3 : 2);
+      const double r = (px - pp).norm() / std::max(1e-9, (image_corner[q] - pp).norm());
+      reach[q] = std::max(reach[q], r);
+    }
+  report->coverage = std::count(hit.begin(), hit.end(), 1) / static_cast<double>(hit.size());
+  report->radial_reach = *std::min_element(reach.begin(), reach.end());
+}
+
+// The distortion terms held at 0 for one camera (indices into the 9
+// intrinsics fx fy cx cy k1 k2 p1 p2 k3), by options.distortion and its reach.
+std::vector<int> HeldDistortionTerms(const CameraCalibrationOptions& options, double reach, std::string* fitted) {
+  DistortionTerms terms = options.distortion;
+  if (terms == DistortionTerms::kAuto)
+    terms = reach >= options.full_model_reach ? DistortionTerms::kFull : DistortionTerms::kNoK3;
+  switch (terms) {
+    case DistortionTerms::kFull:
+      *fitted = "k1 k2 p1 p2 k3";
+      return {};
+    case DistortionTerms::kNoK3:
+      *fitted = "k1 k2 p1 p2";
+      return {8};
+    default:
+      *fitted = "k1 p1 p2";
+      return {5, 8};
+  }
+}
+
 std::string IdRange(const BoardLayout& board) {
   std::set<int> ids;
   for (int i = 0; i < board.num_tags(); ++i) ids.insert(board.IdAt(i));
@@ -323,6 +402,8 @@ Status CalibrateFromDetections(const BoardLayout& board, const std::vector<Camer
 
   // 1. Views: known tags only; an unknown id decoded without bit errors is a
   // real tag that is not on this board.
+  const TagFamilyInfo* family = FindTagFamily(board.family);
+  const double cells = family ? family->width_at_border : 8;
   std::vector<std::vector<View>> views(num_cams);
   std::vector<std::map<int, int>> view_of_frame(num_cams);  // frame -> index into views[c]
   for (int c = 0; c < num_cams; ++c) {
@@ -342,6 +423,21 @@ Status CalibrateFromDetections(const BoardLayout& board, const std::vector<Camer
           continue;
         }
         if (count[d.id] > 1) continue;  // the same id twice in one image: neither is trusted
+        // A tag cut by the image edge can still decode, with a corner the
+        // detector placed on the edge (21 px off, seen on the studio's
+        // coverage poses): each corner needs its white ring (one bit cell,
+        // an eighth of the tag for 36h11) and edge_px more inside the image.
+        double side = 0;
+        for (int k = 0; k < 4; ++k) side += (d.corners[k] - d.corners[(k + 1) % 4]).norm() / 4;
+        const double keep = options.edge_px + side / cells;
+        const bool at_edge = std::any_of(d.corners.begin(), d.corners.end(), [&](const Eigen::Vector2d& p) {
+          return p.x() < keep - 0.5 || p.y() < keep - 0.5 || p.x() > detections[c].width - 0.5 - keep ||
+                 p.y() > detections[c].height - 0.5 - keep;
+        });
+        if (at_edge) {
+          ++out.tags_at_edge;
+          continue;
+        }
         const auto corners = board.TagCorners(index);
         v.tags.push_back(index);
         for (int k = 0; k < 4; ++k) v.pixels.push_back(d.corners[k]), v.board_points.push_back(corners[k]);
@@ -410,6 +506,29 @@ Status CalibrateFromDetections(const BoardLayout& board, const std::vector<Camer
                     "times that (tag_size_m %.3g if spacing_m %.4g is right)",
                     board.tag_size, out.tag_size_ratio, implied, board.spacing);
       return Status::Error(options.board_name + ": " + std::string(text));
+    }
+  }
+
+  // Coverage, and the distortion terms each camera's coverage supports.
+  std::vector<std::vector<int>> held(num_cams);
+  for (int c = 0; c < num_cams; ++c) {
+    CameraCalibrationReport& r = out.cameras[c];
+    r.name = detections[c].name;
+    MeasureCoverage(views[c], detections[c].width, detections[c].height, intr[c][2], intr[c][3], options.coverage_cells,
+                    &r);
+    held[c] = HeldDistortionTerms(options, r.radial_reach, &r.distortion_terms);
+    for (int k : held[c]) intr[c][k] = 0;
+    const bool corners = std::all_of(r.corner_regions.begin(), r.corner_regions.end(), [](bool b) { return b; });
+    r.under_covered = r.coverage < options.min_coverage || !corners;
+    if (r.under_covered) {
+      char text[256];
+      std::snprintf(text, sizeof(text),
+                    "%s is under-covered: the board reached %.0f%% of its image (%d corner regions of 4, radial "
+                    "reach %.2f); distortion fitted with %s only; sweep the board into every corner of its image",
+                    r.name.c_str(), 100 * r.coverage,
+                    static_cast<int>(std::count(r.corner_regions.begin(), r.corner_regions.end(), true)),
+                    r.radial_reach, r.distortion_terms.c_str());
+      out.warnings.push_back(text);
     }
   }
 
@@ -516,6 +635,9 @@ Status CalibrateFromDetections(const BoardLayout& board, const std::vector<Camer
               intr[c].data(), ext[c].data(), world_from_board_params(v));
       }
     problem.SetParameterBlockConstant(floor_pose.data());
+    for (int c = 0; c < num_cams; ++c)
+      if (!held[c].empty() && problem.HasParameterBlock(intr[c].data()))
+        problem.SetManifold(intr[c].data(), new ceres::SubsetManifold(9, held[c]));
     for (auto& [f, p] : pose_params)
       if (problem.HasParameterBlock(p.data())) ordering->AddElementToGroup(p.data(), 0);
     ordering->AddElementToGroup(floor_pose.data(), 0);
@@ -684,21 +806,78 @@ Status CalibrateTake(const std::string& take_dir, const BoardLayout& board, cons
   return Status::Ok();
 }
 
+bool CameraGridError(const Camera& truth, const Camera& estimate, const std::vector<double>& distances_m,
+                     GridError* error, int grid, double margin) {
+  if (grid < 2 || distances_m.empty()) return false;
+  const Rigid3d world_from_cam = truth.cam_from_world.Inverse();
+  double sum = 0, worst = 0;
+  int n = 0;
+  for (int j = 0; j < grid; ++j)
+    for (int i = 0; i < grid; ++i) {
+      const Eigen::Vector2d px((margin + (1 - 2 * margin) * i / (grid - 1.0)) * truth.width - 0.5,
+                               (margin + (1 - 2 * margin) * j / (grid - 1.0)) * truth.height - 0.5);
+      Eigen::Vector2d xy;
+      if (!truth.Undistort(px, &xy)) return false;
+      const Eigen::Vector3d ray = Eigen::Vector3d(xy.x(), xy.y(), 1).normalized();
+      for (double d : distances_m) {
+        Eigen::Vector2d back;
+        if (!estimate.Project(world_from_cam * (d * ray), &back)) return false;
+        const double e2 = (back - px).squaredNorm();
+        sum += e2, worst = std::max(worst, std::sqrt(e2)), ++n;
+      }
+    }
+  error->rms_px = std::sqrt(sum / (2.0 * n));
+  error->max_px = worst;
+  return true;
+}
+
+Status CompareWithTruth(const CameraRig& truth, const CameraRig& estimate, std::vector<GridError>* errors) {
+  // Least-squares point nearest every optical axis: sum (I - a a^T)(p - c) = 0.
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const Camera& cam : truth.cameras) {
+    const Eigen::Vector3d a = cam.cam_from_world.rotation.conjugate() * Eigen::Vector3d::UnitZ();
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - a * a.transpose();
+    A += P;
+    b += P * cam.center_in_world();
+  }
+  const bool converge = truth.cameras.size() >= 2 && std::abs(A.determinant()) > 1e-9;
+  const Eigen::Vector3d centre = converge ? Eigen::Vector3d(A.ldlt().solve(b)) : Eigen::Vector3d::Zero();
+  errors->clear();
+  for (const Camera& cam : estimate.cameras) {
+    const int t = truth.Find(cam.name);
+    if (t < 0) return Status::Error("truth: no camera " + cam.name);
+    const Camera& want = truth.cameras[t];
+    const double d = std::max(0.5, (want.center_in_world() - centre).norm());
+    GridError e;
+    if (!CameraGridError(want, cam, {0.6 * d, d, 1.4 * d}, &e))
+      return Status::Error(cam.name + ": its grid cannot be cast through the true camera or projected back");
+    e.centre_mm = 1000 * (cam.center_in_world() - want.center_in_world()).norm();
+    e.rotation_deg = cam.cam_from_world.rotation.angularDistance(want.cam_from_world.rotation) * 180 / M_PI;
+    e.focal_fraction = std::abs(cam.K(0, 0) / want.K(0, 0) - 1);
+    errors->push_back(e);
+  }
+  return Status::Ok();
+}
+
 std::string CameraCalibrationSummary::Report() const {
   std::ostringstream os;
   char line[256];
   std::snprintf(line, sizeof(line),
                 "calibrate: %zu cameras, %d frames, floor frames %d-%d, RMS %.4f px, %d iterations, "
-                "tag size ratio %.4f; detection %.2f s, solve %.2f s\n",
+                "tag size ratio %.4f, %d tags at the image edge left out; detection %.2f s, solve %.2f s\n",
                 cameras.size(), frames, floor_frames.empty() ? -1 : floor_frames.front(),
-                floor_frames.empty() ? -1 : floor_frames.back(), rms_px, iterations, tag_size_ratio, detect_seconds,
-                solve_seconds);
+                floor_frames.empty() ? -1 : floor_frames.back(), rms_px, iterations, tag_size_ratio, tags_at_edge,
+                detect_seconds, solve_seconds);
   os << line;
   for (const CameraCalibrationReport& c : cameras) {
-    std::snprintf(line, sizeof(line), "  %s: %d views, %d corners, RMS %.4f px (start %.4f px)\n", c.name.c_str(),
-                  c.views, c.corners, c.rms_px, c.initial_rms_px);
+    std::snprintf(line, sizeof(line),
+                  "  %s: %d views, %d corners, RMS %.4f px (start %.4f px), coverage %.0f%%, reach %.2f, %s%s\n",
+                  c.name.c_str(), c.views, c.corners, c.rms_px, c.initial_rms_px, 100 * c.coverage, c.radial_reach,
+                  c.distortion_terms.c_str(), c.under_covered ? ", UNDER-COVERED" : "");
     os << line;
   }
+  for (const std::string& w : warnings) os << "  warning: " << w << "\n";
   return os.str();
 }
 

@@ -115,6 +115,30 @@ TEST(ReportHtml, RefusesBadInput) {
     EXPECT_NE(html.find("<section id=\"" + std::string(id) + "\" class=\"na\">"), std::string::npos) << id;
 }
 
+// The calibrate entry's coverage per camera becomes a table with its figures,
+// the under-covered camera marked as such.
+TEST(ReportHtml, CalibrationCoverageIsShownPerCamera) {
+  const std::string dir = testing::TempDir();
+  std::ofstream(dir + "/report.json") << R"({"stages": [{"stage": "calibrate", "ok": true, "max_rms_px": 1.0,
+    "per_camera": [
+      {"name": "cam01", "rms_px": 0.05, "coverage": 0.91, "corner_regions": [true, true, true, true],
+       "radial_reach": 0.88, "under_covered": false, "distortion_terms": "k1 k2 p1 p2 k3"},
+      {"name": "cam02", "rms_px": 0.07, "coverage": 0.28, "corner_regions": [false, true, false, false],
+       "radial_reach": 0.39, "under_covered": true, "distortion_terms": "k1 k2 p1 p2"}]}]})";
+  const auto r = RunMocap({"report", dir});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string html = Slurp(dir + "/report.html");
+  const auto fig = Figures(html);
+  ASSERT_TRUE(fig.count("cameras.calibration.cam01.coverage")) << html;
+  EXPECT_EQ(fig.at("cameras.calibration.cam01.coverage"), 91);
+  EXPECT_EQ(fig.at("cameras.calibration.cam02.coverage"), 28);
+  EXPECT_NEAR(fig.at("cameras.calibration.cam02.radial_reach"), 0.39, 1e-9);
+  EXPECT_NE(html.find("<td>cam02</td>"), std::string::npos);
+  EXPECT_NE(html.find("1 of 4"), std::string::npos);
+  EXPECT_NE(html.find("under-covered"), std::string::npos);
+  EXPECT_NE(html.find("<td>k1 k2 p1 p2</td>"), std::string::npos);
+}
+
 // One short studio take through `mocap run`, shared by the tests below.
 class ReportHtmlRun : public ::testing::Test {
  protected:

@@ -27,6 +27,7 @@ struct SmallTake {
 CalibrationFootageOptions TakeOptions() {
   CalibrationFootageOptions o;
   o.poses_per_camera = 5;
+  o.coverage_poses_per_camera = 0;  // volume poses only: Calibration.PlannedBoardPath* tests the coverage plan
   o.floor_frames = 3;
   o.threads = 2;
   o.seed = 3;
@@ -229,6 +230,112 @@ TEST(Calibration, ACameraThatNeverSeesTheBoardIsNamed) {
       s.message().find("cam02.mkv: the board (tag36h11 ids 0-23, at least 4 tags) is never seen in its 23 frames"),
       std::string::npos)
       << s.message();
+}
+
+}  // namespace
+}  // namespace mocap
+
+namespace mocap {
+namespace {
+
+// Hand-worked: the principal point moved by (1, -2) px moves every pixel of
+// the grid by that, so the per-axis RMS is sqrt((1 + 4) / 2) and the worst
+// sqrt(5), at any distance; the true camera against itself is exact.
+TEST(CalibrationTruth, GridErrorOfAShiftedPrincipalPoint) {
+  Camera truth;
+  truth.name = "cam01";
+  truth.width = 640, truth.height = 480;
+  truth.K << 500, 0, 320, 0, 500, 240, 0, 0, 1;
+  truth.distortion = {-0.08, 0.01, 1e-4, -1e-4, 0};
+  truth.cam_from_world = Rigid3d(ExpMap(Eigen::Vector3d(0.1, -0.2, 0.05)), Eigen::Vector3d(0.3, -1, 4));
+  GridError e;
+  ASSERT_TRUE(CameraGridError(truth, truth, {2.0, 5.0}, &e));
+  EXPECT_LT(e.rms_px, 1e-9);
+  // Distortion acts on normalised coordinates, before K: a shifted principal
+  // point shifts the distorted pixel exactly.
+  Camera shifted = truth;
+  shifted.K(0, 2) += 1, shifted.K(1, 2) -= 2;
+  ASSERT_TRUE(CameraGridError(truth, shifted, {2.0, 5.0}, &e));
+  EXPECT_NEAR(e.rms_px, std::sqrt(2.5), 1e-9);
+  EXPECT_NEAR(e.max_px, std::sqrt(5.0), 1e-9);
+  // Moved 1 mm along the optical axis: points at 2 m move more than at 5 m.
+  Camera moved = truth;
+  moved.cam_from_world.translation.z() += 0.001;
+  GridError near, far;
+  ASSERT_TRUE(CameraGridError(truth, moved, {2.0}, &near));
+  ASSERT_TRUE(CameraGridError(truth, moved, {5.0}, &far));
+  EXPECT_GT(near.rms_px, 2 * far.rms_px);
+  CameraRig a, b;
+  a.cameras = {truth};
+  b.cameras = {shifted};
+  b.cameras[0].name = "cam09";
+  std::vector<GridError> errors;
+  EXPECT_EQ(CompareWithTruth(a, b, &errors).message(), "truth: no camera cam09");
+}
+
+// The volume-only footage of Take() keeps the board near the middle of every
+// image: each camera is named as under-covered, and fitted without k3.
+TEST(Calibration, UnderCoveredCamerasAreNamed) {
+  CameraRig rig;
+  CameraCalibrationSummary summary;
+  ASSERT_TRUE(CalibrateTake(Take().dir, DefaultBoard(), TestOptions(), &rig, &summary).ok());
+  ASSERT_EQ(summary.cameras.size(), 4u);
+  ASSERT_EQ(summary.warnings.size(), 4u);
+  std::vector<GridError> errors;
+  ASSERT_TRUE(CompareWithTruth(Take().truth, rig, &errors).ok());
+  for (size_t c = 0; c < 4; ++c) {
+    const CameraCalibrationReport& r = summary.cameras[c];
+    EXPECT_TRUE(r.under_covered) << r.name;
+    EXPECT_LT(r.coverage, 0.6) << r.name;
+    EXPECT_LT(r.radial_reach, 0.6) << r.name;
+    EXPECT_EQ(r.distortion_terms, "k1 k2 p1 p2") << r.name;
+    EXPECT_EQ(rig.cameras[c].distortion[4], 0.0) << r.name;
+    EXPECT_EQ(summary.warnings[c].rfind(r.name + " is under-covered: the board reached ", 0), 0u)
+        << summary.warnings[c];
+    std::printf("[ figures  ] %s: coverage %.0f%%, reach %.2f, grid against the truth %.3f px RMS (%.3f worst)\n",
+                r.name.c_str(), 100 * r.coverage, r.radial_reach, errors[c].rms_px, errors[c].max_px);
+  }
+  // Asked for every term, the same footage says which it fitted.
+  CameraCalibrationOptions full = TestOptions();
+  full.distortion = DistortionTerms::kFull;
+  ASSERT_TRUE(CalibrateTake(Take().dir, DefaultBoard(), full, &rig, &summary).ok());
+  for (const CameraCalibrationReport& r : summary.cameras) EXPECT_EQ(r.distortion_terms, "k1 k2 p1 p2 k3");
+}
+
+// The studio's planned board path (volume poses, then the board pushed into
+// every corner of every image, then the floor) on a budget rig: 4 cameras at
+// 640x480 round a walk-sized volume, with the board the studio sizes for it.
+// Every camera is covered, and every camera's whole image (5-95 %) is within
+// the 0.5 px RMS of the truth.
+TEST(Calibration, PlannedBoardPathCoversEveryImage) {
+  const Eigen::AlignedBox3d volume(Eigen::Vector3d(-1.2, 0, -0.8), Eigen::Vector3d(1.4, 1.9, 1.2));
+  CameraRig truth;
+  ASSERT_TRUE(PlaceStudioCameras(volume, 4, 640, 480, 60, 11, &truth).ok());
+  const BoardLayout board = StudioBoardFor(truth, volume.center(), nullptr);
+  EXPECT_GT(board.tag_size, DefaultBoard().tag_size);  // the built-in board is too small to read here
+  CalibrationFootageOptions footage;
+  footage.threads = 2;
+  footage.seed = 5;
+  const std::string dir = testing::TempDir() + "/take";
+  ASSERT_TRUE(RenderCalibrationFootage(truth, board, footage, dir).ok());
+  CameraRig rig;
+  CameraCalibrationSummary summary;
+  const Status s = CalibrateTake(dir, board, TestOptions(), &rig, &summary);
+  ASSERT_TRUE(s.ok()) << s.message();
+  std::printf("%s", summary.Report().c_str());
+  EXPECT_TRUE(summary.quality_error.empty()) << summary.quality_error;
+  EXPECT_TRUE(summary.warnings.empty());
+  std::vector<GridError> errors;
+  ASSERT_TRUE(CompareWithTruth(truth, rig, &errors).ok());
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const CameraCalibrationReport& r = summary.cameras[c];
+    std::printf("[ figures  ] %s: grid against the truth %.3f px RMS (%.3f worst), centre %.2f mm\n", r.name.c_str(),
+                errors[c].rms_px, errors[c].max_px, errors[c].centre_mm);
+    EXPECT_FALSE(r.under_covered) << r.name;
+    EXPECT_GE(r.coverage, 0.75) << r.name;  // 0.78-0.88 here; volume poses alone 0.44-0.50
+    EXPECT_TRUE(r.corner_regions[0] && r.corner_regions[1] && r.corner_regions[2] && r.corner_regions[3]) << r.name;
+    EXPECT_LE(errors[c].rms_px, 0.5) << r.name;
+  }
 }
 
 }  // namespace
