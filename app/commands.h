@@ -15,6 +15,7 @@ void RegisterSolve(CLI::App& app, int* exit_code);
 void RegisterCalibrate(CLI::App& app, int* exit_code);
 void RegisterTriangulate(CLI::App& app, int* exit_code);
 void RegisterTrack(CLI::App& app, int* exit_code);
+void RegisterLabel(CLI::App& app, int* exit_code);
 void RegisterRig(CLI::App& app, int* exit_code);
 void RegisterRetarget(CLI::App& app, int* exit_code);
 void RegisterPlay(CLI::App& app, int* exit_code);

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   mocap::app::RegisterCalibrate(app, &exit_code);
   mocap::app::RegisterTriangulate(app, &exit_code);
   mocap::app::RegisterTrack(app, &exit_code);
+  mocap::app::RegisterLabel(app, &exit_code);
   mocap::app::RegisterRig(app, &exit_code);
   mocap::app::RegisterRetarget(app, &exit_code);
   mocap::app::RegisterPlay(app, &exit_code);

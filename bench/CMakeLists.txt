@@ -6,7 +6,9 @@
 #   build/bin/mocap_bench [--benchmark_filter=C3d]   every case, Google Benchmark's own output
 #   build/bin/mocap bench [--json]                   the table of bench_table.h (app/bench.cpp)
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
-add_library(mocap_bench_cases OBJECT ${bench_sources} ${CMAKE_CURRENT_SOURCE_DIR}/bench_table.cpp)
+# The labeller's case labels a real take prepared by the tests' export simulator.
+add_library(mocap_bench_cases OBJECT ${bench_sources} ${CMAKE_CURRENT_SOURCE_DIR}/bench_table.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/unlabelled_export.cpp)
 target_compile_definitions(mocap_bench_cases PRIVATE MOCAP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data/real")
 target_link_libraries(mocap_bench_cases
   PUBLIC mocap_data mocap_capture mocap_solve mocap_retarget mocap_playback ${OpenCV_LIBS} Ceres::ceres

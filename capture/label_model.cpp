@@ -48,9 +48,8 @@ double SignedVolume(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Ei
 // |volume| / (mean edge)^3: how far from coplanar a quadruple is, scale-free.
 double NormalisedVolume(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
                         const Eigen::Vector3d& d) {
-  const double e = ((a - b).norm() + (a - c).norm() + (a - d).norm() + (b - c).norm() + (b - d).norm() +
-                    (c - d).norm()) /
-                   6;
+  const double e =
+      ((a - b).norm() + (a - c).norm() + (a - d).norm() + (b - c).norm() + (b - d).norm() + (c - d).norm()) / 6;
   return e > 1e-9 ? std::abs(SignedVolume(a, b, c, d)) / (e * e * e) : 0.0;
 }
 
@@ -161,7 +160,8 @@ Status LabelModel::Validate() const {
   if (n < 4) return Status::Error("the marker set has " + std::to_string(n) + " markers; the labeller needs 4");
   if (cluster.size() != n || mirror.size() != n || pairs.size() != n * n)
     return Status::Error("the label model's tables do not match its " + std::to_string(n) + " labels");
-  if (!rest.empty() && rest.size() != n) return Status::Error("the label model's rest positions do not match its labels");
+  if (!rest.empty() && rest.size() != n)
+    return Status::Error("the label model's rest positions do not match its labels");
   for (int c : cluster)
     if (c < 0 || c >= static_cast<int>(clusters.size())) return Status::Error("a label's cluster is out of range");
   for (int m : mirror)
@@ -178,8 +178,8 @@ Status LabelModel::Validate() const {
   return Status::Ok();
 }
 
-Status LabelModelFromMarkerSet(const MarkerSet& set, const Skeleton& skeleton, LabelModel* model,
-                               double rigid_tol_m, double rigid_tol_fraction) {
+Status LabelModelFromMarkerSet(const MarkerSet& set, const Skeleton& skeleton, LabelModel* model, double rigid_tol_m,
+                               double rigid_tol_fraction) {
   LabelModel m;
   m.name = set.name;
   std::vector<Rigid3d> world;
@@ -412,7 +412,8 @@ std::string SerializeLabelModelJson(const LabelModel& m) {
       "A marker set learnt by mocap label: markers with their rigid cluster as segment; label_model holds the "
       "pairwise distances (m) and chirality the labeller uses. Read back with mocap label --markerset.";
   j["markers"] = json::array();
-  for (int i = 0; i < m.size(); ++i) j["markers"].push_back({{"name", m.labels[i]}, {"segment", m.clusters[m.cluster[i]]}});
+  for (int i = 0; i < m.size(); ++i)
+    j["markers"].push_back({{"name", m.labels[i]}, {"segment", m.clusters[m.cluster[i]]}});
   json pairs = json::array();
   for (int a = 0; a < m.size(); ++a)
     for (int b = a + 1; b < m.size(); ++b) {
@@ -426,10 +427,8 @@ std::string SerializeLabelModelJson(const LabelModel& m) {
   json mirror = json::array();
   for (int i = 0; i < m.size(); ++i)
     if (m.mirror[i] > i) mirror.push_back({m.labels[i], m.labels[m.mirror[i]]});
-  j["label_model"] = {{"pairs_doc", "[a, b, mean, tol, lo, hi, rigid]"},
-                      {"pairs", pairs},
-                      {"chiral", chiral},
-                      {"mirror", mirror}};
+  j["label_model"] = {
+      {"pairs_doc", "[a, b, mean, tol, lo, hi, rigid]"}, {"pairs", pairs}, {"chiral", chiral}, {"mirror", mirror}};
   return j.dump(1) + "\n";
 }
 
@@ -451,8 +450,8 @@ Status ParseLabelModelJson(const std::string& name, const std::string& text, Lab
     if (m.Find(mk["name"].get<std::string>()) >= 0)
       return FileError(name, "markers", "'" + mk["name"].get<std::string>() + "' appears twice");
     m.labels.push_back(mk["name"].get<std::string>());
-    const std::string seg = mk.contains("segment") && mk["segment"].is_string() ? mk["segment"].get<std::string>()
-                                                                                 : m.labels.back();
+    const std::string seg =
+        mk.contains("segment") && mk["segment"].is_string() ? mk["segment"].get<std::string>() : m.labels.back();
     auto it = std::find(m.clusters.begin(), m.clusters.end(), seg);
     if (it == m.clusters.end()) {
       m.clusters.push_back(seg);
@@ -468,7 +467,8 @@ Status ParseLabelModelJson(const std::string& name, const std::string& text, Lab
   auto label = [&](const json& v) { return v.is_string() ? m.Find(v.get<std::string>()) : -1; };
   if (lm.contains("pairs") && lm["pairs"].is_array())
     for (const json& p : lm["pairs"]) {
-      if (!p.is_array() || p.size() != 7) return FileError(name, "label_model.pairs", "an entry is not [a, b, mean, tol, lo, hi, rigid]");
+      if (!p.is_array() || p.size() != 7)
+        return FileError(name, "label_model.pairs", "an entry is not [a, b, mean, tol, lo, hi, rigid]");
       const int a = label(p[0]), b = label(p[1]);
       if (a < 0 || b < 0) return FileError(name, "label_model.pairs", "names a marker not in markers");
       for (int k = 2; k < 7; ++k)
@@ -484,7 +484,8 @@ Status ParseLabelModelJson(const std::string& name, const std::string& text, Lab
       if (!q.is_array() || q.size() != 5 || !q[4].is_number())
         return FileError(name, "label_model.chiral", "an entry is not [a, b, c, d, sign]");
       ChiralQuad c{label(q[0]), label(q[1]), label(q[2]), label(q[3]), q[4].get<double>() > 0 ? 1 : -1};
-      if (c.a < 0 || c.b < 0 || c.c < 0 || c.d < 0) return FileError(name, "label_model.chiral", "names a marker not in markers");
+      if (c.a < 0 || c.b < 0 || c.c < 0 || c.d < 0)
+        return FileError(name, "label_model.chiral", "names a marker not in markers");
       m.chiral.push_back(c);
     }
   m.mirror = MirrorByName(m.labels, m);

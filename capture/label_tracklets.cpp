@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <functional>
 #include <numeric>
 #include <tuple>
@@ -16,8 +15,8 @@ struct Tracklet {
   int column = 0;
   int first = 0, last = 0;  // inclusive frames
   int label = -1;
-  float cost = 0;           // the misfit it was labelled with (normalised, squared)
-  bool from_jump = false;   // its first frame was cut at a jump or by verification
+  float cost = 0;          // the misfit it was labelled with (normalised, squared)
+  bool from_jump = false;  // its first frame was cut at a jump or by verification
   int length() const { return last - first + 1; }
 };
 
@@ -76,7 +75,16 @@ class Labeller {
       if (k != except && t_[k].first <= last && t_[k].last >= first) return false;
     return true;
   }
+  // Scores of (tracklet, label) stay valid until a label changes near the tracklet.
+  void Invalidate(int first, int last) {
+    const int reach = static_cast<int>(0.5 * in_.frame_rate) + 2;
+    cache_.resize(t_.size() * n_);
+    for (size_t k = 0; k < t_.size(); ++k)
+      if (t_[k].first <= last + reach && t_[k].last >= first - reach)
+        for (int l = 0; l < n_; ++l) cache_[k * n_ + l].valid = false;
+  }
   void Assign(int k, int label, float cost) {
+    Invalidate(t_[k].first, t_[k].last);
     Tracklet& t = t_[k];
     t.label = label;
     t.cost = cost;
@@ -86,6 +94,7 @@ class Labeller {
   void Unassign(int k) {
     Tracklet& t = t_[k];
     if (t.label < 0) return;
+    Invalidate(t.first, t.last);
     for (int f = t.first; f <= t.last; ++f) occ_[static_cast<size_t>(t.label) * nf_ + f] = -1;
     auto& iv = intervals_[t.label];
     iv.erase(std::remove(iv.begin(), iv.end(), k), iv.end());
@@ -327,7 +336,8 @@ class Labeller {
         if (h->point[l] >= 0) continue;
         const Eigen::Vector3d p = predict(l);
         for (size_t q = 0; q < pts.size(); ++q)
-          if (!h->used[q] && (pts[q] - p).norm() < 0.1 * scale) near.push_back({(pts[q] - p).norm(), l, static_cast<int>(q)});
+          if (!h->used[q] && (pts[q] - p).norm() < 0.1 * scale)
+            near.push_back({(pts[q] - p).norm(), l, static_cast<int>(q)});
       }
       std::sort(near.begin(), near.end());
       for (const auto& [d, l, q] : near) {
@@ -354,7 +364,8 @@ class Labeller {
     h->cost = cost;
     h->scale = scale;
     h->anchor_pos.clear();
-    for (const Eigen::Vector3d& a : m_.anchor_rest) h->anchor_pos.push_back(t.block<3, 3>(0, 0) * a + t.block<3, 1>(0, 3));
+    for (const Eigen::Vector3d& a : m_.anchor_rest)
+      h->anchor_pos.push_back(t.block<3, 3>(0, 0) * a + t.block<3, 1>(0, 3));
   }
 
   // The best labelling of frame f's points (tracklets alive there).
@@ -373,12 +384,20 @@ class Labeller {
     for (int l = 0; l < n_; ++l) members[m_.cluster[l]].push_back(l);
     std::sort(members.begin(), members.end(), [](const auto& x, const auto& y) { return x.size() > y.size(); });
     std::vector<int> trunk;
-    for (size_t s = 0; s < members.size() && s < 3; ++s) trunk.insert(trunk.end(), members[s].begin(), members[s].end());
+    for (size_t s = 0; s < members.size() && s < 3; ++s)
+      trunk.insert(trunk.end(), members[s].begin(), members[s].end());
     Hyp best;
     best.cost = 1e300;
     for (size_t s = 0; s < members.size() && s < 3; ++s) {
       if (members[s].size() < 3 && s > 0) break;
       std::vector<Hyp> beam;
+      if (members[s].size() > 5) {
+        // A large cluster (a box, a static template): its first label and the 4 nearest of it.
+        const int c = members[s][0];
+        std::sort(members[s].begin() + 1, members[s].end(),
+                  [&](int x, int y) { return m_.pair(c, x).mean < m_.pair(c, y).mean; });
+        members[s].resize(5);
+      }
       SeedHyps(members[s], pts, &beam, m_.rest.empty() ? o_.beam_width : 8 * o_.beam_width);
       if (beam.empty()) continue;
       std::vector<int> seed = members[s];
@@ -511,7 +530,10 @@ class Labeller {
       int best_l = -1;
       for (int l = 0; l < n_; ++l) {
         if (!Free(l, t.first, t.last)) continue;
-        const Score sc = ScoreTracklet(t, l);
+        if (cache_.size() < t_.size() * n_) cache_.resize(t_.size() * n_);
+        Cached& cached = cache_[static_cast<size_t>(k) * n_ + l];
+        if (!cached.valid) cached.score = ScoreTracklet(t, l), cached.valid = true;
+        const Score& sc = cached.score;
         if (sc.support < 2) continue;
         if (sc.cost < best) {
           second = best;
@@ -557,19 +579,6 @@ class Labeller {
         if (now == 0) break;
         if (level > 0) level = -1;  // something new: the strict level first again
         if (level < 0) break;
-      }
-    }
-    if (std::getenv("MOCAP_LABEL_DEBUG")) {
-      for (int k = 0; k < static_cast<int>(t_.size()); ++k) {
-        const Tracklet& t = t_[k];
-        if (t.label >= 0 || t.length() < o_.min_tracklet_frames) continue;
-        std::fprintf(stderr, "unlabelled col %d [%d, %d]:", t.column, t.first, t.last);
-        for (int l = 0; l < n_; ++l) {
-          if (!Free(l, t.first, t.last)) continue;
-          const Score sc = ScoreTracklet(t, l);
-          if (sc.cost < 3) std::fprintf(stderr, " %s %.2f/%d", m_.labels[l].c_str(), sc.cost, sc.support);
-        }
-        std::fprintf(stderr, "\n");
       }
     }
     return assigned;
@@ -631,13 +640,18 @@ class Labeller {
   const LabelTrackletsOptions& o_;
   std::vector<Tracklet> t_;
   int n_, nf_;
-  std::vector<int> occ_;                    // label x frame -> tracklet
-  std::vector<std::vector<int>> rigid_;     // per label: rigid partners, tightest first
+  std::vector<int> occ_;                 // label x frame -> tracklet
+  std::vector<std::vector<int>> rigid_;  // per label: rigid partners, tightest first
   std::vector<std::vector<size_t>> quads_of_;
-  std::vector<std::vector<int>> intervals_; // per label: its tracklets
+  std::vector<std::vector<int>> intervals_;  // per label: its tracklets
+  struct Cached {
+    Score score;
+    bool valid = false;
+  };
+  std::vector<Cached> cache_;                 // tracklet x label
   std::vector<std::vector<int>> anchors_of_;  // per label: its model.anchors
-  std::vector<int> frame_alive_;            // the start frame being labelled: its tracklets
-  std::vector<float> frame_std_;            // and their pairwise DataStd
+  std::vector<int> frame_alive_;              // the start frame being labelled: its tracklets
+  std::vector<float> frame_std_;              // and their pairwise DataStd
 };
 
 // Columns cut into tracklets at gaps and jumps.
@@ -710,26 +724,60 @@ struct PassResult {
   std::vector<Tracklet> tracklets;
   int start_frame = -1, start_labels = 0;
   double start_cost = 0;
+  double scale = 1;
   int verify_splits = 0;
 };
 
+// Every distance times `s` (a subject of another size).
+LabelModel Scaled(const LabelModel& m, double s) {
+  LabelModel w = m;
+  const float f = static_cast<float>(s);
+  for (LabelPairModel& p : w.pairs) {
+    p.mean *= f, p.tol *= f, p.lo *= f;
+    if (p.hi < 1e8f) p.hi *= f;
+  }
+  return w;
+}
+
 Status RunPass(const MarkerTrajectories& in, const LabelModel& model, const LabelTrackletsOptions& o,
                const std::vector<Tracklet>& cut, PassResult* out) {
-  Labeller lab(in, model, o, cut);
-  // Start: the best of the candidate frames.
   Labeller::Hyp best;
   best.cost = 1e300;
   std::vector<int> best_alive;
   int best_frame = -1;
-  for (int f : lab.StartFrames()) {
-    std::vector<int> alive;
-    Labeller::Hyp h = lab.LabelFrame(f, &alive);
-    if (h.point.empty()) continue;
-    if (h.cost < best.cost) best = std::move(h), best_alive = alive, best_frame = f;
+  {
+    Labeller start(in, model, o, cut);
+    for (int f : start.StartFrames()) {
+      std::vector<int> alive;
+      Labeller::Hyp h = start.LabelFrame(f, &alive);
+      if (h.point.empty()) continue;
+      if (h.cost < best.cost) best = std::move(h), best_alive = alive, best_frame = f;
+    }
   }
   if (best_frame < 0 || best.placed < 4)
     return Status::Error("fewer than 4 of the marker set's " + std::to_string(model.size()) +
-                         " markers found in the take (best start: " + std::to_string(best.placed) + ")");
+                         " markers found in the take (best start: " + std::to_string(std::max(0, best.placed)) + ")");
+  if (2 * best.placed < model.size())
+    return Status::Error("only " + std::to_string(best.placed) + " of the marker set's " +
+                         std::to_string(model.size()) + " markers found at the best start frame (" +
+                         std::to_string(in.first_frame + best_frame) + "); half are needed");
+  // The subject's size against the model's: the median ratio of the rigid distances at the start.
+  std::vector<double> ratio;
+  for (int a = 0; a < model.size(); ++a)
+    for (int b = a + 1; b < model.size(); ++b)
+      if (best.point[a] >= 0 && best.point[b] >= 0 && model.pair(a, b).rigid && model.pair(a, b).mean > 0.03f)
+        ratio.push_back((in.position(best_frame, cut[best_alive[best.point[a]]].column) -
+                         in.position(best_frame, cut[best_alive[best.point[b]]].column))
+                            .norm() /
+                        model.pair(a, b).mean);
+  double scale = 1;
+  if (ratio.size() >= 3) {
+    std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
+    scale = std::clamp(ratio[ratio.size() / 2], 0.7, 1.4);
+  }
+  out->scale = scale;
+  const LabelModel grow_model = Scaled(model, scale);
+  Labeller lab(in, grow_model, o, cut);
   for (int l = 0; l < model.size(); ++l)
     if (best.point[l] >= 0) lab.Assign(best_alive[best.point[l]], l, 0.0f);
   out->start_frame = best_frame;
@@ -785,7 +833,7 @@ LabelModel Relearn(const MarkerTrajectories& in, const LabelModel& model, const 
 }  // namespace
 
 Status LabelTracklets(const MarkerTrajectories& in, const LabelModel& model, const LabelTrackletsOptions& o,
-                      LabelTrackletsResult* result, LabelTrackletsSummary* summary) {
+                      LabelTrackletsResult* result, LabelTrackletsSummary* summary, const LabelProgress& progress) {
   std::string why;
   if (!o.IsValid(&why)) return Status::Error("label: " + why);
   MOCAP_RETURN_IF_ERROR(model.Validate());
@@ -804,10 +852,12 @@ Status LabelTracklets(const MarkerTrajectories& in, const LabelModel& model, con
   int jumps = 0;
   const std::vector<Tracklet> cut = CutTracklets(in, o.jump_m, &jumps);
   PassResult pass;
+  if (progress) progress(1, 1 + o.relearn_passes);
   MOCAP_RETURN_IF_ERROR(RunPass(in, model, o, cut, &pass));
   LabelModel current = model;
   std::vector<Tracklet> first_labels = pass.tracklets;
   for (int r = 0; r < o.relearn_passes; ++r) {
+    if (progress) progress(2 + r, 1 + o.relearn_passes);
     current = Relearn(in, current, pass.tracklets);
     PassResult again;
     if (!RunPass(in, current, o, cut, &again).ok()) break;
@@ -846,7 +896,8 @@ Status LabelTracklets(const MarkerTrajectories& in, const LabelModel& model, con
     sum.samples_per_label[t.label] += t.length();
     sum.samples_labelled += t.length();
   }
-  std::sort(leftovers.begin(), leftovers.end(), [](const Tracklet* a, const Tracklet* b) { return a->first < b->first; });
+  std::sort(leftovers.begin(), leftovers.end(),
+            [](const Tracklet* a, const Tracklet* b) { return a->first < b->first; });
   std::vector<int> column_end;  // per leftover column: its last frame
   std::vector<int> leftover_column(leftovers.size());
   for (size_t i = 0; i < leftovers.size(); ++i) {

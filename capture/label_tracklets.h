@@ -32,11 +32,13 @@
 // distances within segments, joint-centred bounds between adjacent segments,
 // chain-length bounds elsewhere) or is learnt from a labelled take of any set
 // (LearnLabelModel). Failure: invalid options or model, NaN/inf coordinates,
-// no points, fewer than 4 model labels in view at any start frame. Everything
+// no points, fewer than 4 (or fewer than half the) model labels placed at the
+// best start frame: the set does not fit the take. Everything
 // else degrades to unlabelled samples.
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -49,9 +51,9 @@ namespace mocap {
 
 // Pairwise-distance model of a marker set. Distances in metres.
 struct LabelPairModel {
-  float mean = 0;   // expected distance
-  float tol = 0;    // rigid pairs: |d - mean| within tol is a fit
-  float lo = 0;     // every pair: d outside [lo, hi] does not fit
+  float mean = 0;  // expected distance
+  float tol = 0;   // rigid pairs: |d - mean| within tol is a fit
+  float lo = 0;    // every pair: d outside [lo, hi] does not fit
   float hi = 1e9f;
   bool rigid = false;
 };
@@ -64,10 +66,10 @@ struct ChiralQuad {
 struct LabelModel {
   std::string name;
   std::vector<std::string> labels;
-  std::vector<int> cluster;          // per label: rigid cluster (segment) index
-  std::vector<std::string> clusters; // cluster names
-  std::vector<int> mirror;           // per label: its left/right counterpart by name, -1 none
-  std::vector<LabelPairModel> pairs; // labels x labels, symmetric
+  std::vector<int> cluster;           // per label: rigid cluster (segment) index
+  std::vector<std::string> clusters;  // cluster names
+  std::vector<int> mirror;            // per label: its left/right counterpart by name, -1 none
+  std::vector<LabelPairModel> pairs;  // labels x labels, symmetric
   std::vector<ChiralQuad> chiral;
   // Rest-pose positions (m), one per label, when the model comes from a marker
   // set on a skeleton; empty for a learnt model. The start frame then fits the
@@ -99,12 +101,12 @@ Status LabelModelFromMarkerSet(const MarkerSet& marker_set, const Skeleton& skel
                                double rigid_tol_m = 0.02, double rigid_tol_fraction = 0.15);
 
 struct LearnModelOptions {
-  int min_samples = 20;         // >= 2 frames with both markers for a pair to be learnt
-  double rigid_std_m = 0.006;   // > 0: pairs whose distance std is below this are rigid
-  double rigid_tol_sigma = 4;   // > 0: tol = tol_floor_m + rigid_tol_sigma x std
-  double tol_floor_m = 0.006;   // > 0
-  double range_margin = 0.15;   // >= 0: non-rigid range widened by this fraction of the mean + 0.03 m
-  int max_chiral = 200;         // >= 0 quadruples kept
+  int min_samples = 20;        // >= 2 frames with both markers for a pair to be learnt
+  double rigid_std_m = 0.006;  // > 0: pairs whose distance std is below this are rigid
+  double rigid_tol_sigma = 4;  // > 0: tol = tol_floor_m + rigid_tol_sigma x std
+  double tol_floor_m = 0.006;  // > 0
+  double range_margin = 0.15;  // >= 0: non-rigid range widened by this fraction of the mean + 0.03 m
+  int max_chiral = 200;        // >= 0 quadruples kept
   bool IsValid(std::string* error) const;
 };
 
@@ -122,23 +124,23 @@ Status ParseLabelModelJson(const std::string& name, const std::string& text, Lab
 bool IsLabelModelJson(const std::string& text);  // has a "label_model" object
 
 struct LabelTrackletsOptions {
-  double jump_m = 0.02;        // > 0: second difference that cuts a tracklet
-  int min_tracklet_frames = 2; // >= 1: shorter pieces are never labelled
-  int start_candidates = 6;    // >= 1 start frames tried
-  int beam_width = 24;         // >= 1
-  double miss_cost = 3.0;      // > 0: cost of leaving a label unplaced at the start frame
-  double chiral_cost = 6.0;    // >= 0: cost of a quadruple of the wrong sign
-  double accept_cost = 1.0;    // > 0: mean squared normalised misfit a label may have
+  double jump_m = 0.02;           // > 0: second difference that cuts a tracklet
+  int min_tracklet_frames = 2;    // >= 1: shorter pieces are never labelled
+  int start_candidates = 6;       // >= 1 start frames tried
+  int beam_width = 24;            // >= 1
+  double miss_cost = 3.0;         // > 0: cost of leaving a label unplaced at the start frame
+  double chiral_cost = 6.0;       // >= 0: cost of a quadruple of the wrong sign
+  double accept_cost = 1.0;       // > 0: mean squared normalised misfit a label may have
   double ambiguity_margin = 0.5;  // >= 0: second-best label this much worse before a tracklet is settled
-  int max_score_frames = 40;   // >= 1 frames of a tracklet scored
-  int relearn_passes = 1;      // >= 0 self-learning passes
+  int max_score_frames = 40;      // >= 1 frames of a tracklet scored
+  int relearn_passes = 1;         // >= 0 self-learning passes
   bool IsValid(std::string* error) const;
 };
 
 struct LabelDecision {
-  std::string what;   // "tracklet split", "swap repaired", "relabel"
-  std::string label;  // the label concerned ("" for a split of an unlabelled piece)
-  int column = -1;    // input column
+  std::string what;                     // "tracklet split", "swap repaired", "relabel"
+  std::string label;                    // the label concerned ("" for a split of an unlabelled piece)
+  int column = -1;                      // input column
   int first_frame = 0, last_frame = 0;  // indices into the take, inclusive
 };
 
@@ -149,10 +151,10 @@ struct LabelTrackletsSummary {
   int tracklets_labelled = 0;
   int samples_in = 0;
   int samples_labelled = 0;
-  int jump_splits = 0;       // cuts at a jump (1.)
-  int verify_splits = 0;     // cuts by the rigid partners (4.)
+  int jump_splits = 0;    // cuts at a jump (1.)
+  int verify_splits = 0;  // cuts by the rigid partners (4.)
   int start_frame = -1;
-  int start_labels = 0;      // labels placed at the start frame
+  int start_labels = 0;  // labels placed at the start frame
   double start_cost = 0;
   int leftover_columns = 0;  // `*N` columns written
   std::vector<int> samples_per_label;
@@ -170,9 +172,14 @@ struct LabelTrackletsResult {
   LabelModel learnt;  // the model after self-learning (what --write-markerset can save)
 };
 
-// Labels `input` (any labels; treated as anonymous) with `model`. `progress`
-// (may be empty) is called with a stage name and a fraction.
+// Called with a pass number (1 = the labelling by `model`, 2.. the passes
+// after self-learning) and the number of passes.
+using LabelProgress = std::function<void(int pass, int passes)>;
+
+// Labels `input` (any labels; treated as anonymous) with `model`. `result` is
+// written only on success; `progress` may be empty.
 Status LabelTracklets(const MarkerTrajectories& input, const LabelModel& model, const LabelTrackletsOptions& options,
-                      LabelTrackletsResult* result, LabelTrackletsSummary* summary = nullptr);
+                      LabelTrackletsResult* result, LabelTrackletsSummary* summary = nullptr,
+                      const LabelProgress& progress = {});
 
 }  // namespace mocap

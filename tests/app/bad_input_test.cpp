@@ -192,6 +192,31 @@ std::vector<Case> Cases() {
                [](const std::string& dir) { WriteRig(dir + "/cams.yaml", 2); },
                {"triangulate", "@/cams.yaml", "--points2d", "@/a.csv", "--points2d", "@/a.csv", "--out", "@/t.trc"},
                "@/a.csv", "@/t.trc"});
+  // --- label: both sets, a template with too few markers, NaN / inf, no points at all.
+  c.push_back({"label both markerset and template", {{"in.trc", kTrc}, {"s.json", "{}"}, {"t.trc", kTrc}},
+               {}, {"label", "@/in.trc", "--markerset", "@/s.json", "--template", "@/t.trc", "--out", "@/out.c3d"},
+               "--template", "@/out.c3d"});
+  c.push_back({"label template of fewer than 4 markers", {{"in.trc", kTrc}, {"t.trc", kTrc}}, {},
+               {"label", "@/in.trc", "--template", "@/t.trc", "--out", "@/out.c3d"}, "@/t.trc", "@/out.c3d"});
+  c.push_back({"label NaN coordinate", {{"n.trc", [] {
+                 std::string s = kTrc;
+                 s.replace(s.rfind("\t1\t2\t3"), 6, "\tnan\t2\t3");
+                 return s;
+               }()}},
+               {}, {"label", "@/n.trc", "--out", "@/out.c3d"}, "@/n.trc", "@/out.c3d"});
+  c.push_back({"label inf coordinate", {{"i.trc", [] {
+                 std::string s = kTrc;
+                 s.replace(s.rfind("\t1\t2\t3"), 6, "\t1e999\t2\t3");
+                 return s;
+               }()}},
+               {}, {"label", "@/i.trc", "--out", "@/out.c3d"}, "@/i.trc", "@/out.c3d"});
+  c.push_back({"label no points at all", {{"e.trc", [] {
+                 std::string s = kTrc;
+                 s.replace(s.find("1\t0\t1\t2\t3"), 9, "1\t0\t\t\t");
+                 s.replace(s.find("2\t0.01\t1\t2\t3"), 12, "2\t0.01\t\t\t");
+                 return s;
+               }()}},
+               {}, {"label", "@/e.trc", "--out", "@/out.c3d"}, "@/e.trc", "@/out.c3d"});
   return c;
 }
 
