@@ -411,7 +411,47 @@ class Labeller {
       Hyp h = Grow(std::move(beam), order, 0, pts);
       if (h.cost < best.cost) best = std::move(h);
     }
+    if (!best.point.empty()) MirrorCheck(&best, pts);
     return best;
+  }
+
+  // The labelling's distances and chirality, all pairs (the beam only saw each
+  // label against the ones placed before it).
+  double FullCost(const Hyp& h, const std::vector<Eigen::Vector3d>& pts) const {
+    double c = 0;
+    for (int a = 0; a < n_; ++a) {
+      if (h.point[a] < 0) {
+        c += o_.miss_cost;
+        continue;
+      }
+      for (int b = a + 1; b < n_; ++b) {
+        if (h.point[b] < 0 || !m_.pair(a, b).rigid) continue;
+        const double t = PairTerm(m_.pair(a, b), (pts[h.point[a]] - pts[h.point[b]]).norm());
+        c += t < 0 ? 9 : t;
+      }
+    }
+    for (const ChiralQuad& q : m_.chiral) {
+      const int pa = h.point[q.a], pb = h.point[q.b], pc = h.point[q.c], pd = h.point[q.d];
+      if (pa >= 0 && pb >= 0 && pc >= 0 && pd >= 0 &&
+          (SignedVolume(pts[pa], pts[pb], pts[pc], pts[pd]) > 0 ? 1 : -1) != q.sign)
+        c += o_.chiral_cost;
+    }
+    return c;
+  }
+
+  // Left/right exchanged (every L* label with its R* partner): a mirror image
+  // keeps every distance, so only chirality tells them apart; the better stays.
+  void MirrorCheck(Hyp* h, const std::vector<Eigen::Vector3d>& pts) const {
+    Hyp mirrored = *h;
+    bool any = false;
+    for (int l = 0; l < n_; ++l)
+      if (m_.mirror[l] >= 0) mirrored.point[l] = h->point[m_.mirror[l]], any = true;
+    if (!any) return;
+    const double cost = FullCost(*h, pts), cost_mirrored = FullCost(mirrored, pts);
+    if (cost_mirrored + 1e-9 < cost) {
+      h->point = mirrored.point;
+      h->cost += cost_mirrored - cost;
+    }
   }
 
   // Candidate start frames: most tracklets of 0.5 s or more alive, spread out.

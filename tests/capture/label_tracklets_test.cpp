@@ -272,6 +272,34 @@ TEST(LabelTracklets, RealQualisysGaitByATemplate) {
   TemplateLabelsTheRest(path, 0.8, 0.999, 0.99);
 }
 
+// A mirror image of the take (x -> -x) keeps every distance: only chirality
+// can tell its sides apart, and the learnt quadruples read its left as right.
+TEST(LabelTracklets, ChiralityReadsAMirrorImageAsTheMirrorLabelling) {
+  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MarkerTrajectories take;
+  ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
+  const int split = static_cast<int>(3 * take.frame_rate);
+  LabelModel model;
+  ASSERT_TRUE(LearnLabelModel(Slice(take, 0, split), LearnModelOptions(), &model).ok());
+  MarkerTrajectories mirrored = Slice(take, split, take.num_frames);
+  for (size_t k = 0; k < mirrored.positions.size(); ++k)
+    if (mirrored.states[k] != SampleState::kMissing) mirrored.positions[k].x() *= -1;
+  const UnlabelledExport ex = MakeUnlabelledExport(mirrored, UnlabelledExportOptions());
+  LabelTrackletsResult r;
+  ASSERT_TRUE(LabelTracklets(ex.markers, model, LabelTrackletsOptions(), &r).ok());
+  long paired = 0, as_mirror = 0;
+  for (size_t k = 0; k < ex.truth.size(); ++k) {
+    if (ex.truth[k] < 0 || r.sample_label[k] < 0) continue;
+    const int truth = model.Find(mirrored.labels[ex.truth[k]]);
+    if (model.mirror[truth] < 0) continue;
+    ++paired;
+    as_mirror += r.sample_label[k] == model.mirror[truth];
+  }
+  ASSERT_GT(paired, 10000);
+  // Distances alone would split them about evenly; 91.95 % measured.
+  EXPECT_GT(static_cast<double>(as_mirror) / paired, 0.9) << as_mirror << " of " << paired;
+}
+
 TEST(LabelModel, LearntFromATakeRoundTripsThroughJson) {
   MOCAP_SHARED_OR_SKIP(path, "c3d/ezc3d_Qualisys.c3d");
   MarkerTrajectories take;
