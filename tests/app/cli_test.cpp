@@ -30,7 +30,7 @@ TEST(Cli, VersionNamesTheLibraries) {
 }
 
 TEST(Cli, EverySubcommandHasHelp) {
-  for (const char* sub : {"info", "convert", "demo", "studio", "calibrate", "solve", "triangulate"}) {
+  for (const char* sub : {"info", "convert", "demo", "studio", "calibrate", "solve", "triangulate", "label"}) {
     const auto r = RunMocap({sub, "--help"});
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub << ": " << r.out;
@@ -39,7 +39,7 @@ TEST(Cli, EverySubcommandHasHelp) {
 
 TEST(Cli, UsageErrorsExitTwoWithOneLine) {
   for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
-           {"info"}, {"frobnicate"}, {"convert", "a.c3d"}, {"info", "x.bvh", "--units", "furlongs"}}) {
+           {"info"}, {"frobnicate"}, {"convert", "a.c3d"}, {"info", "x.bvh", "--units", "furlongs"}, {"label"}}) {
     const auto r = RunMocap(args);
     EXPECT_EQ(r.exit_code, 2) << args[0];
     EXPECT_EQ(CountLines(r.err), 1) << r.err;
