@@ -128,7 +128,7 @@ struct LabelTrackletsOptions {
   int min_tracklet_frames = 2;    // >= 1: shorter pieces are never labelled
   int start_candidates = 6;       // >= 1 start frames tried
   int beam_width = 24;            // >= 1
-  double miss_cost = 3.0;         // > 0: cost of leaving a label unplaced at the start frame
+  double miss_cost = 10.0;        // > 0: cost of leaving a label unplaced at the start frame
   double chiral_cost = 6.0;       // >= 0: cost of a quadruple of the wrong sign
   double accept_cost = 1.0;       // > 0: mean squared normalised misfit a label may have
   double ambiguity_margin = 0.5;  // >= 0: second-best label this much worse before a tracklet is settled

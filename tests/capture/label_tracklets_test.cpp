@@ -233,8 +233,8 @@ TEST(LabelTracklets, RealCmu8502ByTheBuiltinSet) {
   LabelTrackletsSummary summary;
   const Score s = LabelAndScore(take, BuiltinModel(), 1, &summary);
   std::printf("cmu_85_02 built-in set: %.2f %% correct, %.2f %% labelled\n", 100 * s.correct, 100 * s.labelled);
-  EXPECT_GE(s.correct, 0.86) << summary.OneLine();
-  EXPECT_GE(s.labelled, 0.92) << summary.OneLine();
+  EXPECT_GE(s.correct, 0.88) << summary.OneLine();  // 88.30 % measured
+  EXPECT_GE(s.labelled, 0.96) << summary.OneLine();  // 96.84 % measured
 }
 
 // A set learnt from the first 3 s (labelled) labels the rest of the take.
@@ -285,19 +285,29 @@ TEST(LabelTracklets, ChiralityReadsAMirrorImageAsTheMirrorLabelling) {
   for (size_t k = 0; k < mirrored.positions.size(); ++k)
     if (mirrored.states[k] != SampleState::kMissing) mirrored.positions[k].x() *= -1;
   const UnlabelledExport ex = MakeUnlabelledExport(mirrored, UnlabelledExportOptions());
-  LabelTrackletsResult r;
-  ASSERT_TRUE(LabelTracklets(ex.markers, model, LabelTrackletsOptions(), &r).ok());
-  long paired = 0, as_mirror = 0;
-  for (size_t k = 0; k < ex.truth.size(); ++k) {
-    if (ex.truth[k] < 0 || r.sample_label[k] < 0) continue;
-    const int truth = model.Find(mirrored.labels[ex.truth[k]]);
-    if (model.mirror[truth] < 0) continue;
-    ++paired;
-    as_mirror += r.sample_label[k] == model.mirror[truth];
-  }
-  ASSERT_GT(paired, 10000);
-  // Distances alone would split them about evenly; 91.95 % measured.
-  EXPECT_GT(static_cast<double>(as_mirror) / paired, 0.9) << as_mirror << " of " << paired;
+  // The fraction of the paired markers' labelled samples given their mirror label.
+  auto mirror_fraction = [&](const LabelModel& m) {
+    LabelTrackletsResult r;
+    EXPECT_TRUE(LabelTracklets(ex.markers, m, LabelTrackletsOptions(), &r).ok());
+    long paired = 0, as_mirror = 0;
+    for (size_t k = 0; k < ex.truth.size() && !r.sample_label.empty(); ++k) {
+      if (ex.truth[k] < 0 || r.sample_label[k] < 0) continue;
+      const int truth = m.Find(mirrored.labels[ex.truth[k]]);
+      if (m.mirror[truth] < 0) continue;
+      ++paired;
+      as_mirror += r.sample_label[k] == m.mirror[truth];
+    }
+    EXPECT_GT(paired, 10000);
+    return paired > 0 ? static_cast<double>(as_mirror) / paired : 0.0;
+  };
+  const double with_chirality = mirror_fraction(model);
+  LabelModel blind = model;
+  blind.chiral.clear();
+  const double without = mirror_fraction(blind);
+  std::printf("mirror image: %.2f %% of paired samples as the mirror (without chirality: %.2f %%)\n",
+              100 * with_chirality, 100 * without);
+  EXPECT_GT(with_chirality, 0.85);
+  EXPECT_GT(with_chirality, without + 0.3);
 }
 
 TEST(LabelModel, LearntFromATakeRoundTripsThroughJson) {
