@@ -870,46 +870,14 @@ LabelModel Relearn(const MarkerTrajectories& in, const LabelModel& model, const 
   return merged;
 }
 
-}  // namespace
-
-Status LabelTracklets(const MarkerTrajectories& in, const LabelModel& model, const LabelTrackletsOptions& o,
-                      LabelTrackletsResult* result, LabelTrackletsSummary* summary, const LabelProgress& progress) {
-  std::string why;
-  if (!o.IsValid(&why)) return Status::Error("label: " + why);
-  MOCAP_RETURN_IF_ERROR(model.Validate());
-  if (!(in.frame_rate > 0)) return Status::Error("the frame rate is not positive");
-  int samples = 0;
-  for (int f = 0; f < in.num_frames; ++f)
-    for (int c = 0; c < in.num_markers(); ++c) {
-      if (!in.valid(f, c)) continue;
-      if (!in.position(f, c).allFinite())
-        return Status::Error("frame " + std::to_string(in.first_frame + f) + ", column '" + in.labels[c] +
-                             "': coordinate is not finite");
-      ++samples;
-    }
-  if (samples == 0) return Status::Error("no points at all");
-
-  int jumps = 0;
-  const std::vector<Tracklet> cut = CutTracklets(in, o.jump_m, &jumps);
-  PassResult pass;
-  if (progress) progress(1, 1 + o.relearn_passes);
-  MOCAP_RETURN_IF_ERROR(RunPass(in, model, o, cut, &pass));
-  LabelModel current = model;
-  std::vector<Tracklet> first_labels = pass.tracklets;
-  for (int r = 0; r < o.relearn_passes; ++r) {
-    if (progress) progress(2 + r, 1 + o.relearn_passes);
-    current = Relearn(in, current, pass.tracklets);
-    PassResult again;
-    if (!RunPass(in, current, o, cut, &again).ok()) break;
-    pass = std::move(again);
-  }
-
-  // Output.
+// The labelled markers, the per-sample labels and confidences, the counts.
+void WriteResult(const MarkerTrajectories& in, const LabelModel& model, const PassResult& pass, int samples, int jumps,
+                 LabelTrackletsResult* result, LabelTrackletsSummary* summary) {
+  LabelTrackletsResult& res = *result;
+  LabelTrackletsSummary& sum = *summary;
   const int nf = in.num_frames, nc = in.num_markers(), n = model.size();
-  LabelTrackletsResult res;
   res.sample_label.assign(static_cast<size_t>(nf) * nc, -1);
   res.sample_confidence.assign(static_cast<size_t>(nf) * nc, 0.0f);
-  LabelTrackletsSummary sum;
   sum.frames = nf;
   sum.columns_in = nc;
   sum.tracklets = static_cast<int>(pass.tracklets.size());
@@ -973,8 +941,13 @@ Status LabelTracklets(const MarkerTrajectories& in, const LabelModel& model, con
   for (const Tracklet& t : pass.tracklets)
     if (t.label >= 0) copy(t, t.label);
   for (size_t i = 0; i < leftovers.size(); ++i) copy(*leftovers[i], n + leftover_column[i]);
+}
 
-  // Audit: pieces of one column with different labels; labels changed by relearning.
+// The identity decisions: pieces of one column with different labels (a tail
+// exchange repaired, or a column holding several markers), labels changed by relearning.
+void AuditDecisions(const LabelModel& model, const PassResult& pass, const std::vector<Tracklet>& first_labels,
+                    LabelTrackletsSummary* summary) {
+  LabelTrackletsSummary& sum = *summary;
   std::vector<const Tracklet*> by_column;
   for (const Tracklet& t : pass.tracklets) by_column.push_back(&t);
   std::sort(by_column.begin(), by_column.end(), [](const Tracklet* a, const Tracklet* b) {
@@ -999,6 +972,46 @@ Status LabelTracklets(const MarkerTrajectories& in, const LabelModel& model, con
         break;
       }
   }
+}
+
+}  // namespace
+
+Status LabelTracklets(const MarkerTrajectories& in, const LabelModel& model, const LabelTrackletsOptions& o,
+                      LabelTrackletsResult* result, LabelTrackletsSummary* summary, const LabelProgress& progress) {
+  std::string why;
+  if (!o.IsValid(&why)) return Status::Error("label: " + why);
+  MOCAP_RETURN_IF_ERROR(model.Validate());
+  if (!(in.frame_rate > 0)) return Status::Error("the frame rate is not positive");
+  int samples = 0;
+  for (int f = 0; f < in.num_frames; ++f)
+    for (int c = 0; c < in.num_markers(); ++c) {
+      if (!in.valid(f, c)) continue;
+      if (!in.position(f, c).allFinite())
+        return Status::Error("frame " + std::to_string(in.first_frame + f) + ", column '" + in.labels[c] +
+                             "': coordinate is not finite");
+      ++samples;
+    }
+  if (samples == 0) return Status::Error("no points at all");
+
+  int jumps = 0;
+  const std::vector<Tracklet> cut = CutTracklets(in, o.jump_m, &jumps);
+  PassResult pass;
+  if (progress) progress(1, 1 + o.relearn_passes);
+  MOCAP_RETURN_IF_ERROR(RunPass(in, model, o, cut, &pass));
+  LabelModel current = model;
+  std::vector<Tracklet> first_labels = pass.tracklets;
+  for (int r = 0; r < o.relearn_passes; ++r) {
+    if (progress) progress(2 + r, 1 + o.relearn_passes);
+    current = Relearn(in, current, pass.tracklets);
+    PassResult again;
+    if (!RunPass(in, current, o, cut, &again).ok()) break;
+    pass = std::move(again);
+  }
+
+  LabelTrackletsResult res;
+  LabelTrackletsSummary sum;
+  WriteResult(in, model, pass, samples, jumps, &res, &sum);
+  AuditDecisions(model, pass, first_labels, &sum);
   res.learnt = current;
   *result = std::move(res);
   if (summary) *summary = std::move(sum);
