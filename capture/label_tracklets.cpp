@@ -524,6 +524,8 @@ class Labeller {
       }
     }
     // Bounds to every label at three frames: a gross misfit (the wrong limb).
+    std::vector<char> near(n_, 0);
+    int in_range = 0;
     for (int f : {t.first, (t.first + t.last) / 2, t.last}) {
       const Eigen::Vector3d& p = Pos(t, f);
       for (int a = 0; a < n_; ++a) {
@@ -537,10 +539,13 @@ class Labeller {
         if (excess > 0) {
           sum += std::min(16.0, (excess / 0.03) * (excess / 0.03));
           ++count;
+        } else if (pm.hi - pm.lo < 0.2f && !near[a]) {
+          near[a] = 1;  // inside a narrow range: weak evidence for a label with few rigid partners
+          ++in_range;
         }
       }
     }
-    int support = distinct;
+    int support = distinct + in_range / 3;
     for (int dir : {-1, 1}) {
       double term;
       int gap;

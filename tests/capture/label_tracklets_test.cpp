@@ -233,8 +233,8 @@ TEST(LabelTracklets, RealCmu8502ByTheBuiltinSet) {
   LabelTrackletsSummary summary;
   const Score s = LabelAndScore(take, BuiltinModel(), 1, &summary);
   std::printf("cmu_85_02 built-in set: %.2f %% correct, %.2f %% labelled\n", 100 * s.correct, 100 * s.labelled);
-  EXPECT_GE(s.correct, 0.88) << summary.OneLine();  // 88.30 % measured
-  EXPECT_GE(s.labelled, 0.96) << summary.OneLine();  // 96.84 % measured
+  EXPECT_GE(s.correct, 0.885) << summary.OneLine();   // 88.86 % measured
+  EXPECT_GE(s.labelled, 0.985) << summary.OneLine();  // 98.93 % measured
 }
 
 // A set learnt from the first 3 s (labelled) labels the rest of the take.
