@@ -14,14 +14,25 @@
 //     point scored by its distances to the labels placed (rigid pairs: within
 //     their tolerance; other pairs: inside their range) and by chirality
 //     (signed volumes of marker quadruples that keep their sign: a mirror image
-//     has the same distances but the opposite volumes). The frame and seed
-//     with the best score per label placed win.
+//     has the same distances but the opposite volumes). A marker set on a
+//     skeleton (rest positions known) places its whole trunk from each seed by
+//     a similarity fit of the rest positions (any rotation, uniform scale), so
+//     the trunk's shape settles front/back, and the joint centres that fit
+//     predicts (hips, clavicles, shoulders) bound the limb markers' distances;
+//     its template distances alone can fit a subject's front/back flip. Each
+//     candidate's distances also pay when its points did not move together
+//     over +-1 s where the set says they should (the data's own rigidity). The
+//     frame and seed with the best score win, then its left/right mirror
+//     labelling is tried (chirality decides) and the subject's size is taken
+//     from the start's rigid distances.
 //  3. Growth along the take: a labelled tracklet's label holds over its whole
 //     span; an unlabelled tracklet takes a label free over its span when its
 //     distances to that label's rigid partners (and its continuity with the
 //     label's previous and next samples) fit, best pairs first, an ambiguous
-//     one only once its rivals are settled. Ghosts and unnamed extra points fit
-//     no label and stay unlabelled.
+//     one only once its rivals are settled; the acceptable misfit grows in
+//     levels, a loose fit only when no other label comes close. A label with
+//     few rigid partners may be supported by three narrow distance ranges.
+//     Ghosts and unnamed extra points fit no label and stay unlabelled.
 //  4. Verification: a labelled tracklet whose first or last frames break its
 //     rigid partners' distances is split there (a jump too small for 1.).
 //  5. Self-learning: the subject's own pairwise distances (and which pairs are
