@@ -16,28 +16,15 @@ namespace {
 namespace fs = std::filesystem;
 using testing::RunMocap;
 
-MarkerTrajectories Frames(const MarkerTrajectories& m, int from, int to) {
-  MarkerTrajectories o;
-  o.Resize(to - from, m.num_markers());
-  o.frame_rate = m.frame_rate;
-  o.labels = m.labels;
-  for (int f = from; f < to; ++f)
-    for (int c = 0; c < m.num_markers(); ++c) {
-      o.positions[o.Index(f - from, c)] = m.position(f, c);
-      o.states[o.Index(f - from, c)] = m.state(f, c);
-    }
-  return o;
-}
-
 TEST(LabelCommand, TemplateOfTheFirstThreeSecondsLabelsTheRest) {
   MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories take;
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
   const std::string dir = testing::TempDir();
   const int split = static_cast<int>(3 * take.frame_rate);
-  ASSERT_TRUE(WriteMarkerFile(dir + "/template.c3d", Frames(take, 0, split)).ok());
-  const testing::UnlabelledExport ex =
-      testing::MakeUnlabelledExport(Frames(take, split, take.num_frames), testing::UnlabelledExportOptions());
+  ASSERT_TRUE(WriteMarkerFile(dir + "/template.c3d", testing::FrameRange(take, 0, split)).ok());
+  const testing::UnlabelledExport ex = testing::MakeUnlabelledExport(testing::FrameRange(take, split, take.num_frames),
+                                                                     testing::UnlabelledExportOptions());
   ASSERT_TRUE(WriteMarkerFile(dir + "/export.c3d", ex.markers).ok());
 
   const testing::CliResult r = RunMocap({"label", dir + "/export.c3d", "--template", dir + "/template.c3d", "--out",

@@ -32,20 +32,6 @@ LabelModel BuiltinModel() {
   return model;
 }
 
-// Frames [from, to) of a take.
-MarkerTrajectories Slice(const MarkerTrajectories& m, int from, int to) {
-  MarkerTrajectories o;
-  o.Resize(to - from, m.num_markers());
-  o.frame_rate = m.frame_rate;
-  o.labels = m.labels;
-  for (int f = from; f < to; ++f)
-    for (int c = 0; c < m.num_markers(); ++c) {
-      o.positions[o.Index(f - from, c)] = m.position(f, c);
-      o.states[o.Index(f - from, c)] = m.state(f, c);
-    }
-  return o;
-}
-
 struct Score {
   double correct = 0;   // fraction of the labelled samples given their true label
   double labelled = 0;  // fraction of the true markers' samples labelled
@@ -244,9 +230,9 @@ void TemplateLabelsTheRest(const std::string& path, double template_s, double mi
   const int split = static_cast<int>(template_s * take.frame_rate);
   ASSERT_LT(split, take.num_frames);
   LabelModel model;
-  ASSERT_TRUE(LearnLabelModel(Slice(take, 0, split), LearnModelOptions(), &model).ok());
+  ASSERT_TRUE(LearnLabelModel(testing::FrameRange(take, 0, split), LearnModelOptions(), &model).ok());
   EXPECT_EQ(model.size(), take.num_markers());
-  const MarkerTrajectories rest = Slice(take, split, take.num_frames);
+  const MarkerTrajectories rest = testing::FrameRange(take, split, take.num_frames);
   for (uint64_t seed : {1, 2}) {
     LabelTrackletsSummary summary;
     const Score s = LabelAndScore(rest, model, seed, &summary);
@@ -280,8 +266,8 @@ TEST(LabelTracklets, ChiralityReadsAMirrorImageAsTheMirrorLabelling) {
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
   const int split = static_cast<int>(3 * take.frame_rate);
   LabelModel model;
-  ASSERT_TRUE(LearnLabelModel(Slice(take, 0, split), LearnModelOptions(), &model).ok());
-  MarkerTrajectories mirrored = Slice(take, split, take.num_frames);
+  ASSERT_TRUE(LearnLabelModel(testing::FrameRange(take, 0, split), LearnModelOptions(), &model).ok());
+  MarkerTrajectories mirrored = testing::FrameRange(take, split, take.num_frames);
   for (size_t k = 0; k < mirrored.positions.size(); ++k)
     if (mirrored.states[k] != SampleState::kMissing) mirrored.positions[k].x() *= -1;
   const UnlabelledExport ex = MakeUnlabelledExport(mirrored, UnlabelledExportOptions());

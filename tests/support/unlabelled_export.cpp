@@ -162,4 +162,17 @@ UnlabelledExport MakeUnlabelledExport(const MarkerTrajectories& in, const Unlabe
   return out;
 }
 
+MarkerTrajectories FrameRange(const MarkerTrajectories& m, int from, int to) {
+  MarkerTrajectories o;
+  o.Resize(to - from, m.num_markers());
+  o.frame_rate = m.frame_rate;
+  o.labels = m.labels;
+  for (int f = from; f < to; ++f)
+    for (int c = 0; c < m.num_markers(); ++c) {
+      o.positions[o.Index(f - from, c)] = m.position(f, c);
+      o.states[o.Index(f - from, c)] = m.state(f, c);
+    }
+  return o;
+}
+
 }  // namespace mocap::testing

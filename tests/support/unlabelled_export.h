@@ -53,4 +53,7 @@ struct UnlabelledExport {
 
 UnlabelledExport MakeUnlabelledExport(const MarkerTrajectories& labelled, const UnlabelledExportOptions& options);
 
+// Frames [from, to) of a take (a template's first seconds, the rest to label).
+MarkerTrajectories FrameRange(const MarkerTrajectories& m, int from, int to);
+
 }  // namespace mocap::testing
