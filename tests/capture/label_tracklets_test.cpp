@@ -297,17 +297,18 @@ TEST(LabelTracklets, ChiralityReadsAMirrorImageAsTheMirrorLabelling) {
 }
 
 TEST(LabelModel, LearntFromATakeRoundTripsThroughJson) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/ezc3d_Qualisys.c3d");
+  // The CMU take (in the repo, so a fresh clone runs this).
+  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories take;
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
   LabelModel model;
   ASSERT_TRUE(LearnLabelModel(take, LearnModelOptions(), &model).ok());
-  // Left/right pairs by name: L_FTC <-> R_FTC.
-  const int l = model.Find("L_FTC"), r = model.Find("R_FTC");
+  // Left/right pairs by name: LKNE <-> RKNE.
+  const int l = model.Find("LKNE"), r = model.Find("RKNE");
   ASSERT_GE(l, 0);
   EXPECT_EQ(model.mirror[l], r);
+  std::printf("[ figures  ] learnt from cmu_85_02: %zu chirality quadruples\n", model.chiral.size());
   EXPECT_GT(model.chiral.size(), 10u);
-  // Markers of one wand cluster move together: rigid.
   const std::string json = SerializeLabelModelJson(model);
   EXPECT_TRUE(IsLabelModelJson(json));
   LabelModel back;
