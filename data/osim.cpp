@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <pugixml.hpp>
 #include <sstream>
@@ -269,24 +270,56 @@ std::string Where(const pugi::xml_node& node) {
   return s;
 }
 
+// A double as OpenSim writes it: a decimal number, or Inf / Infinity / NaN in
+// any case with an optional sign (SimTK writes "Inf" and "-Inf"; 3.x files
+// often hold "Infinity"). False when the token is not a number.
+bool ParseOpenSimDouble(const std::string& token, double* v) {
+  std::string t = token;
+  double sign = 1.0;
+  if (!t.empty() && (t[0] == '+' || t[0] == '-')) {
+    sign = t[0] == '-' ? -1.0 : 1.0;
+    t = t.substr(1);
+  }
+  std::string lower;
+  for (char ch : t) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (lower == "inf" || lower == "infinity") {
+    *v = sign * std::numeric_limits<double>::infinity();
+    return true;
+  }
+  if (lower == "nan") {
+    *v = std::numeric_limits<double>::quiet_NaN();
+    return true;
+  }
+  // Digits only from here (strtod would also take hex floats and "infinity" spellings).
+  if (t.empty() || !(std::isdigit(static_cast<unsigned char>(t[0])) || t[0] == '.')) return false;
+  char* end = nullptr;
+  *v = sign * std::strtod(t.c_str(), &end);
+  return end != t.c_str() && *end == '\0';
+}
+
 class Reader {
  public:
   explicit Reader(std::string file) : file_(std::move(file)) {}
   Status Error(const pugi::xml_node& node, const std::string& cause) const {
     return FileError(file_, Where(node), cause);
   }
-  Status Numbers(const pugi::xml_node& node, const char* child, std::vector<double>* out,
-                 int expected = -1) const {
+  // OpenSim writes infinity as Inf / Infinity (either sign, any case); only
+  // bounds and weights may be infinite (kAllowed), everything else is refused.
+  enum class Infinite { kRefused, kAllowed };
+  Status Numbers(const pugi::xml_node& node, const char* child, std::vector<double>* out, int expected = -1,
+                 Infinite infinite = Infinite::kRefused) const {
     out->clear();
     const pugi::xml_node c = node.child(child);
     if (!c) return Error(node, std::string("missing <") + child + ">");
     std::istringstream in(c.text().get());
     std::string token;
     while (in >> token) {
-      char* end = nullptr;
-      const double v = std::strtod(token.c_str(), &end);
-      if (end == token.c_str() || *end != '\0') return Error(node, std::string("<") + child + "> holds '" + token + "', not a number");
-      if (!std::isfinite(v)) return Error(node, std::string("<") + child + "> holds a non-finite number");
+      double v = 0.0;
+      if (!ParseOpenSimDouble(token, &v))
+        return Error(node, std::string("<") + child + "> holds '" + token + "', not a number");
+      if (std::isnan(v)) return Error(node, std::string("<") + child + "> holds a non-finite number (NaN)");
+      if (std::isinf(v) && infinite == Infinite::kRefused)
+        return Error(node, std::string("<") + child + "> holds an infinite number where a finite one is needed");
       out->push_back(v);
     }
     if (expected >= 0 && static_cast<int>(out->size()) != expected)
@@ -294,13 +327,14 @@ class Reader {
                              std::to_string(out->size()));
     return Status::Ok();
   }
-  Status Number(const pugi::xml_node& node, const char* child, double* out, bool required) const {
+  Status Number(const pugi::xml_node& node, const char* child, double* out, bool required,
+                Infinite infinite = Infinite::kRefused) const {
     if (!node.child(child)) {
       if (required) return Error(node, std::string("missing <") + child + ">");
       return Status::Ok();
     }
     std::vector<double> v;
-    MOCAP_RETURN_IF_ERROR(Numbers(node, child, &v, 1));
+    MOCAP_RETURN_IF_ERROR(Numbers(node, child, &v, 1, infinite));
     *out = v[0];
     return Status::Ok();
   }
@@ -416,13 +450,8 @@ class ModelReader {
   Status Read(const pugi::xml_node& model) {
     m_->name = model.attribute("name").value();
     ground_name_ = "ground";
-    if (pugi::xml_node g = model.child("Ground"); g && *g.attribute("name").value()) ground_name_ = g.attribute("name").value();
-    // Constraints: none can be solved, so any is refused.
-    if (pugi::xml_node cs = model.child("ConstraintSet")) {
-      for (pugi::xml_node c : cs.child("objects").children())
-        if (c.type() == pugi::node_element)
-          return r_.Error(c, "constraint type '" + std::string(c.name()) + "' is not supported (no constraints are solved)");
-    }
+    if (pugi::xml_node g = model.child("Ground"); g && *g.attribute("name").value())
+      ground_name_ = g.attribute("name").value();
     for (pugi::xml_node b : model.child("BodySet").child("objects").children()) {
       if (b.type() != pugi::node_element) continue;
       if (std::string(b.name()) != "Body") return r_.Error(b, "unsupported body type");
@@ -453,6 +482,8 @@ class ModelReader {
     }
     MOCAP_RETURN_IF_ERROR(SortJoints(model, &joints));
     m_->joints = std::move(joints);
+    for (pugi::xml_node c : model.child("ConstraintSet").child("objects").children())
+      if (c.type() == pugi::node_element) MOCAP_RETURN_IF_ERROR(ReadConstraint(c));
     for (pugi::xml_node mk : model.child("MarkerSet").child("objects").children()) {
       if (mk.type() != pugi::node_element) continue;
       if (std::string(mk.name()) != "Marker") return r_.Error(mk, "unsupported marker type");
@@ -521,6 +552,44 @@ class ModelReader {
     return Status::Ok();
   }
 
+  // A constraint of the ConstraintSet: enforced CoordinateCouplerConstraints
+  // are kept, constraints switched off are dropped, any other is refused.
+  Status ReadConstraint(const pugi::xml_node& c) {
+    bool enforced = true, disabled = false;
+    MOCAP_RETURN_IF_ERROR(r_.Bool(c, "isEnforced", &enforced));  // 4.x
+    MOCAP_RETURN_IF_ERROR(r_.Bool(c, "isDisabled", &disabled));  // 3.x
+    if (!enforced || disabled) return Status::Ok();
+    if (std::string(c.name()) != "CoordinateCouplerConstraint")
+      return r_.Error(c, "constraint type '" + std::string(c.name()) +
+                             "' is not supported (only CoordinateCouplerConstraint is solved)");
+    OsimCoupler k;
+    k.name = c.attribute("name").value();
+    std::istringstream in(c.child("independent_coordinate_names").text().get());
+    std::vector<std::string> names;
+    for (std::string n; in >> n;) names.push_back(n);
+    if (names.size() != 1) return r_.Error(c, "needs one independent coordinate, has " + std::to_string(names.size()));
+    const std::string dep = Trimmed(c.child("dependent_coordinate_name").text().get());
+    k.independent = m_->FindCoordinate(names[0]);
+    k.dependent = m_->FindCoordinate(dep);
+    if (k.independent < 0) return r_.Error(c, "no coordinate '" + names[0] + "'");
+    if (k.dependent < 0) return r_.Error(c, "no coordinate '" + dep + "'");
+    if (k.independent == k.dependent) return r_.Error(c, "coordinate '" + dep + "' is coupled to itself");
+    for (const OsimCoupler& o : m_->couplers) {
+      if (o.dependent == k.dependent) return r_.Error(c, "coordinate '" + dep + "' is coupled twice");
+      if (o.dependent == k.independent || o.independent == k.dependent)
+        return r_.Error(c, "chained couplers (a dependent coordinate that is another's independent) are not supported");
+    }
+    MOCAP_RETURN_IF_ERROR(r_.Number(c, "scale_factor", &k.scale, false));
+    const pugi::xml_node holder = c.child("coupled_coordinates_function");
+    pugi::xml_node fn = holder.first_child();
+    while (fn && fn.type() != pugi::node_element) fn = fn.next_sibling();
+    if (!fn) return r_.Error(c, "missing <coupled_coordinates_function>");
+    MOCAP_RETURN_IF_ERROR(ReadFunction(r_, fn, &k.function));
+    k.function.Prepare();
+    m_->couplers.push_back(std::move(k));
+    return Status::Ok();
+  }
+
   Status ReadCoordinate(const pugi::xml_node& c, bool rotational, OsimJoint* joint) {
     OsimCoordinate coord;
     coord.name = c.attribute("name").value();
@@ -531,7 +600,7 @@ class ModelReader {
     MOCAP_RETURN_IF_ERROR(r_.Number(c, "default_value", &coord.default_value, false));
     if (c.child("range")) {
       std::vector<double> range;
-      MOCAP_RETURN_IF_ERROR(r_.Numbers(c, "range", &range, 2));
+      MOCAP_RETURN_IF_ERROR(r_.Numbers(c, "range", &range, 2, Reader::Infinite::kAllowed));
       if (range[0] > range[1]) return r_.Error(c, "range min > max");
       coord.range_min = range[0];
       coord.range_max = range[1];
@@ -698,6 +767,8 @@ class ModelReader {
   std::map<std::string, OffsetFrame> joint_frames_;
 };
 
+Status ReadIkTasks(const Reader& r, const pugi::xml_node& tasks, const std::string& coord_file, OsimIkSetup* setup);
+
 Status LoadXml(const std::string& name, const std::string& text, pugi::xml_document* doc) {
   const pugi::xml_parse_result res = doc->load_buffer(text.data(), text.size());
   if (!res) return FileError(name, "byte " + std::to_string(res.offset), std::string("XML: ") + res.description());
@@ -747,19 +818,42 @@ Status ParseOsimIkSetup(const std::string& name, const std::string& text, OsimIk
   setup->model_file = Trimmed(tool.child("model_file").text().get());
   setup->marker_file = Trimmed(tool.child("marker_file").text().get());
   setup->output_motion_file = Trimmed(tool.child("output_motion_file").text().get());
-  MOCAP_RETURN_IF_ERROR(r.Number(tool, "constraint_weight", &setup->constraint_weight, false));
+  MOCAP_RETURN_IF_ERROR(
+      r.Number(tool, "constraint_weight", &setup->constraint_weight, false, Reader::Infinite::kAllowed));
+  if (setup->constraint_weight < 0) return r.Error(tool, "constraint_weight must be >= 0 (Inf: enforced exactly)");
   MOCAP_RETURN_IF_ERROR(r.Number(tool, "accuracy", &setup->accuracy, false));
   if (!(setup->accuracy > 0)) return r.Error(tool, "accuracy must be > 0");
   if (tool.child("time_range")) {
     std::vector<double> tr;
-    MOCAP_RETURN_IF_ERROR(r.Numbers(tool, "time_range", &tr, 2));
+    MOCAP_RETURN_IF_ERROR(r.Numbers(tool, "time_range", &tr, 2, Reader::Infinite::kAllowed));
     if (tr[0] > tr[1]) return r.Error(tool, "time_range start > end");
     setup->has_time_range = true;
     setup->time_start = tr[0];
     setup->time_end = tr[1];
   }
   const std::string coord_file = Trimmed(tool.child("coordinate_file").text().get());
-  const pugi::xml_node tasks = tool.child("IKTaskSet").child("objects");
+  pugi::xml_node task_set = tool.child("IKTaskSet");
+  pugi::xml_document task_doc;
+  std::string task_name = name;
+  if (const std::string file = Trimmed(task_set.attribute("file").value()); task_set && !file.empty()) {
+    // OpenSim 3.x: <IKTaskSet file="..."/>, relative to the setup's folder.
+    std::filesystem::path path(file);
+    if (!path.is_absolute()) path = std::filesystem::path(name).parent_path() / path;
+    task_name = path.string();
+    std::string task_text;
+    MOCAP_RETURN_IF_ERROR(ReadFileText(task_name, &task_text, uint64_t{64} << 20));
+    MOCAP_RETURN_IF_ERROR(LoadXml(task_name, task_text, &task_doc));
+    task_set = task_doc.child("OpenSimDocument").child("IKTaskSet");
+    if (!task_set) task_set = task_doc.child("IKTaskSet");
+    if (!task_set) return FileError(task_name, "", "no <IKTaskSet> (named by " + name + ")");
+  }
+  Reader tr(task_name);
+  return ReadIkTasks(tr, task_set.child("objects"), coord_file, setup);
+}
+
+namespace {
+
+Status ReadIkTasks(const Reader& r, const pugi::xml_node& tasks, const std::string& coord_file, OsimIkSetup* setup) {
   for (pugi::xml_node t : tasks.children()) {
     if (t.type() != pugi::node_element) continue;
     const std::string type = t.name();
@@ -792,6 +886,8 @@ Status ParseOsimIkSetup(const std::string& name, const std::string& text, OsimIk
   }
   return Status::Ok();
 }
+
+}  // namespace
 
 Status ReadOsimIkSetup(const std::string& path, OsimIkSetup* setup) {
   std::string text;

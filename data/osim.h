@@ -26,9 +26,15 @@
 // conditions, second derivative 0 at both ends; linear extrapolation);
 // MultiplierFunction (scale * inner function).
 //
+// Numbers: decimal, or Inf / Infinity (any case, either sign) where OpenSim
+// writes an unbounded value (coordinate ranges, the IK setup's time_range and
+// constraint_weight); NaN and infinities elsewhere are refused.
+//
 // Refused, with one line "FILE: ELEMENT: CAUSE": OpenSimDocument versions
-// below 40000 (3.x layout), an unknown joint or function type, a non-empty
-// ConstraintSet (we solve no constraints), a coordinate named twice, a frame,
+// below 40000 (3.x layout), an unknown joint or function type, an enforced
+// constraint other than a CoordinateCouplerConstraint of one independent
+// coordinate (or one whose coordinates are coupled twice or in a chain), a
+// coordinate named twice, a frame,
 // body or coordinate a joint or marker names that does not exist, a body that
 // is the child of two joints or never reached from ground, a number that is
 // not finite, a spline whose x are not strictly increasing, a coupled
@@ -40,6 +46,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -108,12 +115,27 @@ struct OsimMarker {
   Eigen::Vector3d location = Eigen::Vector3d::Zero();  // in the body frame, m
 };
 
+// A CoordinateCouplerConstraint (the only constraint type read):
+//   q[dependent] = scale * function(q[independent])
+// in the coordinates' own units. How the IK respects it follows the setup's
+// constraint_weight (solve/opensim_ik.h). Constraints that are not enforced
+// (4.x isEnforced false, 3.x isDisabled true) are dropped when read.
+struct OsimCoupler {
+  std::string name;
+  int dependent = -1, independent = -1;  // indices into OsimModel::coordinates
+  OsimFunction function;
+  double scale = 1.0;
+  double Value(double independent_value) const { return scale * function.Value(independent_value); }
+  double Derivative(double independent_value) const { return scale * function.Derivative(independent_value); }
+};
+
 struct OsimModel {
   std::string name;
   std::vector<std::string> bodies;        // Ground is not listed (index -1)
   std::vector<OsimCoordinate> coordinates;  // model order (joint order, as OpenSim reports)
   std::vector<OsimJoint> joints;          // topological: a joint's parent body precedes it
   std::vector<OsimMarker> markers;
+  std::vector<OsimCoupler> couplers;  // enforced ones; no dependent is another's independent
 
   int FindCoordinate(const std::string& name) const;  // -1 if absent
   int FindMarker(const std::string& name) const;
@@ -150,7 +172,9 @@ struct OsimIkSetup {
   std::string marker_file;
   std::string output_motion_file;
   std::string directory;    // folder of the setup file ("" for ParseOsimIkSetup)
-  double constraint_weight = 20.0;
+  // The model's constraints: Inf (OpenSim's default) enforces them exactly,
+  // a finite weight w adds w * error^2 per constraint to the objective.
+  double constraint_weight = std::numeric_limits<double>::infinity();
   double accuracy = 1e-5;
   bool has_time_range = false;
   double time_start = 0.0, time_end = 0.0;  // s
@@ -160,9 +184,14 @@ struct OsimIkSetup {
   std::string Resolve(const std::string& file) const;
 };
 
-// Refused: not an InverseKinematicsTool document, a task without a name or
-// with a negative / non-finite weight, a coordinate task of value_type
-// "from_file" (coordinate_file is not supported), a reversed time range.
+// OpenSim 3.x (Version 30000) and 4.x setups share these fields. The
+// IKTaskSet is read inline (<IKTaskSet><objects>...) or from the file its
+// `file` attribute names (3.x's <IKTaskSet file="tasks.xml"/>, resolved
+// against the setup's folder; that file holds <OpenSimDocument><IKTaskSet> or
+// a bare <IKTaskSet>). Refused: not an InverseKinematicsTool document, a task
+// without a name or with a negative / non-finite weight, a coordinate task of
+// value_type "from_file" (coordinate_file is not supported), a reversed time
+// range, a negative constraint_weight, a task file that cannot be read.
 Status ReadOsimIkSetup(const std::string& path, OsimIkSetup* setup);
 Status ParseOsimIkSetup(const std::string& name, const std::string& text, OsimIkSetup* setup);
 

@@ -68,15 +68,19 @@ std::vector<int> BodyJoints(const OsimModel& model) {
   return bj;
 }
 
+// d position / d parameter: coordinate c moves column column_of[c] (-1 none)
+// by chain[c] per unit of that parameter (1, or an eliminated coupler's f').
 void AddMarkerColumns(const OsimModel& model, const Kinematics& k, const std::vector<int>& body_joint, int body,
-                      const Eigen::Vector3d& p, double scale, double* rows[3], const std::vector<int>& column_of) {
+                      const Eigen::Vector3d& p, double scale, double* rows[3], const std::vector<int>& column_of,
+                      const std::vector<double>& chain) {
   int j = body < 0 ? -1 : body_joint[body];
   while (j >= 0) {
     for (const AxisEntry& e : k.entries[j]) {
       const int col = column_of[e.coordinate];
       if (col < 0) continue;
       const Eigen::Vector3d d = e.rotation ? Eigen::Vector3d(e.vec.cross(p - e.origin)) : e.vec;
-      for (int a = 0; a < 3; ++a) rows[a][col] += scale * e.fprime * d[a];
+      const double s = scale * e.fprime * chain[e.coordinate];
+      for (int a = 0; a < 3; ++a) rows[a][col] += s * d[a];
     }
     const int parent = model.joints[j].parent.body;
     j = parent < 0 ? -1 : body_joint[parent];
@@ -88,17 +92,29 @@ struct FrameData {
   const OsimModel* model = nullptr;
   const OpenSimIkTasks* tasks = nullptr;
   std::vector<int> free;        // coordinate index per parameter
-  std::vector<int> column_of;   // parameter index per coordinate, -1 locked
+  std::vector<int> column_of;   // parameter index per coordinate, -1 locked (an eliminated one: its independent's)
   std::vector<double> q;        // full coordinates (locked at default)
   std::vector<Eigen::Vector3d> measured;  // per marker task
   std::vector<char> present;              // per marker task
   std::vector<int> body_joint;
+  bool exact = true;  // couplers eliminated (infinite constraint weight), else penalised
   int num_residuals() const {
-    return 3 * static_cast<int>(tasks->markers.size()) + static_cast<int>(tasks->coordinates.size());
+    return 3 * static_cast<int>(tasks->markers.size()) + static_cast<int>(tasks->coordinates.size()) +
+           (exact ? 0 : static_cast<int>(model->couplers.size()));
   }
-  void Fill(const double* params, std::vector<double>* q_full) const {
+  // Full coordinates from the parameters; `chain` (may be null) gets
+  // d q_c / d (its column's parameter): 1, or f' for an eliminated coupler.
+  void Fill(const double* params, std::vector<double>* q_full, std::vector<double>* chain = nullptr) const {
     *q_full = q;
     for (size_t i = 0; i < free.size(); ++i) (*q_full)[free[i]] = params[i];
+    if (chain) chain->assign(q.size(), 1.0);
+    if (!exact) return;
+    for (const OsimCoupler& k : model->couplers) {
+      if (model->coordinates[k.dependent].locked) continue;
+      const double x = (*q_full)[k.independent];
+      (*q_full)[k.dependent] = k.Value(x);
+      if (chain) (*chain)[k.dependent] = k.Derivative(x);
+    }
   }
   void Residuals(const std::vector<double>& qf, const std::vector<Eigen::Vector3d>& pos, double* r) const {
     const auto& mt = tasks->markers;
@@ -113,6 +129,11 @@ struct FrameData {
     const auto& ct = tasks->coordinates;
     for (size_t c = 0; c < ct.size(); ++c)
       r[3 * mt.size() + c] = std::sqrt(ct[c].weight) * (qf[ct[c].coordinate] - ct[c].value);
+    if (exact) return;
+    const double w = std::sqrt(tasks->constraint_weight);
+    const auto& ks = model->couplers;
+    for (size_t k = 0; k < ks.size(); ++k)
+      r[3 * mt.size() + ct.size() + k] = w * (qf[ks[k].dependent] - ks[k].Value(qf[ks[k].independent]));
   }
 };
 
@@ -124,7 +145,7 @@ class AnalyticCost : public ceres::CostFunction {
   }
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
     const FrameData& d = *data_;
-    d.Fill(parameters[0], &q_);
+    d.Fill(parameters[0], &q_, &chain_);
     ComputeKinematics(*d.model, q_, &k_);
     const auto& markers = d.model->markers;
     pos_.resize(markers.size());
@@ -141,12 +162,22 @@ class AnalyticCost : public ceres::CostFunction {
         const OsimMarker& mk = markers[mt[i].model_marker];
         double* rows[3] = {jac + (3 * i) * n, jac + (3 * i + 1) * n, jac + (3 * i + 2) * n};
         AddMarkerColumns(*d.model, k_, d.body_joint, mk.body, pos_[mt[i].model_marker], std::sqrt(mt[i].weight), rows,
-                         d.column_of);
+                         d.column_of, chain_);
       }
       const auto& ct = d.tasks->coordinates;
       for (size_t c = 0; c < ct.size(); ++c) {
         const int col = d.column_of[ct[c].coordinate];
-        if (col >= 0) jac[(3 * mt.size() + c) * n + col] = std::sqrt(ct[c].weight);
+        if (col >= 0) jac[(3 * mt.size() + c) * n + col] += std::sqrt(ct[c].weight) * chain_[ct[c].coordinate];
+      }
+      if (!d.exact) {
+        const double w = std::sqrt(d.tasks->constraint_weight);
+        const auto& ks = d.model->couplers;
+        for (size_t k = 0; k < ks.size(); ++k) {
+          double* row = jac + (3 * mt.size() + ct.size() + k) * n;
+          if (const int col = d.column_of[ks[k].dependent]; col >= 0) row[col] += w;
+          if (const int col = d.column_of[ks[k].independent]; col >= 0)
+            row[col] -= w * ks[k].Derivative(q_[ks[k].independent]);
+        }
       }
     }
     return true;
@@ -154,7 +185,7 @@ class AnalyticCost : public ceres::CostFunction {
 
  private:
   const FrameData* data_;
-  mutable std::vector<double> q_;
+  mutable std::vector<double> q_, chain_;
   mutable Kinematics k_;
   mutable std::vector<Eigen::Vector3d> pos_;
 };
@@ -212,6 +243,7 @@ Status ResolveOpenSimIkTasks(const OsimModel& model, const OsimIkSetup& setup, c
     tasks->coordinates.push_back(
         {c, t.weight, t.value_type == "manual_value" ? t.value : model.coordinates[c].default_value});
   }
+  tasks->constraint_weight = setup.constraint_weight;
   if (tasks->markers.empty())
     return Status::Error("IK setup: no applied marker task names a marker in both the model and the marker file");
   return Status::Ok();
@@ -259,11 +291,12 @@ void OsimMarkerJacobian(const OsimModel& model, const std::vector<double>& q, st
   std::vector<double> rows(3 * nm * nc, 0.0);
   std::vector<int> column_of(nc);
   for (size_t c = 0; c < nc; ++c) column_of[c] = static_cast<int>(c);
+  const std::vector<double> chain(nc, 1.0);
   for (size_t m = 0; m < nm; ++m) {
     const OsimMarker& mk = model.markers[m];
     (*positions)[m] = mk.body < 0 ? mk.location : k.pose[mk.body] * mk.location;
     double* r[3] = {&rows[(3 * m) * nc], &rows[(3 * m + 1) * nc], &rows[(3 * m + 2) * nc]};
-    AddMarkerColumns(model, k, bj, mk.body, (*positions)[m], 1.0, r, column_of);
+    AddMarkerColumns(model, k, bj, mk.body, (*positions)[m], 1.0, r, column_of, chain);
   }
   jacobian->resize(3 * nm, nc);
   for (size_t i = 0; i < 3 * nm; ++i)
@@ -286,6 +319,7 @@ Status SolveOpenSimIk(const OsimModel& model, const OpenSimIkTasks& tasks, const
   for (const auto& t : tasks.coordinates)
     if (t.coordinate < 0 || t.coordinate >= static_cast<int>(model.coordinates.size()))
       return Status::Error("OpenSim IK: a coordinate task indexes outside the model");
+  if (!(tasks.constraint_weight >= 0)) return Status::Error("OpenSim IK: the constraint weight must be >= 0");
   FLAGS_minloglevel = google::GLOG_FATAL;
   FLAGS_logtostderr = true;
 
@@ -294,12 +328,21 @@ Status SolveOpenSimIk(const OsimModel& model, const OpenSimIkTasks& tasks, const
   data.model = &model;
   data.tasks = &tasks;
   data.q = model.DefaultValues();
+  data.exact = std::isinf(tasks.constraint_weight);
+  // An eliminated dependent coordinate is no parameter: it moves with its
+  // independent one's column (through f', AnalyticCost's chain).
+  std::vector<int> eliminated_by(model.coordinates.size(), -1);
+  if (data.exact)
+    for (const OsimCoupler& k : model.couplers)
+      if (!model.coordinates[k.dependent].locked) eliminated_by[k.dependent] = k.independent;
   data.column_of.assign(model.coordinates.size(), -1);
   for (size_t c = 0; c < model.coordinates.size(); ++c) {
-    if (model.coordinates[c].locked) continue;
+    if (model.coordinates[c].locked || eliminated_by[c] >= 0) continue;
     data.column_of[c] = static_cast<int>(data.free.size());
     data.free.push_back(static_cast<int>(c));
   }
+  for (size_t c = 0; c < model.coordinates.size(); ++c)
+    if (eliminated_by[c] >= 0) data.column_of[c] = data.column_of[eliminated_by[c]];
   data.measured.assign(tasks.markers.size(), Eigen::Vector3d::Zero());
   data.present.assign(tasks.markers.size(), 0);
   data.body_joint = BodyJoints(model);
@@ -327,8 +370,8 @@ Status SolveOpenSimIk(const OsimModel& model, const OpenSimIkTasks& tasks, const
   for (size_t i = 0; i < data.free.size(); ++i) {
     const OsimCoordinate& c = model.coordinates[data.free[i]];
     if (!c.clamped) continue;
-    problem.SetParameterLowerBound(params.data(), static_cast<int>(i), c.range_min);
-    problem.SetParameterUpperBound(params.data(), static_cast<int>(i), c.range_max);
+    if (std::isfinite(c.range_min)) problem.SetParameterLowerBound(params.data(), static_cast<int>(i), c.range_min);
+    if (std::isfinite(c.range_max)) problem.SetParameterUpperBound(params.data(), static_cast<int>(i), c.range_max);
   }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;

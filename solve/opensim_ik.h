@@ -1,6 +1,7 @@
 // OpenSim inverse kinematics on an OpenSim model (data/osim.h): per frame,
 // the weighted least squares OpenSim's InverseKinematicsTool minimises,
 //   min_q  sum_m w_m |p_m(q) - x_m|^2  +  sum_c w_c (q_c - q_c,ref)^2
+//          (+ sum_k w_k (q_dep,k - s_k f_k(q_ind,k))^2 for a finite constraint weight)
 // over the model's unlocked coordinates q (radians / metres), with markers m
 // that have an applied task, exist in the model and are present in this
 // frame (x_m in metres, OpenSim ground = our world, Y up), coordinate tasks c
@@ -15,6 +16,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -48,6 +50,12 @@ struct OpenSimIkTasks {
   };
   std::vector<Marker> markers;
   std::vector<Coordinate> coordinates;
+  // The model's couplers (OsimModel::couplers), as the setup weighs them:
+  // infinite = enforced exactly (each dependent coordinate is eliminated, set
+  // from its independent one; a lock on the independent one holds both);
+  // finite w = the penalty w (q_dep - scale f(q_ind))^2 per coupler, the
+  // dependent coordinate solved freely.
+  double constraint_weight = std::numeric_limits<double>::infinity();
 };
 
 // Refused: a task naming a coordinate the model lacks, or no applied marker

@@ -58,6 +58,29 @@ std::string CustomJointXml(const std::string& fn_r1 = kLinear) {
 
 Status Parse(const std::string& text, OsimModel* m) { return ParseOsimModel("tiny.osim", text, m); }
 
+// A ConstraintSet with one CoordinateCouplerConstraint: dep = 2 (0.5 ind + 0.1).
+std::string Coupler(const std::string& independent, const std::string& dependent, const std::string& enforced = "") {
+  return "<ConstraintSet><objects><CoordinateCouplerConstraint name=\"k\">" + enforced +
+         "<coupled_coordinates_function><LinearFunction name=\"function\"><coefficients>0.5 0.1</coefficients>"
+         "</LinearFunction></coupled_coordinates_function><independent_coordinate_names>" +
+         independent + "</independent_coordinate_names><dependent_coordinate_name>" + dependent +
+         "</dependent_coordinate_name><scale_factor>2</scale_factor></CoordinateCouplerConstraint></objects>"
+         "</ConstraintSet>";
+}
+
+// A CustomJoint of two coordinates: rotation1 about Z by q, translation1 along X by d.
+std::string TwoCoordinateJointXml(const std::string& range = "-3 3") {
+  return "<CustomJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>"
+         "<socket_child_frame>/bodyset/b</socket_child_frame><coordinates>"
+         "<Coordinate name=\"q\"><range>" +
+         range +
+         "</range><clamped>true</clamped></Coordinate>"
+         "<Coordinate name=\"d\"><range>-1 1</range></Coordinate>"
+         "</coordinates><SpatialTransform>" +
+         Axis("rotation1", "q", "0 0 1", kLinear) + Axis("translation1", "d", "1 0 0", kLinear) +
+         "</SpatialTransform></CustomJoint>";
+}
+
 // ------------------------------------------------------------ bad input first
 
 TEST(OsimModel, RefusesBadDocuments) {
@@ -72,14 +95,26 @@ TEST(OsimModel, RefusesBadDocuments) {
       {TinyModel(CustomJointXml(), "", "30000"), "Version 30000"},
       {TinyModel("<GimbalJointX name=\"j\"/>"), "unsupported joint type 'GimbalJointX'"},
       {TinyModel("<PinJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>"
-                 "<socket_child_frame>/bodyset/nobody</socket_child_frame><coordinates>" + Coord("q") +
-                 "</coordinates></PinJoint>"),
+                 "<socket_child_frame>/bodyset/nobody</socket_child_frame><coordinates>" +
+                 Coord("q") + "</coordinates></PinJoint>"),
        "frame '/bodyset/nobody' does not exist"},
       {TinyModel(CustomJointXml("<GCVSpline name=\"function\"/>")), "unsupported function type 'GCVSpline'"},
-      {TinyModel(CustomJointXml("<LinearFunction name=\"function\"><coefficients>nan 0</coefficients></LinearFunction>")),
+      {TinyModel(
+           CustomJointXml("<LinearFunction name=\"function\"><coefficients>nan 0</coefficients></LinearFunction>")),
        "non-finite"},
-      {TinyModel(CustomJointXml(), "<ConstraintSet><objects><CoordinateCouplerConstraint name=\"c\"/></objects></ConstraintSet>"),
-       "constraint type 'CoordinateCouplerConstraint' is not supported"},
+      {TinyModel(CustomJointXml(),
+                 "<ConstraintSet><objects><CoordinateCouplerConstraint name=\"c\"/></objects></ConstraintSet>"),
+       "needs one independent coordinate, has 0"},
+      {TinyModel(CustomJointXml(), "<ConstraintSet><objects><WeldConstraint name=\"w\"/></objects></ConstraintSet>"),
+       "constraint type 'WeldConstraint' is not supported"},
+      {TinyModel(CustomJointXml(), Coupler("q", "q")), "coupled to itself"},
+      {TinyModel(CustomJointXml(), Coupler("q", "nope")), "no coordinate 'nope'"},
+      {TinyModel(
+           CustomJointXml("<LinearFunction name=\"function\"><coefficients>Inf 0</coefficients></LinearFunction>")),
+       "infinite number where a finite one is needed"},
+      {TinyModel(CustomJointXml(
+           "<LinearFunction name=\"function\"><coefficients>infinite 0</coefficients></LinearFunction>")),
+       "not a number"},
       {TinyModel(CustomJointXml("<SimmSpline name=\"function\"><x>0 0 1</x><y>0 1 2</y></SimmSpline>")),
        "not strictly increasing"},
       {TinyModel("<WeldJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>"
@@ -118,6 +153,96 @@ TEST(OsimIkSetup, RefusesBadSetups) {
                                                   "<value_type>from_file</value_type></IKCoordinateTask></objects></IKTaskSet>"), &s);
   EXPECT_NE(ff.message().find("from_file is not supported"), std::string::npos) << ff.message();
   EXPECT_FALSE(ParseOsimIkSetup("s.xml", doc("<IKTaskSet><objects><IKFooTask name=\"a\"/></objects></IKTaskSet>"), &s).ok());
+}
+
+TEST(OsimModel, ReadsInfinityAndCouplers) {
+  OsimModel m;
+  // OpenSim writes unbounded ranges as Inf, in any case and with either sign.
+  for (const char* range : {"-Inf Inf", "-infinity INFINITY", "-inf +Inf"}) {
+    const Status s = Parse(TinyModel(TwoCoordinateJointXml(range), Coupler("q", "d")), &m);
+    ASSERT_TRUE(s.ok()) << range << ": " << s.message();
+    EXPECT_TRUE(std::isinf(m.coordinates[0].range_min) && m.coordinates[0].range_min < 0) << range;
+    EXPECT_TRUE(std::isinf(m.coordinates[0].range_max) && m.coordinates[0].range_max > 0) << range;
+  }
+  ASSERT_EQ(m.couplers.size(), 1u);
+  const OsimCoupler& k = m.couplers[0];
+  EXPECT_EQ(k.independent, m.FindCoordinate("q"));
+  EXPECT_EQ(k.dependent, m.FindCoordinate("d"));
+  EXPECT_DOUBLE_EQ(k.Value(0.4), 2 * (0.5 * 0.4 + 0.1));
+  EXPECT_DOUBLE_EQ(k.Derivative(0.4), 1.0);
+  // Switched off (4.x isEnforced false, 3.x isDisabled true): dropped.
+  ASSERT_TRUE(Parse(TinyModel(TwoCoordinateJointXml(), Coupler("q", "d", "<isEnforced>false</isEnforced>")), &m).ok());
+  EXPECT_TRUE(m.couplers.empty());
+  ASSERT_TRUE(Parse(TinyModel(TwoCoordinateJointXml(), Coupler("q", "d", "<isDisabled>true</isDisabled>")), &m).ok());
+  EXPECT_TRUE(m.couplers.empty());
+  ASSERT_TRUE(Parse(TinyModel(TwoCoordinateJointXml(),
+                              "<ConstraintSet><objects><WeldConstraint name=\"w\"><isEnforced>false</isEnforced>"
+                              "</WeldConstraint></objects></ConstraintSet>"),
+                    &m)
+                  .ok());
+  const Status nan = Parse(TinyModel(TwoCoordinateJointXml("nan 3")), &m);
+  EXPECT_NE(nan.message().find("non-finite number (NaN)"), std::string::npos) << nan.message();
+}
+
+TEST(OsimIkSetup, ReadsInfinityAndOpenSim3TaskFiles) {
+  OsimIkSetup s;
+  auto doc = [](const std::string& body) {
+    return "<?xml version=\"1.0\"?><OpenSimDocument Version=\"30000\"><InverseKinematicsTool name=\"t\">" + body +
+           "</InverseKinematicsTool></OpenSimDocument>";
+  };
+  const std::string tasks =
+      "<objects><IKMarkerTask name=\"a\"><apply>true</apply><weight>2</weight></IKMarkerTask>"
+      "<IKCoordinateTask name=\"c\"><apply>true</apply><weight>0.5</weight>"
+      "<value_type>manual_value</value_type><value>0.25</value></IKCoordinateTask></objects>";
+  // OpenSim's default: no constraint_weight means Infinity.
+  ASSERT_TRUE(ParseOsimIkSetup("s.xml", doc("<IKTaskSet>" + tasks + "</IKTaskSet>"), &s).ok());
+  EXPECT_TRUE(std::isinf(s.constraint_weight));
+  for (const char* inf : {"Inf", "Infinity", "inf", "+INF"}) {
+    const Status st = ParseOsimIkSetup(
+        "s.xml",
+        doc(std::string("<constraint_weight>") + inf + "</constraint_weight><time_range> -Inf Inf</time_range>"), &s);
+    ASSERT_TRUE(st.ok()) << inf << ": " << st.message();
+    EXPECT_TRUE(std::isinf(s.constraint_weight) && s.constraint_weight > 0) << inf;
+    EXPECT_TRUE(s.has_time_range && std::isinf(s.time_start) && s.time_start < 0 && s.time_end > 0);
+  }
+  ASSERT_TRUE(ParseOsimIkSetup("s.xml", doc("<constraint_weight>20</constraint_weight>"), &s).ok());
+  EXPECT_EQ(s.constraint_weight, 20.0);
+  const Status neg = ParseOsimIkSetup("s.xml", doc("<constraint_weight>-inf</constraint_weight>"), &s);
+  EXPECT_NE(neg.message().find("constraint_weight must be >= 0"), std::string::npos) << neg.message();
+  const Status inf_weight = ParseOsimIkSetup(
+      "s.xml",
+      doc("<IKTaskSet><objects><IKMarkerTask name=\"a\"><weight>Inf</weight></IKMarkerTask></objects></IKTaskSet>"),
+      &s);
+  EXPECT_NE(inf_weight.message().find("infinite number where a finite one is needed"), std::string::npos)
+      << inf_weight.message();
+
+  // 3.x: the task set in a file of its own, named relative to the setup.
+  const std::string dir = ::mocap::testing::TempDir();
+  using ::mocap::testing::WriteBytes;
+  WriteBytes(dir + "/tasks.xml",
+             "<?xml version=\"1.0\"?><OpenSimDocument Version=\"30000\">"
+             "<IKTaskSet name=\"ts\">" +
+                 tasks + "</IKTaskSet></OpenSimDocument>");
+  WriteBytes(dir + "/bare_tasks.xml", "<IKTaskSet name=\"ts\">" + tasks + "</IKTaskSet>");
+  for (const char* file : {"tasks.xml", "bare_tasks.xml"}) {
+    WriteBytes(dir + "/setup.xml",
+               doc(std::string("<IKTaskSet file=\"") + file + "\"/>" + "<constraint_weight>Inf</constraint_weight>"));
+    const Status st = ReadOsimIkSetup(dir + "/setup.xml", &s);
+    ASSERT_TRUE(st.ok()) << file << ": " << st.message();
+    ASSERT_EQ(s.marker_tasks.size(), 1u) << file;
+    EXPECT_EQ(s.marker_tasks[0].weight, 2.0);
+    ASSERT_EQ(s.coordinate_tasks.size(), 1u);
+    EXPECT_EQ(s.coordinate_tasks[0].value_type, "manual_value");
+    EXPECT_EQ(s.coordinate_tasks[0].value, 0.25);
+  }
+  WriteBytes(dir + "/setup.xml", doc("<IKTaskSet file=\"missing.xml\"/>"));
+  const Status missing = ReadOsimIkSetup(dir + "/setup.xml", &s);
+  EXPECT_FALSE(missing.ok());
+  EXPECT_NE(missing.message().find("missing.xml"), std::string::npos) << missing.message();
+  WriteBytes(dir + "/not_tasks.xml", "<OpenSimDocument Version=\"30000\"><Model/></OpenSimDocument>");
+  WriteBytes(dir + "/setup.xml", doc("<IKTaskSet file=\"not_tasks.xml\"/>"));
+  const Status wrong = ReadOsimIkSetup(dir + "/setup.xml", &s);
+  EXPECT_NE(wrong.message().find("no <IKTaskSet>"), std::string::npos) << wrong.message();
 }
 
 // ------------------------------------------------------------ functions

@@ -1,5 +1,3 @@
-#include "solve/opensim_ik.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,9 +5,11 @@
 #include <string>
 #include <vector>
 
+#include "data/io.h"
 #include "data/mot.h"
 #include "data/osim.h"
 #include "data/trc.h"
+#include "solve/opensim_ik.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
@@ -198,6 +198,151 @@ TEST(OpenSimIk, ReproducesOpenSimGait2354Walk) {
               1e3 * ours_sum / frames.size(), 1e3 * theirs_sum / frames.size());
   std::printf("worst per-frame RMS excess over OpenSim's %.4f mm; weighted objective sum ours %.6g, OpenSim's %.6g\n",
               1e3 * worst_rms_excess, ours_cost_sum, theirs_cost_sum);
+}
+
+// A 3.x setup (Version 30000, the task set in its own file, constraint_weight
+// Inf) of the same case: the model has no constraints, so the same answer.
+TEST(OpenSimIk, OpenSim3SetupWithInfinityGivesTheSameMotion) {
+  Shared s;
+  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  const std::string src = ::mocap::testing::SharedFile("opensim_gait2354_subject01/subject01_Setup_IK.xml");
+  std::string text;
+  ASSERT_TRUE(ReadFileText(src, &text).ok());
+  const size_t a = text.find("<IKTaskSet"), b = text.find("</IKTaskSet>");
+  ASSERT_TRUE(a != std::string::npos && b != std::string::npos);
+  const size_t end = b + std::string("</IKTaskSet>").size();
+  const std::string dir = ::mocap::testing::TempDir();
+  ::mocap::testing::WriteBytes(dir + "/subject01_IK_Tasks.xml",
+                               "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n"
+                               "<OpenSimDocument Version=\"30000\">\n" +
+                                   text.substr(a, end - a) + "\n</OpenSimDocument>\n");
+  std::string setup3 = text.substr(0, a) + "<IKTaskSet file=\"subject01_IK_Tasks.xml\"/>" + text.substr(end);
+  const std::string cw = "<constraint_weight>20</constraint_weight>";
+  ASSERT_NE(setup3.find(cw), std::string::npos);
+  setup3.replace(setup3.find(cw), cw.size(), "<constraint_weight>Inf</constraint_weight>");
+  ASSERT_NE(setup3.find("Version=\"30000\""), std::string::npos);
+  ::mocap::testing::WriteBytes(dir + "/subject01_Setup_IK_3x.xml", setup3);
+  OsimIkSetup setup;
+  const Status read = ReadOsimIkSetup(dir + "/subject01_Setup_IK_3x.xml", &setup);
+  ASSERT_TRUE(read.ok()) << read.message();
+  EXPECT_TRUE(std::isinf(setup.constraint_weight));
+  ASSERT_EQ(setup.marker_tasks.size(), s.setup.marker_tasks.size());
+  ASSERT_EQ(setup.coordinate_tasks.size(), s.setup.coordinate_tasks.size());
+  for (size_t i = 0; i < setup.marker_tasks.size(); ++i) {
+    EXPECT_EQ(setup.marker_tasks[i].name, s.setup.marker_tasks[i].name);
+    EXPECT_EQ(setup.marker_tasks[i].weight, s.setup.marker_tasks[i].weight);
+  }
+  int first = 0, last = 0;
+  ASSERT_TRUE(OpenSimFrameRange(s.markers, s.info.first_time, setup.time_start, setup.time_end, &first, &last));
+  std::vector<OpenSimIkFrame> ours3, ours4;
+  for (auto [st, out] : {std::pair{&setup, &ours3}, std::pair{&s.setup, &ours4}}) {
+    OpenSimIkTasks tasks;
+    ASSERT_TRUE(ResolveOpenSimIkTasks(s.model, *st, s.markers, &tasks).ok());
+    ASSERT_TRUE(SolveOpenSimIk(s.model, tasks, s.markers, first, last, OpenSimIkOptions(), out).ok());
+  }
+  ASSERT_EQ(ours3.size(), ours4.size());
+  ASSERT_EQ(static_cast<int>(ours3.size()), s.reference.num_rows());
+  double worst = 0;
+  for (size_t r = 0; r < ours3.size(); ++r)
+    for (size_t c = 0; c < ours3[r].q.size(); ++c) worst = std::max(worst, std::abs(ours3[r].q[c] - ours4[r].q[c]));
+  EXPECT_EQ(worst, 0.0);
+}
+
+// One body on a CustomJoint: rotation q about Z, then translation d along X,
+// with the coupler d = 2 (0.5 q + 0.1) = q + 0.2; markers (1,0,0) and (0,1,0).
+constexpr char kCoupledModel[] =
+    "<?xml version=\"1.0\"?><OpenSimDocument Version=\"40000\"><Model name=\"coupled\"><Ground name=\"ground\"/>"
+    "<BodySet><objects><Body name=\"b\"/></objects></BodySet><JointSet><objects>"
+    "<CustomJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>"
+    "<socket_child_frame>/bodyset/b</socket_child_frame><coordinates>"
+    "<Coordinate name=\"q\"><range>-Inf Inf</range><clamped>true</clamped></Coordinate>"
+    "<Coordinate name=\"d\"><range>-1 1</range></Coordinate></coordinates><SpatialTransform>"
+    "<TransformAxis name=\"rotation1\"><coordinates>q</coordinates><axis>0 0 1</axis>"
+    "<LinearFunction name=\"function\"><coefficients>1 0</coefficients></LinearFunction></TransformAxis>"
+    "<TransformAxis name=\"translation1\"><coordinates>d</coordinates><axis>1 0 0</axis>"
+    "<LinearFunction name=\"function\"><coefficients>1 0</coefficients></LinearFunction></TransformAxis>"
+    "</SpatialTransform></CustomJoint></objects></JointSet>"
+    "<ConstraintSet><objects><CoordinateCouplerConstraint name=\"k\"><isEnforced>true</isEnforced>"
+    "<coupled_coordinates_function><LinearFunction name=\"function\"><coefficients>0.5 0.1</coefficients>"
+    "</LinearFunction></coupled_coordinates_function><independent_coordinate_names>q</independent_coordinate_names>"
+    "<dependent_coordinate_name>d</dependent_coordinate_name><scale_factor>2</scale_factor>"
+    "</CoordinateCouplerConstraint></objects></ConstraintSet><MarkerSet><objects>"
+    "<Marker name=\"m1\"><socket_parent_frame>/bodyset/b</socket_parent_frame><location>1 0 0</location></Marker>"
+    "<Marker name=\"m2\"><socket_parent_frame>/bodyset/b</socket_parent_frame><location>0 1 0</location></Marker>"
+    "</objects></MarkerSet></Model></OpenSimDocument>";
+
+TEST(OpenSimIk, ConstraintWeightInfinityEnforcesCouplersExactlyAndFiniteIsAPenalty) {
+  OsimModel model;
+  ASSERT_TRUE(ParseOsimModel("coupled.osim", kCoupledModel, &model).ok());
+  ASSERT_EQ(model.couplers.size(), 1u);
+  // Markers from q = 0.3, d = 0.7: off the coupler (which wants d = 0.5).
+  MarkerTrajectories markers;
+  markers.frame_rate = 60;
+  markers.labels = {"m1", "m2"};
+  markers.Resize(1, 2);
+  const auto truth = OsimMarkerPositions(model, {0.3, 0.7});
+  for (int m = 0; m < 2; ++m) {
+    markers.positions[markers.Index(0, m)] = truth[m];
+    markers.states[markers.Index(0, m)] = SampleState::kMeasured;
+  }
+  OsimIkSetup setup;
+  setup.marker_tasks = {{"m1", true, 1.0}, {"m2", true, 1.0}};
+  auto solve = [&](double weight) {
+    setup.constraint_weight = weight;
+    OpenSimIkTasks tasks;
+    EXPECT_TRUE(ResolveOpenSimIkTasks(model, setup, markers, &tasks).ok());
+    std::vector<OpenSimIkFrame> frames;
+    EXPECT_TRUE(SolveOpenSimIk(model, tasks, markers, 0, 0, OpenSimIkOptions(), &frames).ok());
+    return frames.at(0);
+  };
+  // The marker cost along the coupler, E(q) = sum |p_m(q, q + 0.2) - x_m|^2.
+  auto along = [&](double q) {
+    const auto p = OsimMarkerPositions(model, {q, q + 0.2});
+    return (p[0] - truth[0]).squaredNorm() + (p[1] - truth[1]).squaredNorm();
+  };
+  const OpenSimIkFrame exact = solve(std::numeric_limits<double>::infinity());
+  EXPECT_NEAR(exact.q[1], exact.q[0] + 0.2, 1e-14);
+  // The minimum of E along the coupler by golden-section search on [0, 1].
+  double lo = 0.0, hi = 1.0;
+  const double g = (std::sqrt(5.0) - 1) / 2;
+  for (int i = 0; i < 100; ++i) {
+    const double a = hi - g * (hi - lo), b = lo + g * (hi - lo);
+    (along(a) < along(b) ? hi : lo) = along(a) < along(b) ? b : a;
+  }
+  EXPECT_NEAR(exact.q[0], 0.5 * (lo + hi), 1e-6);
+  EXPECT_GT(exact.marker_rms, 0.05);  // the markers cannot be met on the coupler
+  // A tiny weight barely holds the coupler: the markers' own pose comes back.
+  const OpenSimIkFrame loose = solve(1e-10);
+  EXPECT_NEAR(loose.q[0], 0.3, 1e-6);
+  EXPECT_NEAR(loose.q[1], 0.7, 1e-6);
+  // A large one nears the exact answer; the penalty's error falls as 1 / w.
+  const OpenSimIkFrame stiff = solve(1e6), stiffer = solve(1e8);
+  const double err6 = std::abs(stiff.q[1] - stiff.q[0] - 0.2), err8 = std::abs(stiffer.q[1] - stiffer.q[0] - 0.2);
+  EXPECT_GT(err6, 0.0);
+  EXPECT_LT(err6, 1e-5);
+  EXPECT_NEAR(err8 / err6, 0.01, 0.002);
+  EXPECT_NEAR(stiffer.q[0], exact.q[0], 1e-6);
+  std::printf("coupler: exact q %.6f d %.6f RMS %.2f mm; w 1e6 error %.3g, 1e8 %.3g; w 1e-10 q %.6f d %.6f\n",
+              exact.q[0], exact.q[1], 1e3 * exact.marker_rms, err6, err8, loose.q[0], loose.q[1]);
+  // The analytic Jacobian with the coupler eliminated or penalised equals
+  // Ceres' numeric one: both solves agree.
+  OpenSimIkOptions numeric;
+  numeric.jacobian = OpenSimIkOptions::Jacobian::kNumeric;
+  for (double w : {std::numeric_limits<double>::infinity(), 1e2}) {
+    setup.constraint_weight = w;
+    OpenSimIkTasks tasks;
+    ASSERT_TRUE(ResolveOpenSimIkTasks(model, setup, markers, &tasks).ok());
+    std::vector<OpenSimIkFrame> a, n;
+    ASSERT_TRUE(SolveOpenSimIk(model, tasks, markers, 0, 0, OpenSimIkOptions(), &a).ok());
+    ASSERT_TRUE(SolveOpenSimIk(model, tasks, markers, 0, 0, numeric, &n).ok());
+    EXPECT_NEAR(a[0].q[0], n[0].q[0], 1e-7) << w;
+    EXPECT_NEAR(a[0].q[1], n[0].q[1], 1e-7) << w;
+  }
+  OpenSimIkTasks tasks;
+  ASSERT_TRUE(ResolveOpenSimIkTasks(model, setup, markers, &tasks).ok());
+  tasks.constraint_weight = -1;
+  std::vector<OpenSimIkFrame> frames;
+  EXPECT_FALSE(SolveOpenSimIk(model, tasks, markers, 0, 0, OpenSimIkOptions(), &frames).ok());
 }
 
 }  // namespace
