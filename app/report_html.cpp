@@ -2,6 +2,7 @@
 #include "app/report_html.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -133,6 +134,28 @@ GateRow Budget(const std::string& stage, const std::string& figure, const std::s
   g.stage = stage, g.figure = figure, g.unit = unit, g.value = value, g.budget = budget, g.source = source, g.key = key;
   if (std::isfinite(value) && std::isfinite(budget)) g.verdict = value <= budget ? 1 : 0;
   return g;
+}
+
+// The gates a stage measured itself (its entry's `gates`: name, value, budget,
+// unit), one row each; the data-figure key is made from the name and unit
+// ("marker RMS", "mm" -> gate.STAGE.marker_rms_mm). No list: one n/a row.
+void EntryGates(const std::string& stage, const Json* entry, std::vector<GateRow>* rows) {
+  if (!entry || !entry->contains("gates") || !(*entry)["gates"].is_array()) {
+    GateRow g;
+    g.stage = stage;
+    g.figure = "gates";
+    g.note = entry ? "the " + stage + " entry lists no gates" : "no " + stage + " entry in report.json";
+    rows->push_back(g);
+    return;
+  }
+  for (const Json& gate : (*entry)["gates"]) {
+    if (!gate.is_object()) continue;
+    const std::string name = String(&gate, "name"), unit = String(&gate, "unit");
+    std::string key = "gate." + stage + ".";
+    for (char ch : name + "_" + (unit == "%" ? std::string("pct") : unit))
+      key += std::isalnum(static_cast<unsigned char>(ch)) ? static_cast<char>(std::tolower(ch)) : '_';
+    rows->push_back(Budget(stage, name, unit, Number(&gate, "value"), Number(&gate, "budget"), stage + " entry", key));
+  }
 }
 
 GateRow StatusRow(const std::string& stage, const Json* entry) {
@@ -285,8 +308,8 @@ Status ComputeResiduals(const Animation& solved, const MarkerSet& set, const Mar
   return Status::Ok();
 }
 
-std::string ResidualSection(Page* page, const Residuals& r, const Json* solve, double rate, int max_columns,
-                            double gate_rms, double gate_max) {
+std::string ResidualSection(Page* page, const Residuals& r, const Json* solve, double rate, int max_columns) {
+  const double gate_max = Number(solve, "gate_max_mm");  // the per-frame level of the solve's own gate
   const int nm = static_cast<int>(r.labels.size());
   const int per = BinFrames(r.frames, max_columns), cols = (r.frames + per - 1) / per;
   std::vector<double> sorted;
@@ -309,8 +332,10 @@ std::string ResidualSection(Page* page, const Residuals& r, const Json* solve, d
   line.x_label = "time (s)";
   line.y_label = "mm";
   line.series = {{"RMS over markers", {}, {}, "#1f77b4"}, {"worst marker", {}, {}, "#d62728"}};
-  line.hline = gate_max;
-  line.hline_label = "max gate " + Fmt(gate_max, 0) + " mm";
+  if (std::isfinite(gate_max)) {
+    line.hline = gate_max;
+    line.hline_label = "gate " + Fmt(gate_max, 0) + " mm";
+  }
   std::vector<std::pair<double, std::string>> per_marker;  // rms, label
   for (int m = 0; m < nm; ++m) {
     double s2 = 0;
@@ -355,7 +380,27 @@ std::string ResidualSection(Page* page, const Residuals& r, const Json* solve, d
   h += "<p>Worst markers (RMS mm): ";
   for (size_t i = 0; i < per_marker.size() && i < 5; ++i)
     h += (i ? ", " : "") + XmlEscape(per_marker[i].second) + " " + Fmt(per_marker[i].first, 1);
-  h += ". RMS gate " + Fmt(gate_rms, 0) + " mm, max gate " + Fmt(gate_max, 0) + " mm.</p>\n";
+  h += ".</p>\n";
+  // The frames over the solve's per-frame gate, as runs (report.json frames_over_gate).
+  if (solve && solve->contains("frames_over_gate") && solve->at("frames_over_gate").is_object()) {
+    const Json& over = solve->at("frames_over_gate");
+    const Json* runs = over.contains("runs") && over.at("runs").is_array() ? &over.at("runs") : nullptr;
+    h += "<p>Frames whose worst marker is above " + Fmt(Number(&over, "threshold_mm"), 0) +
+         " mm: " + Fmt(Number(&over, "frames"), 0);
+    for (size_t i = 0; runs && i < runs->size() && i < 12; ++i) {
+      const Json& run = (*runs)[i];
+      if (!run.is_object()) continue;
+      std::string names;
+      if (run.contains("markers") && run.at("markers").is_array())
+        for (const Json& n : run.at("markers"))
+          if (n.is_string()) names += (names.empty() ? "" : ", ") + n.get<std::string>();
+      h += std::string(i ? "; " : " (") + "frames " + Fmt(Number(&run, "first_frame"), 0) + "-" +
+           Fmt(Number(&run, "last_frame"), 0) + " " + XmlEscape(names) + ", peak " + Fmt(Number(&run, "peak_mm"), 1) +
+           " mm at " + Fmt(Number(&run, "peak_frame"), 0);
+    }
+    if (runs && !runs->empty()) h += runs->size() > 12 ? "; ...)" : ")";
+    h += ".</p>\n";
+  }
   // The solve's outlying runs: where a marker was mostly left out of the fit.
   if (solve && solve->contains("outlying_runs") && solve->at("outlying_runs").is_array() &&
       !solve->at("outlying_runs").empty()) {
@@ -769,9 +814,6 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
 
   Page page{"", &sum};
   std::vector<GateRow> gates;
-  const double solve_gate_rms = Number(solve, "gate_rms_mm", 10.0), solve_gate_max = Number(solve, "gate_max_mm", 30.0);
-  const std::string solve_gate_source =
-      solve && solve->contains("gate_rms_mm") ? "solve entry" : "app/solve.cpp default (not in the entry)";
 
   // Cameras.
   {
@@ -843,8 +885,11 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
 
   // Coverage and residuals (both need the markers).
   MarkerTrajectories markers;
-  Status markers_status = Status::Error("no track entry names a markers file");
-  const std::string markers_file = Resolve(track ? String(track, "markers_file") : "", o.out_dir);
+  // The track's output, else (a solve run on its own, e.g. on a real C3D) the
+  // markers the solve read.
+  Status markers_status = Status::Error("no track or solve entry names a markers file");
+  std::string markers_file = Resolve(track ? String(track, "markers_file") : "", o.out_dir);
+  if (markers_file.empty()) markers_file = Resolve(solve ? String(solve, "markers_file") : "", o.out_dir);
   if (!markers_file.empty()) markers_status = ReadMarkerFile(markers_file, &markers);
   gates.push_back(StatusRow("track", track));
   if (markers_status.ok())
@@ -876,15 +921,10 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
     }
     if (st.ok())
       page.Section("residuals", "Solve residuals",
-                   ResidualSection(&page, res, solve, markers.frame_rate, o.max_heatmap_columns, solve_gate_rms,
-                                   solve_gate_max));
+                   ResidualSection(&page, res, solve, markers.frame_rate, o.max_heatmap_columns));
     else
       page.NotAvailable("residuals", "Solve residuals", st.message());
-    gates.push_back(Budget("solve", "marker RMS", "mm", Number(solve, "marker_rms_mm"), solve_gate_rms,
-                           solve_gate_source, "gate.solve.marker_rms_mm"));
-    gates.push_back(Budget("solve", "worst marker", "mm", Number(solve, "marker_max_mm"), solve_gate_max,
-                           solve_gate_source, "gate.solve.marker_max_mm"));
-    if (!solve) gates.back().note = gates[gates.size() - 2].note = "no solve entry in report.json";
+    EntryGates("solve", solve, &gates);
   }
 
   // Joint angles.

@@ -3,10 +3,12 @@
 // external file), readable offline.
 //
 // Reads DIR/report.json and the files its entries name (track: markers_file;
-// solve: output, subject_file; retarget: output) and, for synthetic takes,
-// TAKE/truth/{markers.c3d, motion.glb}. Sections:
-//   gates       each stage's gate figures against its budget (the budget from
-//               the stage's report entry where it records one, else the stage
+// solve: output, subject_file, and markers_file when no track entry names
+// one; retarget: output) and, for synthetic takes, TAKE/truth/{markers.c3d,
+// motion.glb}. Sections:
+//   gates       each stage's gate figures against its budget (the solve's from
+//               its entry's `gates` list, as the solve library measured them;
+//               the others from the entry where it records one, else the stage
 //               code's default, named in the table)
 //   cameras     per-camera reprojection RMS: calibration (board corners) and
 //               track (marker blobs), px

@@ -3,6 +3,9 @@
 // unless --subject gives one), solves the motion (solve/solve.h), and writes
 // the motion (GLB with the procedural body, or BVH, by extension), the subject
 // (reusable with --subject) and the solve's entry in report.json.
+// Exit 0 when the solve's gate (solve/solve.h SolveGateOptions, from --gate-rms,
+// --gate-max and --gate-max-fraction) passes; 1 when it fails, with the files
+// written and report.json's `gates` and `frames_over_gate` saying why.
 // With `--model MODEL.osim [--setup SETUP.xml]` the solve is OpenSim's inverse
 // kinematics on that model instead (app/solve_opensim.h), writing a .mot.
 #include "solve/solve.h"
@@ -42,9 +45,12 @@ struct SolveCommand {
   std::string model_path;  // OpenSim .osim: dispatch to RunOpenSimSolve
   std::string setup_path;  // OpenSim IK setup XML
   int calibration_frames = 30;
+  std::string calibration_selection = "coverage";
+  double calibration_trim_mm = 30.0;
   bool no_calibration = false;
-  double gate_rms_mm = 10.0;
+  double gate_rms_mm = 10.0;  // SolveGateOptions, in the flags' units
   double gate_max_mm = 30.0;
+  double gate_max_fraction = 0.01;
   SolveOptions solve;
 };
 
@@ -81,6 +87,9 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
   Json r;
   r["stage"] = "solve";
   r["markers"] = c.markers_path;
+  std::error_code ec;
+  const std::filesystem::path absolute = std::filesystem::absolute(c.markers_path, ec);
+  r["markers_file"] = ec ? c.markers_path : absolute.lexically_normal().string();  // what report.html reads
   r["output"] = c.out_path;
   r["subject"] = subject_source;
   r["frames"] = s.frames;
@@ -110,6 +119,27 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
                     {"peak_frame", run.peak_frame},
                     {"peak_mm", 1000 * run.peak}});
   r["outlying_runs"] = runs;
+  // The gate as the library measured it; `status` follows from it.
+  Json gates = Json::array();
+  for (const Gate& g : s.gates)
+    gates.push_back(
+        {{"name", g.name}, {"value", g.value}, {"budget", g.budget}, {"unit", g.unit}, {"passed", g.passed()}});
+  r["gates"] = gates;
+  r["gate_rms_mm"] = 1000 * c.solve.gate.max_rms;
+  r["gate_max_mm"] = 1000 * c.solve.gate.frame_worst;
+  r["gate_max_fraction"] = c.solve.gate.max_over_fraction;
+  Json over = Json::array();
+  for (const FrameRun& run : s.frames_over) {
+    Json names = Json::array();
+    for (int m : run.markers) names.push_back(s.markers[m].name);
+    over.push_back({{"first_frame", run.first_frame},
+                    {"last_frame", run.last_frame},
+                    {"peak_frame", run.peak_frame},
+                    {"peak_mm", 1000 * run.peak},
+                    {"markers", names}});
+  }
+  r["frames_over_gate"] = {
+      {"threshold_mm", 1000 * c.solve.gate.frame_worst}, {"frames", s.frames_over_count}, {"runs", over}};
   Json bones = Json::object();
   const std::vector<double> lengths = BoneLengths(subject.skeleton);
   for (int j = 1; j < subject.skeleton.num_joints(); ++j) bones[subject.skeleton.joints[j].name] = lengths[j];
@@ -118,6 +148,9 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
     Json scales = Json::object();
     for (size_t g = 0; g < cal->scale_groups.size(); ++g) scales[cal->scale_groups[g]] = cal->scales[g];
     r["calibration"] = {{"frames", cal->frames_used.size()},
+                        {"samples", cal->samples},
+                        {"samples_trimmed", cal->samples_trimmed},
+                        {"iterations", cal->iterations},
                         {"rms_before_mm", 1000 * cal->rms_before},
                         {"rms_after_mm", 1000 * cal->rms_after},
                         {"segment_scales", scales},
@@ -157,6 +190,9 @@ int RunSolve(const SolveCommand& c) {
     }
     SubjectCalibrationOptions options;
     options.frames = c.calibration_frames;
+    options.selection = c.calibration_selection == "spread" ? SubjectCalibrationOptions::Selection::kSpread
+                                                            : SubjectCalibrationOptions::Selection::kCoverage;
+    options.trim_threshold = c.calibration_trim_mm / 1000;
     options.pose = c.solve;
     Subject calibrated;
     st = CalibrateSubject(subject, *source, options, &calibrated, &cal);
@@ -197,16 +233,12 @@ int RunSolve(const SolveCommand& c) {
   const std::string report = !c.report_path.empty() ? c.report_path : (out_dir / "report.json").string();
   Json entry = SolveReport(c, subject, summary, calibrate ? &cal : nullptr, subject_source);
   if (calibrate) entry["subject_file"] = subject_out;
-  const bool pass = 1000 * summary.rms <= c.gate_rms_mm && 1000 * summary.max <= c.gate_max_mm;
+  const bool pass = summary.passed();
   entry["status"] = pass ? "ok" : "failed gate";
-  entry["gate_rms_mm"] = c.gate_rms_mm;
-  entry["gate_max_mm"] = c.gate_max_mm;
   st = UpdateReportStage(report, entry);
   if (!st.ok()) return ReportError(st.message());
   if (!pass) {
-    std::fprintf(stderr,
-                 "mocap: solve: quality gate failed: marker RMS %.2f mm (gate %.1f), max %.2f mm (gate %.1f); see %s\n",
-                 1000 * summary.rms, c.gate_rms_mm, 1000 * summary.max, c.gate_max_mm, report.c_str());
+    std::fprintf(stderr, "mocap: solve: quality gate %s; see %s\n", summary.GateReport().c_str(), report.c_str());
     return 1;
   }
   return 0;
@@ -236,6 +268,14 @@ void RegisterSolve(CLI::App& app, int* exit_code) {
                   "(default: subject.json beside --out)");
   cmd->add_option("--calibration-frames", c->calibration_frames, "Frames the calibration uses (default 30)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--calibration-selection", c->calibration_selection,
+                  "How the calibration's frames are chosen: coverage (the most different poses of the whole take, "
+                  "the default) or spread (evenly in time)")
+      ->check(CLI::IsMember({"coverage", "spread"}));
+  cmd->add_option("--calibration-trim", c->calibration_trim_mm,
+                  "Calibration samples further than this many mm from the first fit are left out (default 30; 0 = "
+                  "keep all)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--robust-scale", c->solve.robust_scale, "Cauchy loss scale in metres (default 0.015)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--smoothness", c->solve.smoothness_weight,
@@ -257,10 +297,19 @@ void RegisterSolve(CLI::App& app, int* exit_code) {
                   "OpenSim model (.osim): solve with OpenSim-style IK on it instead (writes .mot)");
   cmd->add_option("--setup", c->setup_path, "OpenSim IK setup XML (tasks, weights, time range); with --model");
   cmd->add_flag("--no-calibration", c->no_calibration, "Use the marker set's offsets and the skeleton as they are");
-  cmd->add_option("--gate-rms", c->gate_rms_mm, "Quality gate: marker RMS in mm (default 10; exit 1 above)");
-  cmd->add_option("--gate-max", c->gate_max_mm, "Quality gate: worst marker in mm (default 30; exit 1 above)");
+  cmd->add_option("--gate-rms", c->gate_rms_mm, "Quality gate: marker RMS in mm (default 10; exit 1 above)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--gate-max", c->gate_max_mm,
+                  "Quality gate: a frame whose worst marker is above this many mm is over the gate (default 30)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--gate-max-fraction", c->gate_max_fraction,
+                  "Quality gate: fraction of frames allowed over --gate-max (default 0.01; 0 = none; exit 1 above)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->callback([=]() {
     SolveCommand command = *c;
+    command.solve.gate.max_rms = command.gate_rms_mm / 1000;
+    command.solve.gate.frame_worst = command.gate_max_mm / 1000;
+    command.solve.gate.max_over_fraction = command.gate_max_fraction;
     if (!command.model_path.empty() || !command.setup_path.empty()) {
       if (command.setup_path.empty()) {
         *exit_code = ReportError("--model: needs --setup SETUP.xml (the OpenSim IK tasks)");

@@ -113,6 +113,16 @@ int RunOpenSimSolve(const OpenSimSolveArgs& args) {
   entry["marker_error_max_mm"] = 1e3 * summary.worst_max;
   entry["frames_under_3_markers"] = starved;
   entry["gate_rms_mm"] = 1e3 * args.max_rms_m;
+  entry["gates"] = nlohmann::ordered_json::array({{{"name", "worst frame's marker RMS"},
+                                                   {"value", 1e3 * summary.worst_rms},
+                                                   {"budget", 1e3 * args.max_rms_m},
+                                                   {"unit", "mm"},
+                                                   {"passed", summary.worst_rms <= args.max_rms_m}},
+                                                  {{"name", "frames with fewer than 3 markers"},
+                                                   {"value", starved},
+                                                   {"budget", 0},
+                                                   {"unit", "count"},
+                                                   {"passed", starved == 0}}});
   entry["ms_per_frame"] = summary.frames > 0 ? 1e3 * summary.seconds / summary.frames : 0.0;
   const std::string report =
       (std::filesystem::path(out).parent_path() / "report.json").string();

@@ -44,7 +44,70 @@ bool SolveOptions::IsValid(std::string* error) const {
   if (smoother_threads < 1 || smoother_threads > 256) return fail("smoother_threads must be in 1..256");
   if (!(reinit_threshold >= 0) || !std::isfinite(reinit_threshold)) return fail("reinit_threshold must be >= 0");
   if (min_markers < 1) return fail("min_markers must be >= 1");
+  if (!gate.IsValid(error)) return false;
   return true;
+}
+
+bool SolveGateOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(max_rms > 0) || !std::isfinite(max_rms)) return fail("gate max_rms must be > 0");
+  if (!(frame_worst > 0) || !std::isfinite(frame_worst)) return fail("gate frame_worst must be > 0");
+  if (!(max_over_fraction >= 0 && max_over_fraction <= 1)) return fail("gate max_over_fraction must be in [0, 1]");
+  return true;
+}
+
+void EvaluateSolveGates(const SolveGateOptions& options, SolveSummary* s) {
+  s->frames_over.clear();
+  s->frames_over_count = 0;
+  std::vector<int> count(s->markers.size(), 0);
+  auto close = [&] {
+    FrameRun& run = s->frames_over.back();
+    for (size_t m = 0; m < count.size(); ++m)
+      if (count[m] > 0) run.markers.push_back(static_cast<int>(m));
+    std::stable_sort(run.markers.begin(), run.markers.end(), [&](int a, int b) { return count[a] > count[b]; });
+    std::fill(count.begin(), count.end(), 0);
+  };
+  bool open = false;
+  for (int f = 0; f < static_cast<int>(s->frame_fits.size()); ++f) {
+    const FrameFit& ff = s->frame_fits[f];
+    if (!(ff.worst_error > options.frame_worst)) {
+      if (open) close();
+      open = false;
+      continue;
+    }
+    if (!open) s->frames_over.push_back(FrameRun{f, f, f, ff.worst_error, {}});
+    open = true;
+    FrameRun& run = s->frames_over.back();
+    run.last_frame = f;
+    if (ff.worst_error > run.peak) run.peak = ff.worst_error, run.peak_frame = f;
+    if (ff.worst_marker >= 0 && ff.worst_marker < static_cast<int>(count.size())) ++count[ff.worst_marker];
+    ++s->frames_over_count;
+  }
+  if (open) close();
+  const double fraction = s->frames > 0 ? static_cast<double>(s->frames_over_count) / s->frames : 0.0;
+  char over[96];
+  std::snprintf(over, sizeof over, "frames with the worst marker above %.0f mm", 1000 * options.frame_worst);
+  s->gates = {Gate{"marker RMS", 1000 * s->rms, 1000 * options.max_rms, "mm"},
+              Gate{over, 100 * fraction, 100 * options.max_over_fraction, "%"}};
+}
+
+bool SolveSummary::passed() const {
+  return std::all_of(gates.begin(), gates.end(), [](const Gate& g) { return g.passed(); });
+}
+
+std::string SolveSummary::GateReport() const {
+  std::string failed, ok;
+  for (const Gate& g : gates) {
+    char one[192];
+    std::snprintf(one, sizeof one, "%s %.2f %s (budget %.4g)", g.name.c_str(), g.value, g.unit.c_str(), g.budget);
+    std::string& to = g.passed() ? ok : failed;
+    to += (to.empty() ? "" : ", ") + std::string(one);
+  }
+  if (failed.empty()) return "passed: " + ok;
+  return "failed: " + failed + (ok.empty() ? "" : "; passed: " + ok);
 }
 
 std::string SolveSummary::BriefReport() const {
@@ -709,6 +772,7 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
   for (int m = 0; m < nm; ++m)
     if (s.markers[m].samples > 0) s.markers[m].rms = std::sqrt(sum2[m] / s.markers[m].samples);
   s.rms = total_n > 0 ? std::sqrt(total2 / total_n) : 0.0;
+  EvaluateSolveGates(options.gate, &s);
   if (summary) *summary = std::move(s);
   return Status::Ok();
 }

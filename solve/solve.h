@@ -35,8 +35,10 @@
 // quadratic penalties; ball joints whose Y range reaches +-80 degrees (the
 // shoulders) get none, since their Euler angles would pass gimbal lock.
 //
-// Calibration (CalibrateSubject): one Ceres problem over `frames` frames spread
-// across the take: per-frame poses + shared per-segment scales (each segment's
+// Calibration (CalibrateSubject): one Ceres problem over `frames` frames chosen
+// across the take (SubjectCalibrationOptions::selection; their initial poses
+// from a per-frame solve of those frames alone, in time order, with the initial
+// subject): per-frame poses + shared per-segment scales (each segment's
 // child offsets rest_translation = s_g * initial rest_translation; a left/right
 // pair shares g by default) + each marker's offset. Priors:
 // (o_m - s_g(m) * o_m,initial) / sigma_m and (s_g - 1) / scale_prior_sigma,
@@ -66,6 +68,17 @@ struct Subject {
   Skeleton skeleton;
   MarkerSet markers;
   Status Validate() const;  // skeleton, marker set against it, at least one marker
+};
+
+// The solve's quality gate (SolveSummary::gates): the marker RMS over every
+// sample, and the fraction of frames whose worst marker is above frame_worst.
+// A real take's soft tissue slides (cmu_85_02's RFWT in the tuck) are a few
+// frames' worth; the fraction lets them pass while a lost limb fails.
+struct SolveGateOptions {
+  double max_rms = 0.010;           // m
+  double frame_worst = 0.030;       // m; a frame whose worst marker is above this is "over"
+  double max_over_fraction = 0.01;  // of the frames, in [0, 1]; 0 = no frame may be over
+  bool IsValid(std::string* error) const;
 };
 
 struct SolveOptions {
@@ -123,6 +136,7 @@ struct SolveOptions {
   // pushed marker, a wrong label).
   double outlier_threshold = 0.045;
   int min_markers = 3;   // frames with fewer matched markers keep the prediction
+  SolveGateOptions gate;  // what SolveSummary::gates measure against
   bool verbose = false;  // let Ceres log (glog) to stderr; off: the solve prints nothing
   bool IsValid(std::string* error) const;
 };
@@ -152,6 +166,25 @@ struct OutlyingRun {
   double peak = 0.0;    // m
 };
 
+// One quality figure against its budget; passes when value <= budget. Both in
+// `unit` ("mm", "%"), as report.json stores them.
+struct Gate {
+  std::string name;  // what is measured, for people ("marker RMS")
+  double value = 0.0;
+  double budget = 0.0;
+  std::string unit;
+  bool passed() const { return value <= budget; }
+};
+
+// A stretch of consecutive frames whose worst marker is above
+// SolveGateOptions::frame_worst.
+struct FrameRun {
+  int first_frame = 0, last_frame = 0;  // inclusive
+  int peak_frame = 0;                   // the stretch's largest worst-marker error
+  double peak = 0.0;                    // m
+  std::vector<int> markers;             // the frames' worst markers (SolveSummary::markers), most frequent first
+};
+
 struct SolveSummary {
   int frames = 0;
   int matched_labels = 0;  // file labels that found a marker in the set
@@ -164,11 +197,20 @@ struct SolveSummary {
   int backward_frames = 0;                 // frames solved again by the backward pass
   int backward_kept = 0;                   // of those, frames whose backward pose was kept
   std::vector<OutlyingRun> outlying_runs;  // by marker, then frame; a missing sample ends a run
+  std::vector<FrameRun> frames_over;       // frames whose worst marker is above the gate's frame_worst
+  int frames_over_count = 0;               // frames in frames_over
+  std::vector<Gate> gates;                 // SolveOptions::gate's figures (EvaluateSolveGates)
   int smoother_iterations = 0;             // LM iterations of the whole-clip smoother (0: off)
   double seconds = 0.0;                    // wall time of the per-frame solves and the smoother
   double ms_per_frame() const { return frames > 0 ? 1000.0 * seconds / frames : 0.0; }
   std::string BriefReport() const;  // one line
+  bool passed() const;              // every gate passed
+  std::string GateReport() const;   // one line: each gate's value and budget, the failed ones first
 };
+
+// Fills summary->frames_over, frames_over_count and gates from its frame_fits,
+// rms and markers (SolveMotion calls it with SolveOptions::gate).
+void EvaluateSolveGates(const SolveGateOptions& options, SolveSummary* summary);
 
 // Solves every frame of `markers` on `subject`. The output motion has the
 // trajectories' rate and frame count, on subject.skeleton. Fails (one line)
@@ -178,20 +220,48 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
                    Motion* motion, SolveSummary* summary);
 
 struct SubjectCalibrationOptions {
-  int frames = 30;                    // spread evenly over the usable frames of the take
+  int frames = 30;                    // chosen from the usable frames of the take (selection)
   double min_present_fraction = 0.8;  // a usable frame has this fraction of the matched markers
+  // kCoverage: farthest-point sampling of the usable frames' marker
+  // configurations, each seen from its root segment's markers (a rigid fit to
+  // the take's median configuration), so the chosen frames span every joint's
+  // range over the whole take, not one stretch of it; the first pick is the
+  // most typical frame (nearest the median). kSpread: evenly in time.
+  enum class Selection { kCoverage, kSpread } selection = Selection::kCoverage;
+  // m; kCoverage only samples frames in which every pair of markers on one
+  // segment is within this of its median distance over the take (doubled
+  // until half the frames qualify): the extremes it seeks are then poses,
+  // not soft tissue slides or glitches.
+  double rigid_tolerance = 0.015;
+  // m; after the first fit, samples further than this from the fitted model
+  // (soft tissue sliding, a marker knocked, a wrong basin) are left out and
+  // the fit repeated from where it stopped; 0 = keep every sample.
+  double trim_threshold = 0.03;
+  // Rounds of: solve the chosen frames' poses again with the subject as
+  // fitted so far, fit again from them (kept while the fit's RMS falls).
+  int repose_rounds = 1;
+  // The chosen frames are picked from a grid of every k-th usable frame, at
+  // most this many, whose initial poses come from one warm-started solve of
+  // the grid in time order (k = 1, every frame, on takes up to this long).
+  int initial_pose_frames = 1000;
   bool symmetric = true;              // left/right segments share one scale
   double offset_prior_sigma = 0.02;   // m
   double scale_prior_sigma = 0.1;     // relative
+  // The prior sigmas hold for this many frames; with more, the priors'
+  // weights grow with the frames as the data term does (sigmas / sqrt(frames /
+  // prior_frames)), so more frames sharpen the data's say, not its balance.
+  int prior_frames = 30;
   double marker_sigma = 0.002;        // m, the data term's unit
   double robust_scale = 0.02;         // m, Cauchy
-  int max_iterations = 100;
+  int max_iterations = 25;
   SolveOptions pose;  // the initial per-frame solve
   bool IsValid(std::string* error) const;
 };
 
 struct SubjectCalibrationSummary {
-  std::vector<int> frames_used;  // frame indices of the take
+  std::vector<int> frames_used;  // frame indices of the take, in time order
+  int samples = 0;               // marker samples in the fit
+  int samples_trimmed = 0;       // of those, left out by trim_threshold
   double rms_before = 0.0;       // m, marker RMS over those frames with the initial subject
   double rms_after = 0.0;        // m, with the calibrated subject
   std::vector<std::string> scale_groups;

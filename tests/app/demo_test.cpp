@@ -123,8 +123,11 @@ TEST(Demo, EveryStageWithinItsBudgetAgainstTheTruth) {
   EXPECT_GT(samples, got.num_markers() * got.num_frames * 8 / 10);
 
   // Solve (issue 5): its own gates, recorded in its entry.
+  ASSERT_EQ(stage["solve"]["gates"].size(), 2u) << stage["solve"].dump();
+  for (const auto& g : stage["solve"]["gates"])
+    EXPECT_LE(g["value"].get<double>(), g["budget"].get<double>()) << g.dump();
   EXPECT_LE(stage["solve"]["marker_rms_mm"].get<double>(), stage["solve"]["gate_rms_mm"].get<double>());
-  EXPECT_LE(stage["solve"]["marker_max_mm"].get<double>(), stage["solve"]["gate_max_mm"].get<double>());
+  EXPECT_EQ(stage["solve"]["frames_over_gate"]["frames"], 0);
 
   // Retarget (issue 7): planted feet do not skate (3 mm) nor go through the
   // floor (1 mm); the rig is stocky, so the motion is scaled.

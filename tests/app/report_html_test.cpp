@@ -345,6 +345,56 @@ TEST_F(ReportHtmlRun, HandEditedReportNeverAborts) {
   EXPECT_EQ(after["stages"].back()["stage"], "solve");
 }
 
+// `mocap solve` on a real C3D by itself (no track entry): the report draws
+// the solve residual charts from the markers file the solve's entry names,
+// and lists the solve's own gates and the frames over its per-frame level.
+TEST(ReportHtml, SolveOfARealC3dShowsItsResiduals) {
+  MOCAP_SHARED_OR_SKIP(c3d, "c3d/cmu_85_02.c3d");
+  const std::string dir = testing::TempDir();
+  auto r = RunMocap({"solve", c3d, "--out", dir + "/motion.glb"});
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.err;
+  std::ifstream in(dir + "/report.json");
+  const nlohmann::json report = nlohmann::json::parse(in);
+  const nlohmann::json* solve = Stage(report, "solve");
+  ASSERT_NE(solve, nullptr);
+  EXPECT_EQ(Stage(report, "track"), nullptr);
+  EXPECT_EQ((*solve)["markers_file"], fs::absolute(c3d).lexically_normal().string());
+  // The exit code follows the entry's gates.
+  bool passed = true;
+  size_t failed = 0;
+  for (const auto& g : (*solve)["gates"])
+    passed = passed && g["passed"].get<bool>(), failed += !g["passed"].get<bool>();
+  EXPECT_EQ(r.exit_code, passed ? 0 : 1) << r.err;
+  EXPECT_EQ((*solve)["status"], passed ? "ok" : "failed gate");
+  if (!passed) {
+    EXPECT_NE(r.err.find("quality gate failed: "), std::string::npos) << r.err;
+  }
+  int over = 0;
+  for (const auto& f : (*solve)["per_frame_worst"]) over += f["error_mm"].get<double>() > 30.0;
+  EXPECT_EQ((*solve)["frames_over_gate"]["frames"], over);
+  int in_runs = 0;
+  for (const auto& run : (*solve)["frames_over_gate"]["runs"])
+    in_runs += run["last_frame"].get<int>() - run["first_frame"].get<int>() + 1;
+  EXPECT_EQ(in_runs, over);
+
+  r = RunMocap({"report", dir, "--stills", "0"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string html = Slurp(dir + "/report.html");
+  EXPECT_NE(html.find("<section id=\"residuals\">"), std::string::npos);
+  EXPECT_EQ(html.find("no track entry names a markers file"), std::string::npos);
+  EXPECT_NE(html.find("Solve residual per marker over time"), std::string::npos);
+  EXPECT_NE(html.find("Solve residual per frame"), std::string::npos);
+  EXPECT_NE(html.find("<section id=\"coverage\">"), std::string::npos);
+  const auto fig = Figures(html);
+  ASSERT_TRUE(fig.count("residual.rms_mm"));
+  EXPECT_NEAR(fig.at("residual.rms_mm"), (*solve)["marker_rms_mm"].get<double>(), 0.002);
+  EXPECT_NEAR(fig.at("residual.max_mm"), (*solve)["marker_max_mm"].get<double>(), 0.002);
+  ASSERT_TRUE(fig.count("gate.solve.marker_rms_mm"));
+  EXPECT_NEAR(fig.at("gate.solve.marker_rms_mm"), (*solve)["marker_rms_mm"].get<double>(), 0.005);
+  EXPECT_NE(html.find("Frames whose worst marker is above 30 mm: " + std::to_string(over)), std::string::npos);
+  EXPECT_EQ(Count(html, "<td class=\"fail\">"), failed);  // the solve's own failed gates, nothing else
+}
+
 // Runs headless Chromium on `url`; returns its exit status, stderr in *log and the DOM in *dom.
 int Chromium(const std::string& url, const std::string& dir, std::string* log, std::string* dom) {
   const std::string cmd =

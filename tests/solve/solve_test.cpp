@@ -76,6 +76,61 @@ TEST(Solve, RefusesInvalidInput) {
   SolveOptions bad;
   bad.min_markers = 0;
   EXPECT_FALSE(SolveMotion(s, t, bad, &m, &summary).ok());
+  bad = {};
+  bad.gate.max_over_fraction = 1.5;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("max_over_fraction"), std::string::npos) << why;
+  bad = {};
+  bad.gate.frame_worst = 0;
+  EXPECT_FALSE(bad.IsValid(&why));
+}
+
+// The gate on a hand-made summary: 200 frames, frames 10-12 over 30 mm (worst
+// RFWT twice, T10 once), 50 over (C7): 4 of 200 = 2 %.
+TEST(Solve, GateCountsFramesOverTheLevelAsRuns) {
+  SolveSummary s;
+  s.frames = 200;
+  s.rms = 0.006;
+  s.markers = {{"RFWT", 200, 0, 0}, {"T10", 200, 0, 0}, {"C7", 200, 0, 0}};
+  s.frame_fits.resize(200);
+  for (FrameFit& f : s.frame_fits) f.worst_marker = 2, f.worst_error = 0.01;
+  s.frame_fits[10] = {41, 0, 0.035, 0.01, 1};
+  s.frame_fits[11] = {41, 1, 0.052, 0.01, 1};
+  s.frame_fits[12] = {41, 0, 0.031, 0.01, 1};
+  s.frame_fits[13].worst_error = 0.030;  // at the level: not over
+  s.frame_fits[50] = {41, 2, 0.040, 0.01, 1};
+  SolveGateOptions gate;
+  EvaluateSolveGates(gate, &s);
+  ASSERT_EQ(s.frames_over.size(), 2u);
+  EXPECT_EQ(s.frames_over_count, 4);
+  EXPECT_EQ(s.frames_over[0].first_frame, 10);
+  EXPECT_EQ(s.frames_over[0].last_frame, 12);
+  EXPECT_EQ(s.frames_over[0].peak_frame, 11);
+  EXPECT_DOUBLE_EQ(s.frames_over[0].peak, 0.052);
+  EXPECT_EQ(s.frames_over[0].markers, (std::vector<int>{0, 1}));  // RFWT twice, then T10
+  EXPECT_EQ(s.frames_over[1].first_frame, 50);
+  EXPECT_EQ(s.frames_over[1].markers, (std::vector<int>{2}));
+  ASSERT_EQ(s.gates.size(), 2u);
+  EXPECT_EQ(s.gates[0].name, "marker RMS");
+  EXPECT_DOUBLE_EQ(s.gates[0].value, 6.0);
+  EXPECT_DOUBLE_EQ(s.gates[0].budget, 10.0);
+  EXPECT_EQ(s.gates[0].unit, "mm");
+  EXPECT_EQ(s.gates[1].name, "frames with the worst marker above 30 mm");
+  EXPECT_DOUBLE_EQ(s.gates[1].value, 2.0);
+  EXPECT_DOUBLE_EQ(s.gates[1].budget, 1.0);
+  EXPECT_EQ(s.gates[1].unit, "%");
+  EXPECT_TRUE(s.gates[0].passed());
+  EXPECT_FALSE(s.passed());
+  EXPECT_EQ(s.GateReport().rfind("failed: frames with the worst marker above 30 mm 2.00 % (budget 1)", 0), 0u)
+      << s.GateReport();
+  gate.max_over_fraction = 0.02;  // 2 % allowed: passes at exactly 2 %
+  EvaluateSolveGates(gate, &s);
+  EXPECT_TRUE(s.passed()) << s.GateReport();
+  gate.frame_worst = 0.05;  // only frame 11 over
+  gate.max_over_fraction = 0;
+  EvaluateSolveGates(gate, &s);
+  EXPECT_EQ(s.frames_over_count, 1);
+  EXPECT_FALSE(s.passed());
 }
 
 // The analytic Jacobians of the marker residual against central differences,
@@ -147,6 +202,9 @@ TEST(Solve, KnownSubjectRecoversTheTruthMotion) {
   EXPECT_TRUE(summary.struggled_frames.empty());
   EXPECT_EQ(summary.backward_frames, 0);  // nothing struggled: no backward pass
   EXPECT_TRUE(summary.outlying_runs.empty());
+  EXPECT_TRUE(summary.frames_over.empty());
+  EXPECT_EQ(summary.gates.size(), 2u);
+  EXPECT_TRUE(summary.passed()) << summary.GateReport();
   ASSERT_TRUE(solved.Validate(s.skeleton).ok());
 }
 
