@@ -45,7 +45,7 @@ struct SolveCommand {
   std::string model_path;  // OpenSim .osim: dispatch to RunOpenSimSolve
   std::string setup_path;  // OpenSim IK setup XML
   int calibration_frames = 30;
-  std::string calibration_selection = "coverage";
+  std::string calibration_selection = "spread";
   double calibration_trim_mm = 30.0;
   bool no_calibration = false;
   double gate_rms_mm = 10.0;  // SolveGateOptions, in the flags' units
@@ -154,7 +154,8 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
                         {"rms_before_mm", 1000 * cal->rms_before},
                         {"rms_after_mm", 1000 * cal->rms_after},
                         {"segment_scales", scales},
-                        {"seconds", cal->seconds}};
+                        {"seconds", cal->seconds},
+                        {"pose_seconds", cal->pose_seconds}};
   }
   return r;
 }
@@ -269,8 +270,8 @@ void RegisterSolve(CLI::App& app, int* exit_code) {
   cmd->add_option("--calibration-frames", c->calibration_frames, "Frames the calibration uses (default 30)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--calibration-selection", c->calibration_selection,
-                  "How the calibration's frames are chosen: coverage (the most different poses of the whole take, "
-                  "the default) or spread (evenly in time)")
+                  "How the calibration's frames are chosen: spread (evenly over the whole take, the default) or "
+                  "coverage (the most different poses of the take)")
       ->check(CLI::IsMember({"coverage", "spread"}));
   cmd->add_option("--calibration-trim", c->calibration_trim_mm,
                   "Calibration samples further than this many mm from the first fit are left out (default 30; 0 = "

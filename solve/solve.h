@@ -222,12 +222,16 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
 struct SubjectCalibrationOptions {
   int frames = 30;                    // chosen from the usable frames of the take (selection)
   double min_present_fraction = 0.8;  // a usable frame has this fraction of the matched markers
-  // kCoverage: farthest-point sampling of the usable frames' marker
-  // configurations, each seen from its root segment's markers (a rigid fit to
-  // the take's median configuration), so the chosen frames span every joint's
-  // range over the whole take, not one stretch of it; the first pick is the
-  // most typical frame (nearest the median). kSpread: evenly in time.
-  enum class Selection { kCoverage, kSpread } selection = Selection::kCoverage;
+  // kSpread (the default): evenly in time over the whole take. kCoverage:
+  // farthest-point sampling of the usable frames' marker configurations, each
+  // seen from its root segment's markers (a rigid fit onto their places in a
+  // frame mid-take), so the chosen frames span the poses, not the time;
+  // the first pick is the most typical frame (nearest the median). On a take
+  // that stands, then moves, coverage puts the frames where the joints move;
+  // on cmu_85_02 (a tumble) it fits the clip worse than kSpread (RMS 7.65 mm
+  // against 6.49 with 30 frames): its extremes are the tumble's, where the
+  // chest is not rigid.
+  enum class Selection { kCoverage, kSpread } selection = Selection::kSpread;
   // m; kCoverage only samples frames in which every pair of markers on one
   // segment is within this of its median distance over the take (doubled
   // until half the frames qualify): the extremes it seeks are then poses,
@@ -268,6 +272,7 @@ struct SubjectCalibrationSummary {
   std::vector<double> scales;  // one per group, relative to the initial subject
   int iterations = 0;
   double seconds = 0.0;
+  double pose_seconds = 0.0;        // of those, the per-frame solves of the pose grid (initial poses, re-pose)
   std::string BriefReport() const;  // one line
 };
 

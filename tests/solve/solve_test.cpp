@@ -391,6 +391,76 @@ TEST(Calibrate, RecoversBoneLengthsFromPerturbedSubject) {
   EXPECT_LE(summary.rms, 0.0005);
 }
 
+// A take that stands still for 300 frames, then walks for 100: frames chosen
+// evenly in time sit mostly in the stand; farthest-point sampling of the
+// marker configurations puts them in the walk, where the joints move.
+TEST(Calibrate, CoverageFramesSpanThePosesNotTheTime) {
+  const Subject truth_subject = BuiltinSubject();
+  const Motion walk = TruthWalk(truth_subject.skeleton, 300, 2);
+  ASSERT_GE(walk.num_frames, 250);
+  Motion take;
+  take.InitRest(truth_subject.skeleton, 400, walk.frame_rate);
+  for (int f = 0; f < 400; ++f) {
+    const int from = f < 300 ? 0 : 100 + (f - 300);
+    for (int j = 0; j < truth_subject.skeleton.num_joints(); ++j) {
+      take.rotation(f, j) = walk.rotation(from, j);
+      take.translation(f, j) = walk.translation(from, j);
+    }
+  }
+  const MarkerTrajectories t = TruthMarkers(truth_subject, take, 0.0005);
+  SubjectCalibrationOptions options;
+  options.frames = 20;
+  int in_walk[2] = {0, 0};
+  for (auto selection :
+       {SubjectCalibrationOptions::Selection::kSpread, SubjectCalibrationOptions::Selection::kCoverage}) {
+    options.selection = selection;
+    Subject calibrated;
+    SubjectCalibrationSummary cs;
+    ASSERT_TRUE(CalibrateSubject(truth_subject, t, options, &calibrated, &cs).ok());
+    const int k = selection == SubjectCalibrationOptions::Selection::kCoverage;
+    for (int f : cs.frames_used) in_walk[k] += f >= 300;
+    EXPECT_TRUE(std::is_sorted(cs.frames_used.begin(), cs.frames_used.end()));
+    std::printf("%s: %d of %zu frames in the walk; %s\n", k ? "coverage" : "spread", in_walk[k], cs.frames_used.size(),
+                cs.BriefReport().c_str());
+  }
+  EXPECT_LE(in_walk[0], 6);   // a quarter of the take, a quarter of the frames
+  EXPECT_GE(in_walk[1], 18);  // the stand is one pose: one or two frames of it
+}
+
+// RFWT pushed 60 mm off the pelvis for frames 100-159 of the walk (soft
+// tissue, as cmu_85_02's in the tuck): the trim leaves those samples out, and
+// the marker's calibrated offset stays where the other 240 frames put it.
+TEST(Calibrate, TrimsASlidingMarker) {
+  const Subject truth_subject = BuiltinSubject();
+  const Motion walk = TruthWalk(truth_subject.skeleton, 300, 2);
+  MarkerTrajectories t = TruthMarkers(truth_subject, walk);
+  const int rfwt = t.Find("RFWT");
+  ASSERT_GE(rfwt, 0);
+  for (int f = 100; f < 160; ++f) t.positions[t.Index(f, rfwt)] += Eigen::Vector3d(0.0, -0.06, 0.0);
+  const Eigen::Vector3d want = truth_subject.markers.markers[truth_subject.markers.Find("RFWT")].offset;
+  double off[2] = {0, 0};
+  for (double trim : {0.0, 0.03}) {
+    SubjectCalibrationOptions options;
+    options.selection = SubjectCalibrationOptions::Selection::kSpread;  // frames in the slide too
+    options.trim_threshold = trim;
+    Subject calibrated;
+    SubjectCalibrationSummary cs;
+    ASSERT_TRUE(CalibrateSubject(truth_subject, t, options, &calibrated, &cs).ok());
+    int slid = 0;
+    for (int f : cs.frames_used) slid += f >= 100 && f < 160;
+    const int k = trim > 0;
+    off[k] = (calibrated.markers.markers[calibrated.markers.Find("RFWT")].offset - want).norm();
+    std::printf("trim %.0f mm: %d chosen frames in the slide, RFWT offset %.2f mm off; %s\n", 1000 * trim, slid,
+                1000 * off[k], cs.BriefReport().c_str());
+    if (k) {
+      EXPECT_GE(cs.samples_trimmed, slid);
+      EXPECT_LE(cs.samples_trimmed, slid + 2);
+    }
+  }
+  EXPECT_LT(off[1], 0.001);
+  EXPECT_LT(off[1], off[0]);
+}
+
 }  // namespace
 }  // namespace mocap
 namespace mocap {
@@ -447,7 +517,14 @@ TEST(SolveReal, Cmu85_02WrongStartBasinIsLeftBackwards) {
   ASSERT_TRUE(ReadMarkerFile(path, &all).ok());
   Subject calibrated;
   SubjectCalibrationSummary cs;
-  ASSERT_TRUE(CalibrateSubject(BuiltinSubject(), all, SubjectCalibrationOptions{}, &calibrated, &cs).ok());
+  // The subject this case was found with: calibrated without trim or re-pose,
+  // fitted to 100 iterations (the defaults find a subject whose first frame
+  // lands in the right basin, which leaves nothing to test here).
+  SubjectCalibrationOptions calibration;
+  calibration.trim_threshold = 0;
+  calibration.repose_rounds = 0;
+  calibration.max_iterations = 100;
+  ASSERT_TRUE(CalibrateSubject(BuiltinSubject(), all, calibration, &calibrated, &cs).ok());
   const MarkerTrajectories t = FirstFrames(all, 480);
   SolveOptions options;
   options.robust_scale = 0.03;
