@@ -507,10 +507,10 @@ Status CalibrateSubject(const Subject& initial, const MarkerTrajectories& marker
   };
   // The priors weigh as much against the data whatever the number of frames:
   // their sigmas are set for prior_frames frames, and the data term grows
-  // with the frames. Without this, 80 frames of cmu_85_02 let its tumble drag
-  // the markerless spine and neck and the pelvis / chest scales (pelvis 0.86,
-  // chest 1.15) where 30 frames kept them (1.07, 0.90), and the clip fitted
-  // worse (RMS 7.7 mm against 6.5).
+  // with the frames. Without this, more frames of a take whose soft tissue
+  // moves (cmu_85_02's tumble) outweigh the priors that hold the scales the
+  // markers barely see (pelvis against chest, the markerless spine and neck)
+  // and drag them off.
   const double prior_gain = std::sqrt(std::max(1.0, static_cast<double>(nf) / options.prior_frames));
   auto fit = [&]() -> Status {
     ceres::Problem::Options po;

@@ -228,9 +228,8 @@ struct SubjectCalibrationOptions {
   // frame mid-take), so the chosen frames span the poses, not the time;
   // the first pick is the most typical frame (nearest the median). On a take
   // that stands, then moves, coverage puts the frames where the joints move;
-  // on cmu_85_02 (a tumble) it fits the clip worse than kSpread (RMS 7.65 mm
-  // against 6.49 with 30 frames): its extremes are the tumble's, where the
-  // chest is not rigid.
+  // on a tumbling take (cmu_85_02) it fits the clip worse than kSpread: its
+  // extremes are the tumble's, where the chest is not rigid (docs/STATUS.md).
   enum class Selection { kCoverage, kSpread } selection = Selection::kSpread;
   // m; kCoverage only samples frames in which every pair of markers on one
   // segment is within this of its median distance over the take (doubled
