@@ -377,6 +377,14 @@ TEST(ReportHtml, SolveOfARealC3dShowsItsResiduals) {
     in_runs += run["last_frame"].get<int>() - run["first_frame"].get<int>() + 1;
   EXPECT_EQ(in_runs, over);
 
+  // The same take against a budget it meets: 0 (and the gate's fraction as given).
+  const double fraction = (*solve)["gates"][1]["value"].get<double>() / 100;
+  const std::string again = dir + "/again";
+  fs::create_directories(again);
+  const auto ok = RunMocap({"solve", c3d, "--subject", dir + "/subject.json", "--out", again + "/motion.glb",
+                            "--gate-max-fraction", std::to_string(std::min(1.0, fraction + 0.01))});
+  EXPECT_EQ(ok.exit_code, (*solve)["marker_rms_mm"].get<double>() <= 10.0 ? 0 : 1) << ok.err;
+
   r = RunMocap({"report", dir, "--stills", "0"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string html = Slurp(dir + "/report.html");
