@@ -9,7 +9,9 @@
 // and the smoother's linear solve alone, its banded block Cholesky beside
 // Eigen's general sparse LDLT (AMD ordering) of the same matrix.
 // Reports frames per second (items/s) on one core. OpenSim publishes ~2 ms per
-// frame for an unconstrained full-body model.
+// frame for an unconstrained full-body model. The real-take row: cmu_85_02
+// (shared) calibrated and solved as `mocap solve` does, beside the plain
+// per-frame AutoDiff solve of the same take.
 #include <benchmark/benchmark.h>
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -19,6 +21,7 @@
 #include <random>
 
 #include "data/bvh.h"
+#include "data/formats.h"
 #include "data/joint_map.h"
 #include "data/kinematics.h"
 #include "data/model_files.h"
@@ -159,6 +162,10 @@ struct PlainPose {
     std::vector<Rigid3<T>> world(n);
     ForwardKinematics<T>(*skeleton, r.data(), tr.data(), world.data());
     for (size_t m = 0; m < markers->markers.size(); ++m) {
+      if (!t->valid(frame, static_cast<int>(m))) {  // a real take's missing sample
+        for (int k = 0; k < 3; ++k) residual[3 * m + k] = T(0.0);
+        continue;
+      }
       const Eigen::Matrix<T, 3, 1> p = world[segment[m]] * markers->markers[m].offset.cast<T>();
       for (int k = 0; k < 3; ++k) residual[3 * m + k] = p[k] - T(t->position(frame, static_cast<int>(m))[k]);
     }
@@ -166,9 +173,9 @@ struct PlainPose {
   }
 };
 
-void BM_PlainAutoDiffPerFrame(benchmark::State& state) {
-  const Fixture& f = Walk();
-  if (!f.ok) return state.SkipWithError("cannot build the walk fixture");
+// The plain per-frame AutoDiff solve of `f` (markers in the subject's order),
+// from `start` (root translation) at frame 0, warm-started frame to frame.
+void PlainAutoDiffSolve(benchmark::State& state, const Fixture& f, const Eigen::Vector3d& t0) {
   const Skeleton& sk = f.subject.skeleton;
   constexpr int kDof = 54, kResiduals = 123;
   auto* functor = new PlainPose{&sk, &f.subject.markers, {}, {}, &f.markers, 0};
@@ -187,8 +194,6 @@ void BM_PlainAutoDiffPerFrame(benchmark::State& state) {
   options.linear_solver_type = ceres::DENSE_QR;
   options.max_num_iterations = 20;
   options.logging_type = ceres::SILENT;
-  // Start from the truth at frame 0 (the baseline has no initialisation of its own).
-  const Eigen::Vector3d t0 = f.truth.translation(0, 0);
   for (auto _ : state) {
     std::fill(x.begin(), x.end(), 0.0);
     for (int k = 0; k < 3; ++k) x[k] = t0[k];
@@ -200,7 +205,77 @@ void BM_PlainAutoDiffPerFrame(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
 }
+
+void BM_PlainAutoDiffPerFrame(benchmark::State& state) {
+  const Fixture& f = Walk();
+  if (!f.ok) return state.SkipWithError("cannot build the walk fixture");
+  // Start from the truth at frame 0 (the baseline has no initialisation of its own).
+  PlainAutoDiffSolve(state, f, f.truth.translation(0, 0));
+}
 BENCHMARK(BM_PlainAutoDiffPerFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A real take: cmu_85_02 (shared; 810 frames at 120 Hz, 41 markers, jumps and
+// a tumble), its markers in the built-in set's order (missing samples kept
+// missing). ok = false when the shared file is absent.
+const Fixture& RealTake() {
+  static const Fixture fixture = [] {
+    Fixture f;
+    MarkerTrajectories file;
+    if (!LoadBuiltinSkeleton(&f.subject.skeleton).ok() ||
+        !LoadBuiltinMarkerSet(f.subject.skeleton, &f.subject.markers).ok() ||
+        !ReadMarkerFile(std::string(MOCAP_SHARED_DATA) + "/c3d/cmu_85_02.c3d", &file).ok())
+      return f;
+    MarkerTrajectories& t = f.markers;
+    t.frame_rate = file.frame_rate;
+    for (const MarkerDef& m : f.subject.markers.markers) t.labels.push_back(m.name);
+    t.Resize(file.num_frames, t.num_markers());
+    for (int m = 0; m < t.num_markers(); ++m) {
+      const int i = file.Find(t.labels[m]);
+      if (i < 0) continue;
+      for (int fr = 0; fr < file.num_frames; ++fr) {
+        t.positions[t.Index(fr, m)] = file.position(fr, i);
+        t.states[t.Index(fr, m)] = file.state(fr, i);
+      }
+    }
+    f.ok = true;
+    return f;
+  }();
+  return fixture;
+}
+
+// The real-take solve as `mocap solve` runs it: the subject calibrated on the
+// take, then the motion (smoother and backward pass on), one core.
+void BM_RealTakeCalibrateAndSolve(benchmark::State& state) {
+  const Fixture& f = RealTake();
+  if (!f.ok) return state.SkipWithError("shared c3d/cmu_85_02.c3d absent");
+  for (auto _ : state) {
+    Subject calibrated;
+    SubjectCalibrationSummary cs;
+    Motion motion;
+    SolveSummary summary;
+    if (!CalibrateSubject(f.subject, f.markers, SubjectCalibrationOptions{}, &calibrated, &cs).ok() ||
+        !SolveMotion(calibrated, f.markers, SolveOptions{}, &motion, &summary).ok())
+      return state.SkipWithError("calibration or solve failed");
+    state.counters["rms_mm"] = 1000 * summary.rms;
+    state.counters["calibration_s"] = cs.seconds;
+  }
+  state.SetItemsProcessed(state.iterations() * f.markers.num_frames);
+}
+BENCHMARK(BM_RealTakeCalibrateAndSolve)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The plain per-frame AutoDiff solve of the same take on the uncalibrated
+// subject, from the pelvis markers' centroid at frame 0.
+void BM_RealTakePlainAutoDiff(benchmark::State& state) {
+  const Fixture& f = RealTake();
+  if (!f.ok) return state.SkipWithError("shared c3d/cmu_85_02.c3d absent");
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int m = 0; m < f.markers.num_markers(); ++m)
+    if (f.subject.markers.markers[m].segment == f.subject.skeleton.joints[0].name && f.markers.valid(0, m))
+      start += f.markers.position(0, m), ++n;
+  PlainAutoDiffSolve(state, f, n > 0 ? Eigen::Vector3d(start / n) : Eigen::Vector3d::Zero());
+}
+BENCHMARK(BM_RealTakePlainAutoDiff)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ForwardKinematicsFloor(benchmark::State& state) {
   const Fixture& f = Walk();
