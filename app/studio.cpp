@@ -30,7 +30,7 @@ void RegisterStudio(CLI::App& app, int* exit_code) {
   cmd->add_option("--ghosts", o->ghosts, "Static ghost reflections per camera (default 0)");
   cmd->add_option("--exposure", o->exposure, "Exposure time in seconds for motion blur (default 0: none)");
   cmd->add_option("--marker-diameter", o->marker_diameter,
-                  "Marker diameter in metres (default: 0.014, larger where markers would be under 3 px across)");
+                  "Marker diameter in metres (default 0.014; a note says when they span under 3 px)");
   cmd->add_option("--markerset", o->markerset_path, "Marker-set JSON (default: the built-in full-body set)");
   cmd->add_option("--fov", o->fov_deg, "Horizontal field of view in degrees (default 60)");
   cmd->add_option("--threads", o->threads, "Worker threads (default: all cores)");

@@ -105,8 +105,7 @@ bool StudioOptions::IsValid(std::string* error) const {
   if (!(fov_deg > 10 && fov_deg < 150)) return fail("field of view must be 10..150 degrees");
   if (!(fps >= 0 && fps <= 10000) || !std::isfinite(fps)) return fail("--fps: must be 0 (the motion's) or positive");
   if (!(seconds >= 0) || !std::isfinite(seconds)) return fail("--seconds: must be >= 0");
-  if (!(marker_diameter >= 0 && marker_diameter < 0.2))
-    return fail("--marker-diameter: must be in (0, 0.2) m, or 0 for the studio's choice");
+  if (!(marker_diameter > 0 && marker_diameter < 0.2)) return fail("--marker-diameter: must be in (0, 0.2) m");
   if (!(noise_px >= 0 && noise_px <= 10)) return fail("--noise: must be 0..10 px");
   if (!(sensor_noise >= 0 && sensor_noise <= 64)) return fail("--sensor-noise: must be 0..64 grey levels");
   if (ghosts < 0 || ghosts > 1000) return fail("--ghosts: must be 0..1000");
@@ -179,30 +178,18 @@ Status PlaceStudioCameras(const Eigen::AlignedBox3d& volume, int num_cameras, in
   return Status::Ok();
 }
 
-double StudioMarkerDiameter(const CameraRig& rig, const Eigen::AlignedBox3d& volume, double min_pixels,
-                            std::vector<std::string>* notes) {
-  // Per camera, the diameter that spans min_pixels at the volume's centre.
-  std::vector<std::pair<double, std::string>> need;
+double StudioMarkerPixels(const CameraRig& rig, const Eigen::AlignedBox3d& volume, double diameter,
+                          std::string* camera) {
+  std::vector<std::pair<double, std::string>> px;
   for (const Camera& cam : rig.cameras) {
     const double depth = (cam.cam_from_world * volume.center()).z();
     const double f = std::min(cam.K(0, 0), cam.K(1, 1));
-    if (depth > 0 && f > 0) need.emplace_back(min_pixels * depth / f, cam.name);
+    if (depth > 0 && f > 0) px.emplace_back(f * diameter / depth, cam.name);
   }
-  if (need.empty()) return kDefaultMarkerDiameter;
-  std::nth_element(need.begin(), need.begin() + need.size() / 2, need.end());
-  const auto& [median, name] = need[need.size() / 2];
-  double d = std::max(kDefaultMarkerDiameter, median);
-  if (d > kMaxAutoMarkerDiameter) {
-    char text[256];
-    std::snprintf(text, sizeof(text),
-                  "%.0f mm markers would be needed to span %.0f px at the volume's centre in the median camera (%s); "
-                  "they are %.0f mm, %.1f px there",
-                  1000 * d, min_pixels, name.c_str(), 1000 * kMaxAutoMarkerDiameter,
-                  min_pixels * kMaxAutoMarkerDiameter / d);
-    if (notes) notes->push_back(text);
-    d = kMaxAutoMarkerDiameter;
-  }
-  return d == kDefaultMarkerDiameter ? d : std::ceil(d * 1000) / 1000;  // whole millimetres
+  if (px.empty()) return 0;
+  std::nth_element(px.begin(), px.begin() + px.size() / 2, px.end());
+  if (camera) *camera = px[px.size() / 2].second;
+  return px[px.size() / 2].first;
 }
 
 bool UndistortPixel(const Camera& camera, const Eigen::Vector2d& pixel, Eigen::Vector2d* normalized) {
@@ -783,25 +770,29 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
   if (!options.IsValid(&error)) return Status::Error(error);
   TakeData take;
   MOCAP_RETURN_IF_ERROR(LoadTake(options, &take));
-  // Cameras round the volume, then the board they can read (a larger one for
-  // low-resolution or distant cameras, which moves the cameras out a little
-  // to keep it in view on the floor), then markers they can see.
-  BoardLayout board = DefaultBoard();
+  // Cameras round the volume (which holds the built-in board's place on the
+  // floor, so they see the world's origin), then the board they can read (a
+  // larger one for low-resolution or distant cameras: it lies on the floor
+  // from the same corner, its far side may leave some images), then markers
+  // they can see.
   std::vector<std::string> notes;
-  Eigen::AlignedBox3d volume = CaptureVolume(take.truth, board);
+  const Eigen::AlignedBox3d volume = CaptureVolume(take.truth, DefaultBoard());
   if (volume.isEmpty()) return FileError(options.motion_path, "", "no marker position to frame the cameras on");
-  for (int pass = 0; pass < 2; ++pass) {
-    MOCAP_RETURN_IF_ERROR(PlaceStudioCameras(volume, options.num_cameras, options.width, options.height,
-                                             options.fov_deg, options.seed, &take.rig));
-    notes.clear();
-    const BoardLayout sized = StudioBoardFor(take.rig, volume.center(), &notes);
-    if (sized.tag_size == board.tag_size) break;
-    board = sized;
-    volume = CaptureVolume(take.truth, board);
+  MOCAP_RETURN_IF_ERROR(PlaceStudioCameras(volume, options.num_cameras, options.width, options.height,
+                                           options.fov_deg, options.seed, &take.rig));
+  const BoardLayout board = StudioBoardFor(take.rig, volume.center(), &notes);
+  const double marker_diameter = options.marker_diameter;
+  std::string median_camera;
+  const double marker_px = StudioMarkerPixels(take.rig, volume, marker_diameter, &median_camera);
+  if (marker_px < kMinMarkerPixels) {
+    char text[320];
+    std::snprintf(text, sizeof(text),
+                  "markers of %.0f mm span %.1f px at the volume's centre in the median camera (%s), under %.0f px; "
+                  "kept as asked: larger ones merge where the marker set packs them (the wrist), which costs more "
+                  "than small blobs do (docs/STATUS.md); --marker-diameter to choose",
+                  1000 * marker_diameter, marker_px, median_camera.c_str(), kMinMarkerPixels);
+    notes.push_back(text);
   }
-  const double marker_diameter = options.marker_diameter > 0
-                                     ? options.marker_diameter
-                                     : StudioMarkerDiameter(take.rig, volume, kMinMarkerPixels, &notes);
   take.marker_diameter = marker_diameter;
   MOCAP_RETURN_IF_ERROR(BuildOccluders(0.5 * marker_diameter, &take));
 

@@ -68,9 +68,9 @@ struct StudioOptions {
   double fov_deg = 60;         // horizontal field of view, degrees
   double fps = 0;              // camera rate; 0 = the motion's own rate
   double seconds = 0;          // > 0: at most this long
-  // m; 0 = the studio's choice: 14 mm, or larger (up to kMaxAutoMarkerDiameter)
-  // where that would be under kMinMarkerPixels across (StudioMarkerDiameter).
-  double marker_diameter = 0;
+  // m; where it spans under kMinMarkerPixels the studio says so (a note),
+  // see StudioMarkerPixels.
+  double marker_diameter = 0.014;
   double noise_px = 0;         // see above, pixels
   double sensor_noise = 0;     // grey levels
   int ghosts = 0;              // per camera
@@ -118,20 +118,17 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
 Status PlaceStudioCameras(const Eigen::AlignedBox3d& volume, int num_cameras, int width, int height, double fov_deg,
                           uint64_t seed, CameraRig* rig);
 
-// Markers at least this many pixels across, where the studio sizes them.
+// Markers spanning fewer pixels than this get a note (StudioSummary::notes).
 constexpr double kMinMarkerPixels = 3.0;
-constexpr double kDefaultMarkerDiameter = 0.014, kMaxAutoMarkerDiameter = 0.04;  // m
 
-// The marker diameter (m) that spans at least `min_pixels` at the volume's
-// centre in the median camera of `rig` (a marker is triangulated from
-// several cameras; the farthest of them may see it smaller): 14 mm where that
-// suffices (the 8-camera 1280x1024 studio: 3.4 px), else whole millimetres up
-// to 40 mm (the largest passive markers sold). Larger markers merge where the
-// marker set packs them close (the wrist), so the studio takes no more than
-// it needs. Where even 40 mm is too small, a line saying so is appended to
-// *notes.
-double StudioMarkerDiameter(const CameraRig& rig, const Eigen::AlignedBox3d& volume, double min_pixels,
-                            std::vector<std::string>* notes);
+// How many pixels a marker of `diameter` (m) spans at the volume's centre in
+// the median camera of `rig` (a marker is triangulated from several cameras;
+// the farthest may see it smaller), and that camera's name. The studio does
+// not enlarge markers to reach kMinMarkerPixels: on the 8-camera 640x480 rig
+// 24 mm markers (3 px) merge at the wrist and put the solved left elbow 32
+// degrees off, against 0.44 with 14 mm (1.7 px) markers; it says so instead.
+double StudioMarkerPixels(const CameraRig& rig, const Eigen::AlignedBox3d& volume, double diameter,
+                          std::string* camera = nullptr);
 
 // Resamples at `rate` (slerp / lerp between neighbouring frames), keeping at
 // most `seconds` (<= 0: all). At least one frame.
