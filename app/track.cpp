@@ -40,6 +40,7 @@ struct Args {
   bool keep_spikes = false;
   bool model_fill = false;
   int init_frame = -1;
+  std::string labeller = "clouds";
 };
 
 double Finite(double v) { return std::isfinite(v) ? v : 0; }
@@ -79,6 +80,15 @@ nlohmann::json ReportJson(const TrackSummary& s, const MarkerTrajectories* marke
                             {"first_frame", r.first_frame},
                             {"last_frame", r.last_frame}});
   j["init_frame"] = s.labelling.init_frame;
+  j["labeller"] = s.labeller;
+  if (!s.first_labeller_error.empty()) {
+    j["first_labeller_error"] = s.first_labeller_error;
+    j["tracklets"] = {{"start_frame", s.tracklets.start_frame},
+                      {"tracklets", s.tracklets.tracklets},
+                      {"tracklets_labelled", s.tracklets.tracklets_labelled},
+                      {"samples_labelled", s.tracklets.samples_labelled},
+                      {"samples_in", s.tracklets.samples_in}};
+  }
   j["gaps_found"] = s.gaps.gaps_found;
   j["gaps_filled"] = s.gaps.gaps_filled_spline + s.gaps.gaps_filled_rigid + s.gaps.gaps_filled_pattern;
   j["gaps_filled_spline"] = s.gaps.gaps_filled_spline;
@@ -138,6 +148,9 @@ int Run(const Args& a) {
   options.spikes.enabled = !a.keep_spikes;
   options.frame_rate = a.fps;
   options.labelling.init_frame = a.init_frame;
+  options.labeller = a.labeller == "clouds"      ? TrackLabeller::kClouds
+                     : a.labeller == "tracklets" ? TrackLabeller::kTracklets
+                                                 : TrackLabeller::kAuto;
   options.threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (a.filter_hz > 0) {
     options.filter = true;
@@ -197,7 +210,10 @@ int Run(const Args& a) {
   if (Status s = WriteMarkerFile(out, markers); !s.ok()) return ReportError(s.message());
   if (Status s = UpdateReportStage(report_path, entry); !s.ok()) return ReportError(s.message());
   std::cout << summary.matching.OneLine() << "\n"
-            << summary.labelling.OneLine() << "\n"
+            << (summary.labeller == "tracklets" ? "labelling by tracklets (" + summary.first_labeller_error +
+                                                          "): " + summary.tracklets.OneLine()
+                                                    : summary.labelling.OneLine())
+            << "\n"
             << summary.gaps.OneLine() << "\n"
             << (a.model_fill ? model_fill.OneLine() + "\n" : std::string()) << summary.OneLine() << "\nwrote " << out
             << " (" << markers.num_markers() << " markers, " << markers.num_frames << " frames) and " << report_path
@@ -260,6 +276,11 @@ void RegisterTrack(CLI::App& app, int* exit_code) {
                   "Frame (from 0) the labelling starts from, the subject standing with every marker in view "
                   "(default: the stillest well-fitting frame, found automatically)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--labeller", a->labeller,
+                  "clouds: the point-cloud labeller (default; it starts from a standing frame); tracklets: the "
+                  "tracklet labeller (capture/label_tracklets.h; no standing frame needed, fewer labels right); "
+                  "auto: clouds, and tracklets where clouds cannot start")
+      ->check(CLI::IsMember({"auto", "clouds", "tracklets"}));
   cmd->callback([=]() { *exit_code = Run(*a); });
 }
 

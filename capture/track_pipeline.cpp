@@ -1,5 +1,8 @@
 #include "capture/track_pipeline.h"
 
+#include "capture/cloud_tracklets.h"
+#include "capture/label_tracklets.h"
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -51,6 +54,44 @@ bool TrackOptions::IsValid(std::string* error) const {
   if (!(frame_rate >= 0) || !std::isfinite(frame_rate)) return fail("frame_rate must be >= 0");
   if (threads < 1 || threads > 256) return fail("threads must be in 1..256");
   return true;
+}
+
+// The tracklet labeller on the clouds (capture/cloud_tracklets.h, then
+// capture/label_tracklets.h with the marker set's model), its output in
+// marker-set order, leftovers dropped.
+Status LabelByTracklets(const PointCloudSequence& clouds, const Skeleton& skeleton, const MarkerSet& marker_set,
+                        MarkerTrajectories* labelled, TrackSummary* s) {
+  MarkerTrajectories anonymous;
+  CloudTrackletSummary tracks;
+  MOCAP_RETURN_IF_ERROR(CloudsToTracklets(clouds, CloudTrackletOptions(), &anonymous, &tracks));
+  LabelModel model;
+  MOCAP_RETURN_IF_ERROR(LabelModelFromMarkerSet(marker_set, skeleton, &model));
+  LabelTrackletsResult result;
+  MOCAP_RETURN_IF_ERROR(LabelTracklets(anonymous, model, LabelTrackletsOptions(), &result, &s->tracklets));
+  MarkerTrajectories out;
+  out.frame_rate = clouds.frame_rate;
+  out.source_units = "m";
+  out.source_up_axis = "Y";
+  for (const MarkerDef& m : marker_set.markers) out.labels.push_back(m.name);
+  out.Resize(clouds.num_frames(), static_cast<int>(out.labels.size()));
+  int labelled_samples = 0;
+  for (int k = 0; k < out.num_markers(); ++k) {
+    const int from = result.markers.Find(out.labels[k]);
+    if (from < 0) continue;
+    for (int f = 0; f < out.num_frames; ++f)
+      if (result.markers.valid(f, from)) {
+        out.positions[out.Index(f, k)] = result.markers.position(f, from);
+        out.states[out.Index(f, k)] = SampleState::kMeasured;
+        ++labelled_samples;
+      }
+  }
+  s->labelling.frames = clouds.num_frames();
+  s->labelling.points_in = tracks.points;
+  s->labelling.points_labelled = labelled_samples;
+  s->labelling.ghosts_rejected = tracks.points - labelled_samples;
+  s->labelling.init_frame = s->tracklets.start_frame;
+  *labelled = std::move(out);
+  return Status::Ok();
 }
 
 std::string TrackSummary::OneLine() const {
@@ -300,8 +341,21 @@ Status TrackClouds(const PointCloudSequence& clouds, const Skeleton& skeleton, c
   MarkerTrajectories labelled;
   if (s.matching.points == 0)
     return failed("match", Status::Error("track: matching found no 3D point in any frame (" + s.matching.OneLine() + ")"));
-  if (Status st = LabelPointClouds(clouds, skeleton, marker_set, options.labelling, &labelled, &s.labelling); !st.ok())
-    return failed("label", Status::Error("labelling: " + st.message()));
+  const Status first = options.labeller == TrackLabeller::kTracklets
+                           ? Status::Error("the tracklet labeller was asked for")
+                           : LabelPointClouds(clouds, skeleton, marker_set, options.labelling, &labelled, &s.labelling);
+  if (!first.ok()) {
+    if (options.labeller == TrackLabeller::kClouds)
+      return failed("label", Status::Error("labelling: " + first.message() +
+                                           " (--labeller tracklets or auto label without a standing frame)"));
+    // No standing frame fits the template (a take that starts mid-stride, a
+    // subject unlike it): the tracklet labeller needs none.
+    s.labeller = "tracklets";
+    s.first_labeller_error = first.message();
+    if (Status t = LabelByTracklets(clouds, skeleton, marker_set, &labelled, &s); !t.ok())
+      return failed("label",
+                    Status::Error("labelling: " + first.message() + "; the tracklet labeller too: " + t.message()));
+  }
   if (Status st = RemoveSpikes(marker_set, options.spikes, &labelled, &s.spikes_removed); !st.ok())
     return failed("label", st);
   s.label_seconds = Seconds(start);

@@ -4,7 +4,9 @@
 //   footage (TAKE/videos/camNN.*, one per camera of the rig; or 2D CSVs)
 //     -> blobs per camera per frame   (capture/blobs.h: BlobDetector)
 //     -> unlabelled 3D points          (capture/matching.h: MatchPointClouds)
-//     -> labelled trajectories         (capture/labelling.h: LabelPointClouds)
+//     -> labelled trajectories         (capture/labelling.h: LabelPointClouds; where it
+//                                       cannot start, capture/cloud_tracklets.h and
+//                                       capture/label_tracklets.h: LabelTracklets)
 //     -> one-frame spikes removed      (capture/spikes.h: RemoveSpikes)
 //     -> gaps filled                   (capture/gap_fill.h: FillGaps)
 //     -> optional zero-lag low-pass    (capture/filter.h: ButterworthFilter)
@@ -23,6 +25,7 @@
 #include "capture/filter.h"
 #include "capture/frame_source.h"
 #include "capture/gap_fill.h"
+#include "capture/label_tracklets.h"
 #include "capture/labelling.h"
 #include "capture/matching.h"
 #include "capture/point_cloud.h"
@@ -36,8 +39,17 @@
 
 namespace mocap {
 
+// Which labeller turns the clouds into labelled markers: the point-cloud
+// labeller (capture/labelling.h, the default), the tracklet labeller
+// (capture/label_tracklets.h, which needs no standing frame), or the first
+// with the second where it cannot start (kAuto). The tracklet labeller is not
+// the default: on studio takes it labels fewer markers right (a mid-stride
+// 8-camera walk 96.7 % against 100 %; docs/STATUS.md).
+enum class TrackLabeller { kClouds, kTracklets, kAuto };
+
 struct TrackOptions {
   BlobOptions blobs;
+  TrackLabeller labeller = TrackLabeller::kClouds;
   // Blobs of lower Blob::quality are not matched: a partly occluded or merged
   // marker's centroid is biased by millimetres yet agrees across cameras, so no
   // gate downstream can tell it from a marker. In [0, 1]; 0 = keep all.
@@ -60,6 +72,12 @@ struct TrackSummary {
   int blobs = 0;  // detected (or read), all cameras and frames
   MatchingSummary matching;
   LabellingSummary labelling;
+  // "point clouds" (capture/labelling.h), or "tracklets" where that could not
+  // start (first_labeller_error says why) and capture/label_tracklets.h
+  // labelled the take instead (tracklets holds its summary).
+  std::string labeller = "point clouds";
+  std::string first_labeller_error;
+  LabelTrackletsSummary tracklets;
   int spikes_removed = 0;  // measured samples made missing by RemoveSpikes (then gap-filled)
   GapFillSummary gaps;
   int samples_filtered = 0;
