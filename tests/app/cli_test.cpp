@@ -19,7 +19,6 @@ namespace fs = std::filesystem;
 
 int CountLines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
 
-
 TEST(Cli, VersionNamesTheLibraries) {
   const auto r = RunMocap({"--version"});
   EXPECT_EQ(r.exit_code, 0);
@@ -55,8 +54,14 @@ TEST(Cli, InfoPrintsTheManifestFactsOfEveryRealFile) {
   const std::vector<InfoCase> cases = {
       {"c3d/cmu_85_02.c3d", {{"markers", 41}, {"frames", 810}, {"rate_hz", 120.0}, {"processor", "Intel"}}},
       {"c3d/ezc3d_Vicon.c3d", {{"markers", 51}, {"frames", 580}, {"rate_hz", 100.0}, {"analog_channels", 38}}},
-      {"c3d/ezc3d_Qualisys.c3d", {{"markers", 55}, {"frames", 340}, {"rate_hz", 200.0}, {"analog_channels", 69},
-                                  {"first_frame", 705}, {"last_frame", 1044}, {"valid_samples", 18700}}},
+      {"c3d/ezc3d_Qualisys.c3d",
+       {{"markers", 55},
+        {"frames", 340},
+        {"rate_hz", 200.0},
+        {"analog_channels", 69},
+        {"first_frame", 705},
+        {"last_frame", 1044},
+        {"valid_samples", 18700}}},
       {"c3d/pycgm_Sample_Static.c3d", {{"markers", 141}, {"frames", 275}, {"rate_hz", 100.0}}},
       {"opensim_gait2354_subject01/subject01_walk1.trc", {{"markers", 41}, {"frames", 151}, {"rate_hz", 60.0}}},
       {"bvh/cmu_131_01_start_walk_stop.bvh", {{"joints", 31}, {"end_sites", 7}, {"channels", 96}, {"frames", 994}}},
@@ -66,9 +71,11 @@ TEST(Cli, InfoPrintsTheManifestFactsOfEveryRealFile) {
       {"multicam_pose2sim_demo/calibration/Calib_qualisys.toml", {{"cameras", 4}}},
   };
   for (const InfoCase& c : cases) {
-    const std::string path = testing::SharedFile(c.file);
+    // The GPL ezc3d files stay in ../shared; the rest are in the repo.
+    const std::string path = std::string(c.file).find("ezc3d_") != std::string::npos ? testing::SharedFile(c.file)
+                                                                                     : testing::RealFile(c.file);
     if (path.empty()) {
-      std::cout << "skipping absent shared file " << c.file << "\n";
+      std::cout << "skipping absent GPL file " << c.file << "\n";
       continue;
     }
     const auto r = RunMocap({"info", path, "--json"});
@@ -77,14 +84,13 @@ TEST(Cli, InfoPrintsTheManifestFactsOfEveryRealFile) {
     for (const auto& [key, value] : c.facts) EXPECT_EQ(j[key], value) << c.file << " " << key;
     const auto text = RunMocap({"info", path});
     EXPECT_EQ(text.exit_code, 0);
-    EXPECT_NE(text.out.find("frames: ") == std::string::npos && text.out.find("cameras: ") == std::string::npos,
-              true)
+    EXPECT_NE(text.out.find("frames: ") == std::string::npos && text.out.find("cameras: ") == std::string::npos, true)
         << text.out;
   }
 }
 
 TEST(Cli, ConvertC3dToTrcAndBack) {
-  MOCAP_SHARED_OR_SKIP(c3d, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(c3d, "c3d/cmu_85_02.c3d");
   const std::string dir = testing::TempDir();
   ASSERT_EQ(RunMocap({"convert", c3d, dir + "/a.trc"}).exit_code, 0);
   ASSERT_EQ(RunMocap({"convert", dir + "/a.trc", dir + "/b.c3d"}).exit_code, 0);
@@ -96,7 +102,7 @@ TEST(Cli, ConvertC3dToTrcAndBack) {
 }
 
 TEST(Cli, ConvertBvhToGlbAndBack) {
-  MOCAP_SHARED_OR_SKIP(bvh, "bvh/bvhpython_test_mocapbank.bvh");
+  MOCAP_REAL_FILE(bvh, "bvh/bvhpython_test_mocapbank.bvh");
   const std::string dir = testing::TempDir();
   ASSERT_EQ(RunMocap({"convert", bvh, dir + "/a.glb"}).exit_code, 0);
   ASSERT_EQ(RunMocap({"convert", dir + "/a.glb", dir + "/b.bvh"}).exit_code, 0);
@@ -113,7 +119,7 @@ TEST(Cli, ConvertBvhToGlbAndBack) {
 }
 
 TEST(Cli, ConvertRefusesCrossKindAndUnknownFormats) {
-  MOCAP_SHARED_OR_SKIP(c3d, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(c3d, "c3d/cmu_85_02.c3d");
   const std::string dir = testing::TempDir();
   for (const std::string& out : {dir + "/x.glb", dir + "/x.png"}) {
     const auto r = RunMocap({"convert", c3d, out});
@@ -145,7 +151,7 @@ TEST(Cli, BadInputsExitTwoAndLoseNothing) {
       {"not.glb", "hello"},
       {"cams.toml", "[cam_01]\nname = \"c\"\n"},
   };
-  if (const std::string real = testing::SharedFile("c3d/cmu_85_02.c3d"); !real.empty()) {
+  if (const std::string real = testing::RealFile("c3d/cmu_85_02.c3d"); !real.empty()) {
     const std::string bytes = ReadBytes(real);
     bad.push_back({"truncated.c3d", bytes.substr(0, bytes.size() / 2)});
     bad.push_back({"header_only.c3d", bytes.substr(0, 512)});
@@ -160,7 +166,11 @@ TEST(Cli, BadInputsExitTwoAndLoseNothing) {
     const std::string ext = name.substr(name.rfind('.'));
     if (ext != ".toml") {
       // convert onto an existing output: the old output survives untouched.
-      const std::string target = dir + "/old" + (ext == ".c3d" ? ".trc" : ext == ".trc" ? ".c3d" : ext == ".glb" ? ".bvh" : ".glb");
+      const std::string target = dir + "/old" +
+                                 (ext == ".c3d"   ? ".trc"
+                                  : ext == ".trc" ? ".c3d"
+                                  : ext == ".glb" ? ".bvh"
+                                                  : ".glb");
       WriteBytes(target, "previous result");
       const auto c = RunMocap({"convert", path, target});
       EXPECT_EQ(c.exit_code, 2) << name;

@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 using testing::RunMocap;
 
 TEST(LabelCommand, TemplateOfTheFirstThreeSecondsLabelsTheRest) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories take;
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
   const std::string dir = testing::TempDir();
@@ -67,7 +67,7 @@ TEST(LabelCommand, TemplateOfTheFirstThreeSecondsLabelsTheRest) {
 }
 
 TEST(LabelCommand, TemplateOfAnotherBodyIsRefusedAndNothingWritten) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MOCAP_SHARED_OR_SKIP(box, "c3d/ezc3d_Vicon.c3d");
   MarkerTrajectories take;
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());

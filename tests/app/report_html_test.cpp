@@ -373,7 +373,7 @@ TEST_F(ReportHtmlRun, HandEditedReportNeverAborts) {
 // the solve residual charts from the markers file the solve's entry names,
 // and lists the solve's own gates and the frames over its per-frame level.
 TEST(ReportHtml, SolveOfARealC3dShowsItsResiduals) {
-  MOCAP_SHARED_OR_SKIP(c3d, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(c3d, "c3d/cmu_85_02.c3d");
   const std::string dir = testing::TempDir();
   auto r = RunMocap({"solve", c3d, "--out", dir + "/motion.glb"});
   ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.err;

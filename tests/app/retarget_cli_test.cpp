@@ -30,7 +30,7 @@ using testing::SourceFile;
 using testing::TempDir;
 
 std::string Clip() {
-  const std::string shared = testing::SharedFile("bvh/cmu_131_01_start_walk_stop.bvh");
+  const std::string shared = testing::RealFile("bvh/cmu_131_01_start_walk_stop.bvh");
   return shared.empty() ? SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh") : shared;
 }
 
@@ -181,7 +181,7 @@ TEST(RetargetCli, WalkOntoPresetWritesMeshAnimationAndReport) {
 // character stands in Blender: head above pelvis, the feet on the floor.
 TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
   if (std::system("blender --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "blender absent (apt-get install blender)";
-  MOCAP_SHARED_OR_SKIP(rig, "gltf/RiggedFigure_blender_reexport.glb");
+  MOCAP_REAL_FILE(rig, "gltf/RiggedFigure_blender_reexport.glb");
   const std::string dir = TempDir();
   const auto r = RunMocap({"retarget", Clip(), "--to", rig, "--out", dir + "/walk.glb"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

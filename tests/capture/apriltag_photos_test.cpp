@@ -127,9 +127,9 @@ struct Photo {
 // `allowed_misses` > 0, and nothing found that is not expected.
 void CheckPhoto(const Photo& photo, const TagDetectorOptions& options, double tolerance_px, const char* what,
                 int allowed_misses = 0) {
-  const std::string image_path = testing::SharedFile(std::string("apriltag/") + photo.name + ".jpg");
-  const std::string expected_path = testing::SharedFile(std::string("apriltag/") + photo.name + ".expected.txt");
-  if (image_path.empty() || expected_path.empty()) GTEST_SKIP() << "shared AprilTag photos absent";
+  const std::string image_path = testing::RealFile(std::string("apriltag/") + photo.name + ".jpg");
+  const std::string expected_path = testing::RealFile(std::string("apriltag/") + photo.name + ".expected.txt");
+  if (image_path.empty() || expected_path.empty()) FAIL() << "in-repo AprilTag photos missing under tests/data/real/apriltag";
   const std::vector<Expected> expected = ReadExpected(expected_path);
   ASSERT_EQ(static_cast<int>(expected.size()), photo.tags);
   const cv::Mat grey = cv::imread(image_path, cv::IMREAD_GRAYSCALE);

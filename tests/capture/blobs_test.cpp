@@ -545,7 +545,7 @@ namespace {
 // within 20 px matched to a blob. Noise-free, then with the studio's own
 // sensor noise of 2 grey levels.
 TEST(Blobs, StudioTakeFootageMatchesTruthCsv) {
-  MOCAP_SHARED_OR_SKIP(bvh, "bvh/cmu_131_01_start_walk_stop.bvh");
+  MOCAP_REAL_FILE(bvh, "bvh/cmu_131_01_start_walk_stop.bvh");
   for (double sensor_noise : {0.0, 2.0}) {
     StudioOptions o;
     o.motion_path = bvh;

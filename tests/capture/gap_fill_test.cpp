@@ -250,8 +250,8 @@ void RunCases(const MarkerSet& set, const MarkerTrajectories& truth, const std::
 class CmuGaps : public ::testing::Test {
  protected:
   void SetUp() override {
-    path_ = testing::SharedFile("c3d/cmu_85_02.c3d");
-    if (path_.empty()) GTEST_SKIP() << "shared data file absent: c3d/cmu_85_02.c3d";
+    path_ = testing::RealFile("c3d/cmu_85_02.c3d");
+    if (path_.empty()) FAIL() << "in-repo real file missing: tests/data/real/c3d/cmu_85_02.c3d";
     ASSERT_TRUE(ReadMarkerFile(path_, &truth_).ok());
     ASSERT_EQ(truth_.frame_rate, 120);
     ASSERT_EQ(truth_.CountValid(), truth_.num_frames * truth_.num_markers());  // MANIFEST: no gaps

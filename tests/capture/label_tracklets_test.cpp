@@ -135,7 +135,7 @@ TEST(LabelTracklets, RefusesNonFiniteCoordinatesAndEmptyTakes) {
 }
 
 TEST(UnlabelledExport, KeepsTheTruthOfEverySample) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories take;
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
   UnlabelledExportOptions o;
@@ -213,7 +213,7 @@ TEST(LabelTracklets, SyntheticWalkByTheBuiltinSetHasNoMislabel) {
 // template, no standing frame). The target is 99.5 % correct and 98 %
 // labelled; this asserts what the labeller reaches today (see docs).
 TEST(LabelTracklets, RealCmu8502ByTheBuiltinSet) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories take;
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
   LabelTrackletsSummary summary;
@@ -244,7 +244,7 @@ void TemplateLabelsTheRest(const std::string& path, double template_s, double mi
 }
 
 TEST(LabelTracklets, RealCmu8502ByATemplateOfItsFirstThreeSeconds) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   TemplateLabelsTheRest(path, 3.0, 0.999, 0.985);
 }
 
@@ -261,7 +261,7 @@ TEST(LabelTracklets, RealQualisysGaitByATemplate) {
 // A mirror image of the take (x -> -x) keeps every distance: only chirality
 // can tell its sides apart, and the learnt quadruples read its left as right.
 TEST(LabelTracklets, ChiralityReadsAMirrorImageAsTheMirrorLabelling) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories take;
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
   const int split = static_cast<int>(3 * take.frame_rate);
@@ -298,7 +298,7 @@ TEST(LabelTracklets, ChiralityReadsAMirrorImageAsTheMirrorLabelling) {
 
 TEST(LabelModel, LearntFromATakeRoundTripsThroughJson) {
   // The CMU take (in the repo, so a fresh clone runs this).
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories take;
   ASSERT_TRUE(ReadMarkerFile(path, &take).ok());
   LabelModel model;

@@ -503,7 +503,7 @@ TEST(Labelling, DropsALabelCarriedOnAnotherSegment) {
 // --- a real CMU take, labels stripped --------------------------------------
 
 TEST(Labelling, RealCmuTakeLabelsRecovered) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   const Model& model = BuiltinModel();
   MarkerTrajectories real;
   ASSERT_TRUE(ReadMarkerFile(path, &real).ok());
@@ -704,7 +704,7 @@ TEST(Spikes, InjectedSpikesGoAndTheWalksFastHandStays) {
 // the three kept were square to their segment's one partner, LTHI-LKNE or
 // LUPA-LELB).
 TEST(Spikes, RealCmuJumpsKeepTheirSamplesAndInjectedSpikesGo) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   const MarkerSet& ms = BuiltinModel().marker_set;
   MarkerTrajectories real;
   ASSERT_TRUE(ReadMarkerFile(path, &real).ok());

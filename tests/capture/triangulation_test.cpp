@@ -357,8 +357,8 @@ Differences Compare(const MarkerTrajectories& ours, const MarkerTrajectories& ex
 }
 
 TEST(TriangulationReal, ReproducesPose2SimDemo) {
-  MOCAP_SHARED_OR_SKIP(calib, std::string(kDemo) + "calibration/Calib_qualisys.toml");
-  MOCAP_SHARED_OR_SKIP(trc, std::string(kDemo) + "expected/S00_P00_T01_BalancingTrial_0-100.trc");
+  MOCAP_REAL_FILE(calib, std::string(kDemo) + "calibration/Calib_qualisys.toml");
+  MOCAP_REAL_FILE(trc, std::string(kDemo) + "expected/S00_P00_T01_BalancingTrial_0-100.trc");
   CameraRig rig;
   Status st = ReadCameraRig(calib, &rig);
   ASSERT_TRUE(st.ok()) << st.message();
@@ -367,7 +367,7 @@ TEST(TriangulationReal, ReproducesPose2SimDemo) {
   ASSERT_TRUE(KeypointLayout("body25b", &layout));
   std::vector<LabelledView> views(4);
   for (int c = 0; c < 4; ++c) {
-    views[c].source = testing::SharedFile(std::string(kDemo) + "pose-associated/cam0" + std::to_string(c + 1) + "_json");
+    views[c].source = testing::RealFile(std::string(kDemo) + "pose-associated/cam0" + std::to_string(c + 1) + "_json");
     st = ReadOpenPoseFolder(views[c].source, layout, &views[c].points);
     ASSERT_TRUE(st.ok()) << st.message();
   }
@@ -439,11 +439,11 @@ TEST(TriangulationReal, ReproducesPose2SimDemo) {
 }
 
 std::string DemoJson(int camera) {
-  return testing::SharedFile(std::string(kDemo) + "pose-associated/cam0" + std::to_string(camera) + "_json");
+  return testing::RealFile(std::string(kDemo) + "pose-associated/cam0" + std::to_string(camera) + "_json");
 }
 
 TEST(TriangulationCli, WritesTrcAndRefusesBadInput) {
-  MOCAP_SHARED_OR_SKIP(calib, std::string(kDemo) + "calibration/Calib_qualisys.toml");
+  MOCAP_REAL_FILE(calib, std::string(kDemo) + "calibration/Calib_qualisys.toml");
   const std::string out = (fs::path(testing::TempDir()) / "tri.trc").string();
   testing::CliResult r = testing::RunMocap({"triangulate", calib, "--points2d", DemoJson(1), "--points2d",
                                             DemoJson(2), "--points2d", DemoJson(3), "--points2d", DemoJson(4),

@@ -264,7 +264,7 @@ TEST(Bvh, GivenUnitsAreNamed) {
 // ------------------------------------------------------------ real files
 
 TEST(Bvh, CmuWalkMatchesManifest) {
-  MOCAP_SHARED_OR_SKIP(path, "bvh/cmu_131_01_start_walk_stop.bvh");
+  MOCAP_REAL_FILE(path, "bvh/cmu_131_01_start_walk_stop.bvh");
   BvhClip clip;
   const Status s = ReadBvh(path, &clip);
   ASSERT_TRUE(s.ok()) << s.message();
@@ -343,7 +343,7 @@ TEST(Bvh, CmuWalkMatchesManifest) {
 }
 
 TEST(Bvh, MocapBankMatchesBvhPythonExpectations) {
-  MOCAP_SHARED_OR_SKIP(path, "bvh/bvhpython_test_mocapbank.bvh");
+  MOCAP_REAL_FILE(path, "bvh/bvhpython_test_mocapbank.bvh");
   BvhClip clip;
   const Status s = ReadBvh(path, &clip);
   ASSERT_TRUE(s.ok()) << s.message();
@@ -437,12 +437,12 @@ void ExpectSharedRoundTrip(const std::string& path) {
 }
 
 TEST(Bvh, CmuWalkRoundTrips) {
-  MOCAP_SHARED_OR_SKIP(path, "bvh/cmu_131_01_start_walk_stop.bvh");
+  MOCAP_REAL_FILE(path, "bvh/cmu_131_01_start_walk_stop.bvh");
   ExpectSharedRoundTrip(path);
 }
 
 TEST(Bvh, MocapBankRoundTrips) {
-  MOCAP_SHARED_OR_SKIP(path, "bvh/bvhpython_test_mocapbank.bvh");
+  MOCAP_REAL_FILE(path, "bvh/bvhpython_test_mocapbank.bvh");
   ExpectSharedRoundTrip(path);
 }
 
@@ -828,7 +828,7 @@ TEST(Bvh, RandomByteEditsNeverGiveAnInvalidAnimation) {
 }
 
 TEST(Bvh, TruncatedCmuFileFails) {
-  MOCAP_SHARED_OR_SKIP(path, "bvh/cmu_131_01_start_walk_stop.bvh");
+  MOCAP_REAL_FILE(path, "bvh/cmu_131_01_start_walk_stop.bvh");
   const std::string text = ReadText(path);
   const size_t last_value = text.find_last_not_of(" \t\r\n");
   const size_t last_start = text.find_last_of(" \t", last_value) + 1;

@@ -798,7 +798,7 @@ TEST(C3dBadInput, RandomByteCorruptionNeverCrashes) {
 // Facts from ../shared/data/real/c3d/MANIFEST.md.
 
 TEST(C3dRealFiles, Cmu8502) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   C3dFile f;
   const Status s = ReadC3d(path, &f);
   ASSERT_TRUE(s.ok()) << s.message();
@@ -956,7 +956,7 @@ TEST(C3dRealFiles, EzC3dVicon) {
 }
 
 TEST(C3dRealFiles, PyCgmSampleStatic) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/pycgm_Sample_Static.c3d");
+  MOCAP_REAL_FILE(path, "c3d/pycgm_Sample_Static.c3d");
   C3dFile f;
   const Status s = ReadC3d(path, &f);
   ASSERT_TRUE(s.ok()) << s.message();

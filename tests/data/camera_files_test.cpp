@@ -145,7 +145,7 @@ TEST(CameraFiles, YamlMillimetresAndZUp) {
 }
 
 TEST(CameraFiles, ReadsPose2SimToml) {
-  MOCAP_SHARED_OR_SKIP(path, kToml);
+  MOCAP_REAL_FILE(path, kToml);
   CameraRig rig;
   const Status s = ReadCameraRig(path, &rig);
   ASSERT_TRUE(s.ok()) << s.message();
@@ -176,8 +176,8 @@ TEST(CameraFiles, ReadsPose2SimToml) {
 }
 
 TEST(CameraFiles, QualisysQcaAgreesWithPose2SimToml) {
-  MOCAP_SHARED_OR_SKIP(toml_path, kToml);
-  MOCAP_SHARED_OR_SKIP(qca_path, kQca);
+  MOCAP_REAL_FILE(toml_path, kToml);
+  MOCAP_REAL_FILE(qca_path, kQca);
   CameraRig toml, qca;
   ASSERT_TRUE(ReadCameraRig(toml_path, &toml).ok());
   const Status s = ReadCameraRig(qca_path, &qca);
@@ -224,7 +224,7 @@ std::vector<double> MedianReprojection(const CameraRig& rig, const MarkerTraject
       char file[128];
       std::snprintf(file, sizeof file, "multicam_pose2sim_demo/pose-associated/cam%02d_json/cam%02d.%04d.json", c + 1,
                     c + 1, frame);
-      const std::string path = ::mocap::testing::SharedFile(file);
+      const std::string path = ::mocap::testing::RealFile(file);
       EXPECT_FALSE(path.empty()) << file;
       if (path.empty()) continue;
       const nlohmann::json json = nlohmann::json::parse(Slurp(path), nullptr, false);
@@ -257,9 +257,9 @@ std::vector<double> MedianReprojection(const CameraRig& rig, const MarkerTraject
 }
 
 TEST(CameraFiles, CalibrationsReprojectPose2SimPointsOntoDetections) {
-  MOCAP_SHARED_OR_SKIP(toml_path, kToml);
-  MOCAP_SHARED_OR_SKIP(qca_path, kQca);
-  MOCAP_SHARED_OR_SKIP(trc_path, "multicam_pose2sim_demo/expected/S00_P00_T01_BalancingTrial_0-100.trc");
+  MOCAP_REAL_FILE(toml_path, kToml);
+  MOCAP_REAL_FILE(qca_path, kQca);
+  MOCAP_REAL_FILE(trc_path, "multicam_pose2sim_demo/expected/S00_P00_T01_BalancingTrial_0-100.trc");
   MarkerTrajectories trc;
   ASSERT_TRUE(ReadTrc(trc_path, &trc).ok());
   for (const std::string& path : {toml_path, qca_path}) {
@@ -321,7 +321,7 @@ TEST(CameraFiles, TomlRefusesBadInput) {
 
   // Truncation: a cut between sections leaves a valid, shorter file (TOML cannot
   // tell); every other cut is refused, and no cut gives different numbers.
-  MOCAP_SHARED_OR_SKIP(path, kToml);
+  MOCAP_REAL_FILE(path, kToml);
   const std::string full = Slurp(path);
   CameraRig whole;
   ASSERT_TRUE(ReadCameraRig(path, &whole).ok());
@@ -344,7 +344,7 @@ TEST(CameraFiles, TomlRefusesBadInput) {
 }
 
 TEST(CameraFiles, QcaRefusesBadInput) {
-  MOCAP_SHARED_OR_SKIP(path, kQca);
+  MOCAP_REAL_FILE(path, kQca);
   const std::string full = Slurp(path);
   const std::string dir = TempDir();
   int n = 0;

@@ -287,7 +287,7 @@ struct RawGltf {
 // Real files: MANIFEST facts
 
 TEST(GltfRead, CesiumManManifestFacts) {
-  MOCAP_SHARED_OR_SKIP(path, kCesiumMan);
+  MOCAP_REAL_FILE(path, kCesiumMan);
   Animation a;
   GltfInfo info;
   ASSERT_TRUE(ReadGltf(path, &a, &info).ok());
@@ -365,7 +365,7 @@ TEST(GltfRead, CesiumManManifestFacts) {
 }
 
 TEST(GltfRead, RiggedFigureManifestFacts) {
-  MOCAP_SHARED_OR_SKIP(path, kRiggedFigure);
+  MOCAP_REAL_FILE(path, kRiggedFigure);
   Animation a;
   GltfInfo info;
   ASSERT_TRUE(ReadGltf(path, &a, &info).ok());
@@ -426,12 +426,12 @@ void CheckAgainstRawNodeTree(const std::string& path, const std::vector<int>& ke
 }
 
 TEST(GltfRead, CesiumManJointsMatchRawNodeTreeAtKeyTimes) {
-  MOCAP_SHARED_OR_SKIP(path, kCesiumMan);
+  MOCAP_REAL_FILE(path, kCesiumMan);
   CheckAgainstRawNodeTree(path, {0, 1, 17, 30, 47});
 }
 
 TEST(GltfRead, RiggedFigureJointsMatchRawNodeTreeAtKeyTimes) {
-  MOCAP_SHARED_OR_SKIP(path, kRiggedFigure);
+  MOCAP_REAL_FILE(path, kRiggedFigure);
   CheckAgainstRawNodeTree(path, {0, 5, 16, 30});
 }
 
@@ -499,12 +499,12 @@ void CheckSkinning(const std::string& path, const std::vector<int>& keys) {
 }
 
 TEST(GltfRead, CesiumManSkinningMatchesRawGltf) {
-  MOCAP_SHARED_OR_SKIP(path, kCesiumMan);
+  MOCAP_REAL_FILE(path, kCesiumMan);
   CheckSkinning(path, {10, 33});
 }
 
 TEST(GltfRead, RiggedFigureSkinningMatchesRawGltf) {
-  MOCAP_SHARED_OR_SKIP(path, kRiggedFigure);
+  MOCAP_REAL_FILE(path, kRiggedFigure);
   CheckSkinning(path, {12, 30});
 }
 
@@ -836,17 +836,17 @@ void RoundTrip(const std::string& path, bool binary) {
 }
 
 TEST(GltfRoundTrip, CesiumManGlbKeepsJointWorldPositions) {
-  MOCAP_SHARED_OR_SKIP(path, kCesiumMan);
+  MOCAP_REAL_FILE(path, kCesiumMan);
   RoundTrip(path, true);
 }
 
 TEST(GltfRoundTrip, RiggedFigureGlbKeepsJointWorldPositions) {
-  MOCAP_SHARED_OR_SKIP(path, kRiggedFigure);
+  MOCAP_REAL_FILE(path, kRiggedFigure);
   RoundTrip(path, true);
 }
 
 TEST(GltfRoundTrip, RiggedFigureTextGltfKeepsJointWorldPositions) {
-  MOCAP_SHARED_OR_SKIP(path, kRiggedFigure);
+  MOCAP_REAL_FILE(path, kRiggedFigure);
   RoundTrip(path, false);
 }
 
@@ -1157,7 +1157,7 @@ TEST(GltfValidator, RejectsABrokenFile) {
 
 TEST(GltfValidator, CesiumManAsWeWriteIt) {
   MOCAP_VALIDATOR_OR_SKIP();
-  MOCAP_SHARED_OR_SKIP(path, kCesiumMan);
+  MOCAP_REAL_FILE(path, kCesiumMan);
   Animation a;
   ASSERT_TRUE(ReadGltf(path, &a).ok());
   const std::string out = TempDir() + "/cesium.glb";
@@ -1167,7 +1167,7 @@ TEST(GltfValidator, CesiumManAsWeWriteIt) {
 
 TEST(GltfValidator, RiggedFigureAsWeWriteIt) {
   MOCAP_VALIDATOR_OR_SKIP();
-  MOCAP_SHARED_OR_SKIP(path, kRiggedFigure);
+  MOCAP_REAL_FILE(path, kRiggedFigure);
   Animation a;
   ASSERT_TRUE(ReadGltf(path, &a).ok());
   const std::string out = TempDir() + "/rigged.glb";

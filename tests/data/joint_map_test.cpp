@@ -145,7 +145,7 @@ TEST(JointMap, HandWorkedDifferentRestRotations) {
 }
 
 TEST(JointMap, CmuBvhDrivesTheHumanoid) {
-  MOCAP_SHARED_OR_SKIP(path, "bvh/cmu_131_01_start_walk_stop.bvh");
+  MOCAP_REAL_FILE(path, "bvh/cmu_131_01_start_walk_stop.bvh");
   BvhClip clip;
   ASSERT_TRUE(ReadBvh(path, &clip).ok());
   const Skeleton& src = clip.animation.skeleton;

@@ -80,7 +80,7 @@ TEST(Mot, RoundTripsAndKeepsOpenSimHeader) {
 }
 
 TEST(Mot, ReadsSharedOpenSimResult) {
-  MOCAP_SHARED_OR_SKIP(path, "opensim_gait2354_subject01/expected/subject01_walk1_ik.mot");
+  MOCAP_REAL_FILE(path, "opensim_gait2354_subject01/expected/subject01_walk1_ik.mot");
   MotTable t;
   ASSERT_TRUE(ReadMot(path, &t).ok()) << ReadMot(path, &t).message();
   EXPECT_EQ(t.num_rows(), 73);

@@ -342,10 +342,10 @@ TEST(OsimModel, HandWorkedPinAndUniversal) {
 // FK of OpenSim's own IK answer must put the model's markers on the measured
 // ones: checks the whole model reading and kinematics against OpenSim.
 TEST(OsimModel, SharedGait2354ForwardKinematicsMatchesOpenSimSolution) {
-  MOCAP_SHARED_OR_SKIP(osim, "opensim_gait2354_subject01/subject01_simbody.osim");
-  MOCAP_SHARED_OR_SKIP(mot, "opensim_gait2354_subject01/expected/subject01_walk1_ik.mot");
-  MOCAP_SHARED_OR_SKIP(trc, "opensim_gait2354_subject01/subject01_walk1.trc");
-  MOCAP_SHARED_OR_SKIP(setup_path, "opensim_gait2354_subject01/subject01_Setup_IK.xml");
+  MOCAP_REAL_FILE(osim, "opensim_gait2354_subject01/subject01_simbody.osim");
+  MOCAP_REAL_FILE(mot, "opensim_gait2354_subject01/expected/subject01_walk1_ik.mot");
+  MOCAP_REAL_FILE(trc, "opensim_gait2354_subject01/subject01_walk1.trc");
+  MOCAP_REAL_FILE(setup_path, "opensim_gait2354_subject01/subject01_Setup_IK.xml");
   OsimModel model;
   ASSERT_TRUE(ReadOsimModel(osim, &model).ok()) << ReadOsimModel(osim, &model).message();
   EXPECT_EQ(model.bodies.size(), 12u);

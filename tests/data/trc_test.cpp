@@ -77,7 +77,7 @@ void ExpectRefused(const std::string& text, const std::string& cause_fragment) {
 }
 
 TEST(Trc, ReadsOpenSimWalk) {
-  MOCAP_SHARED_OR_SKIP(path, "opensim_gait2354_subject01/subject01_walk1.trc");
+  MOCAP_REAL_FILE(path, "opensim_gait2354_subject01/subject01_walk1.trc");
   MarkerTrajectories m;
   TrcInfo info;
   ASSERT_TRUE(ReadTrc(path, &m, &info).ok());
@@ -131,7 +131,7 @@ TEST(Trc, ReadsOpenSimWalk) {
 }
 
 TEST(Trc, ReadsOpenSimStatic) {
-  MOCAP_SHARED_OR_SKIP(path, "opensim_gait2354_subject01/subject01_static.trc");
+  MOCAP_REAL_FILE(path, "opensim_gait2354_subject01/subject01_static.trc");
   MarkerTrajectories m;
   TrcInfo info;
   ASSERT_TRUE(ReadTrc(path, &m, &info).ok());
@@ -144,7 +144,7 @@ TEST(Trc, ReadsOpenSimStatic) {
 }
 
 TEST(Trc, ReadsPose2SimMetres) {
-  MOCAP_SHARED_OR_SKIP(path, "multicam_pose2sim_demo/expected/S00_P00_T01_BalancingTrial_0-100.trc");
+  MOCAP_REAL_FILE(path, "multicam_pose2sim_demo/expected/S00_P00_T01_BalancingTrial_0-100.trc");
   MarkerTrajectories m;
   TrcInfo info;
   ASSERT_TRUE(ReadTrc(path, &m, &info).ok());
@@ -252,7 +252,7 @@ TEST(Trc, ToleratesLayoutVariants) {
 }
 
 TEST(Trc, RoundTripsRealFile) {
-  MOCAP_SHARED_OR_SKIP(path, "opensim_gait2354_subject01/subject01_walk1.trc");
+  MOCAP_REAL_FILE(path, "opensim_gait2354_subject01/subject01_walk1.trc");
   MarkerTrajectories original;
   ASSERT_TRUE(ReadTrc(path, &original).ok());
   for (const char* units : {"mm", "m", "cm"}) {
@@ -346,7 +346,7 @@ TEST(Trc, RefusesTruncatedFiles) {
 }
 
 TEST(Trc, RefusesTruncatedRealFile) {
-  MOCAP_SHARED_OR_SKIP(path, "opensim_gait2354_subject01/subject01_walk1.trc");
+  MOCAP_REAL_FILE(path, "opensim_gait2354_subject01/subject01_walk1.trc");
   const std::string full = Slurp(path);
   // A cut inside the very last number can leave a shorter valid number ("169.86432"):
   // undetectable in a text format. Every cut before the last cell must be refused.
@@ -385,7 +385,7 @@ TEST(Trc, RefusesLyingCounts) {
                 "NumMarkers says 2147483647");
   ExpectRefused(ReplaceOnce(SmallTrc(), "100\t100\t4\t3\t", "100\t100\t-4\t3\t"), "NumFrames");
 
-  MOCAP_SHARED_OR_SKIP(path, "opensim_gait2354_subject01/subject01_walk1.trc");
+  MOCAP_REAL_FILE(path, "opensim_gait2354_subject01/subject01_walk1.trc");
   // Drop the last 11 rows of the 151.
   std::string text = Slurp(path);
   for (int i = 0; i < 11; ++i) text.erase(text.find_last_of('\n', text.size() - 2) + 1);

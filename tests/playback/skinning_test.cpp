@@ -380,7 +380,7 @@ Camera ExpectGltfSilhouetteMatches(const Animation& animation, const char* name)
 // CesiumMan (glTF sample model, CC-BY 4.0): textured, 19 joints, skinned with up to 4 influences.
 TEST(Skinning, CesiumManSilhouetteMatchesCpuSkinning) {
   ASSERT_NE(Context(), nullptr);
-  MOCAP_SHARED_OR_SKIP(path, "gltf/CesiumMan.glb");
+  MOCAP_REAL_FILE(path, "gltf/CesiumMan.glb");
   Animation animation;
   const Status read = ReadGltf(path, &animation);
   if (!read.ok() && read.message().find("not implemented") != std::string::npos)
@@ -435,7 +435,7 @@ TEST(Skinning, CesiumManSilhouetteMatchesCpuSkinning) {
 // RiggedFigure (Khronos sample, CC-BY 4.0; Blender re-export): 19 joints, STEP + LINEAR samplers, untextured.
 TEST(Skinning, RiggedFigureSilhouetteMatchesCpuSkinning) {
   ASSERT_NE(Context(), nullptr);
-  MOCAP_SHARED_OR_SKIP(path, "gltf/RiggedFigure_blender_reexport.glb");
+  MOCAP_REAL_FILE(path, "gltf/RiggedFigure_blender_reexport.glb");
   Animation animation;
   const Status read = ReadGltf(path, &animation);
   ASSERT_TRUE(read.ok()) << read.message();

@@ -262,7 +262,7 @@ std::vector<std::vector<std::string>> ReadCsv(const std::string& path) {
 }
 
 TEST(Studio, TakeFolderTruthAndOcclusion) {
-  MOCAP_SHARED_OR_SKIP(bvh, "bvh/cmu_131_01_start_walk_stop.bvh");
+  MOCAP_REAL_FILE(bvh, "bvh/cmu_131_01_start_walk_stop.bvh");
   StudioOptions o = SmallTake(bvh);
   o.calibration = true;
   const TakeRun run = RunTake("take", o);
@@ -354,7 +354,7 @@ TEST(Studio, TakeFolderTruthAndOcclusion) {
 }
 
 TEST(Studio, SeedsAndLosslessVideo) {
-  MOCAP_SHARED_OR_SKIP(bvh, "bvh/cmu_131_01_start_walk_stop.bvh");
+  MOCAP_REAL_FILE(bvh, "bvh/cmu_131_01_start_walk_stop.bvh");
   StudioOptions o = SmallTake(bvh);
   o.num_cameras = 2;
   o.seconds = 0.1;
@@ -403,7 +403,7 @@ TEST(Studio, SeedsAndLosslessVideo) {
 }
 
 TEST(Studio, MarkerFileRendersItsMarkers) {
-  MOCAP_SHARED_OR_SKIP(c3d, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(c3d, "c3d/cmu_85_02.c3d");
   StudioOptions o = SmallTake(c3d);
   o.num_cameras = 2;
   o.seconds = 0.1;

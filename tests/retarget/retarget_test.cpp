@@ -26,13 +26,13 @@
 namespace mocap {
 namespace {
 
-using testing::SharedFile;
+using testing::RealFile;
 using testing::SourceFile;
 
 const Animation& CmuWalk() {
   static const Animation clip = [] {
     Animation a;
-    std::string path = SharedFile("bvh/cmu_131_01_start_walk_stop.bvh");
+    std::string path = RealFile("bvh/cmu_131_01_start_walk_stop.bvh");
     if (path.empty()) path = SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh");
     EXPECT_TRUE(ReadAnimationFile(path, &a).ok());
     return a;
@@ -233,11 +233,11 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
   const std::string rig_name = GetParam();
   Animation rig;
   if (rig_name == "cesium") {
-    MOCAP_SHARED_OR_SKIP(path, "gltf/CesiumMan.glb");
+    MOCAP_REAL_FILE(path, "gltf/CesiumMan.glb");
     ASSERT_TRUE(ReadAnimationFile(path, &rig).ok());
   } else if (rig_name == "riggedfigure") {
     // Blender's re-export stands it along +Z in glTF's Y-up world (lying on its back).
-    MOCAP_SHARED_OR_SKIP(path, "gltf/RiggedFigure_blender_reexport.glb");
+    MOCAP_REAL_FILE(path, "gltf/RiggedFigure_blender_reexport.glb");
     ASSERT_TRUE(ReadAnimationFile(path, &rig).ok());
   } else {
     ASSERT_TRUE(BuildRigPreset(rig_name, 0, &rig).ok());

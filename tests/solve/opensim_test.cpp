@@ -25,9 +25,9 @@ struct Shared {
   MotTable reference, alternative;
 };
 
-// Loads the shared gait2354 case; false (test skipped) when absent.
+// Loads the gait2354 case (tests/data/real); false (test failed) when absent.
 bool LoadShared(Shared* s) {
-  const std::string dir = ::mocap::testing::SharedFile("opensim_gait2354_subject01");
+  const std::string dir = ::mocap::testing::RealFile("opensim_gait2354_subject01");
   if (dir.empty()) return false;
   EXPECT_TRUE(ReadOsimModel(dir + "/subject01_simbody.osim", &s->model).ok());
   EXPECT_TRUE(ReadOsimIkSetup(dir + "/subject01_Setup_IK.xml", &s->setup).ok());
@@ -68,7 +68,7 @@ TEST(OpenSimIk, RefusesInvalidOptionsAndInputs) {
   o.function_tolerance = -1;
   EXPECT_FALSE(o.IsValid(&why));
   Shared s;
-  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  if (!LoadShared(&s)) FAIL() << "in-repo tests/data/real/opensim_gait2354_subject01 missing";
   OpenSimIkTasks tasks;
   OsimIkSetup bad = s.setup;
   bad.coordinate_tasks.push_back({"no_such_coordinate", true, 1.0, "default_value", 0.0});
@@ -84,7 +84,7 @@ TEST(OpenSimIk, RefusesInvalidOptionsAndInputs) {
 
 TEST(OpenSimIk, AnalyticJacobianMatchesFiniteDifferences) {
   Shared s;
-  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  if (!LoadShared(&s)) FAIL() << "in-repo tests/data/real/opensim_gait2354_subject01 missing";
   const std::vector<double> q = ReferenceQ(s.model, s.reference, 10);
   std::vector<Eigen::Vector3d> pos;
   Eigen::MatrixXd jac;
@@ -111,7 +111,7 @@ TEST(OpenSimIk, AnalyticJacobianMatchesFiniteDifferences) {
 // Markers made by our FK at OpenSim's solution: IK must give that pose back.
 TEST(OpenSimIk, RecoversSyntheticPoses) {
   Shared s;
-  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  if (!LoadShared(&s)) FAIL() << "in-repo tests/data/real/opensim_gait2354_subject01 missing";
   OsimIkSetup setup = s.setup;
   setup.coordinate_tasks.clear();
   MarkerTrajectories synth;
@@ -145,7 +145,7 @@ TEST(OpenSimIk, RecoversSyntheticPoses) {
 // The acceptance case: OpenSim's own result for subject01 walk1.
 TEST(OpenSimIk, ReproducesOpenSimGait2354Walk) {
   Shared s;
-  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
+  if (!LoadShared(&s)) FAIL() << "in-repo tests/data/real/opensim_gait2354_subject01 missing";
   OpenSimIkTasks tasks;
   ASSERT_TRUE(ResolveOpenSimIkTasks(s.model, s.setup, s.markers, &tasks).ok());
   int first = 0, last = 0;
@@ -204,8 +204,8 @@ TEST(OpenSimIk, ReproducesOpenSimGait2354Walk) {
 // Inf) of the same case: the model has no constraints, so the same answer.
 TEST(OpenSimIk, OpenSim3SetupWithInfinityGivesTheSameMotion) {
   Shared s;
-  if (!LoadShared(&s)) GTEST_SKIP() << "shared opensim_gait2354_subject01 absent";
-  const std::string src = ::mocap::testing::SharedFile("opensim_gait2354_subject01/subject01_Setup_IK.xml");
+  if (!LoadShared(&s)) FAIL() << "in-repo tests/data/real/opensim_gait2354_subject01 missing";
+  const std::string src = ::mocap::testing::RealFile("opensim_gait2354_subject01/subject01_Setup_IK.xml");
   std::string text;
   ASSERT_TRUE(ReadFileText(src, &text).ok());
   const size_t a = text.find("<IKTaskSet"), b = text.find("</IKTaskSet>");

@@ -284,8 +284,8 @@ Eigen::Vector3d MeanOf(const MarkerTrajectories& t, const std::string& label) {
 //   Hips are printed, not gated: Davis's regression is itself 1-3 cm from
 //   the functional or imaged centre, and our hips follow the pelvis's scale.
 TEST(CalibrateReal, PlugInGaitStaticAgainstNexusJointCentres) {
-  MOCAP_SHARED_OR_SKIP(static_path, "c3d/pycgm_Sample_Static.c3d");
-  MOCAP_SHARED_OR_SKIP(vsk_path, "c3d/pycgm_Sample_SM.vsk");
+  MOCAP_REAL_FILE(static_path, "c3d/pycgm_Sample_Static.c3d");
+  MOCAP_REAL_FILE(vsk_path, "c3d/pycgm_Sample_SM.vsk");
   std::ifstream vsk(vsk_path);
   std::stringstream text;
   text << vsk.rdbuf();

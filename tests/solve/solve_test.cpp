@@ -482,7 +482,7 @@ MarkerTrajectories FirstFrames(const MarkerTrajectories& all, int frames) {
 // them with the smoother, the gate (RMS <= 10 mm, no frame's worst
 // marker above 30 mm), and nothing printed by Ceres (glog) on the way.
 TEST(SolveReal, Cmu85_02First400Frames) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories all;
   ASSERT_TRUE(ReadMarkerFile(path, &all).ok());
   const MarkerTrajectories t = FirstFrames(all, 400);
@@ -512,7 +512,7 @@ TEST(SolveReal, Cmu85_02First400Frames) {
 // motion lets it go at frame 421. The backward pass solves frames 421..0 again
 // from the first good frame after them: the arm is in place from the start.
 TEST(SolveReal, Cmu85_02WrongStartBasinIsLeftBackwards) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories all;
   ASSERT_TRUE(ReadMarkerFile(path, &all).ok());
   Subject calibrated;
@@ -562,7 +562,7 @@ TEST(SolveReal, Cmu85_02WrongStartBasinIsLeftBackwards) {
 // RBAC-C7 183 -> 131 mm, T10-C7 233 -> 196 mm), so a rigid-segment model must
 // leave one of them far off.
 TEST(SolveReal, DISABLED_Cmu85_02WholeClip) {
-  MOCAP_SHARED_OR_SKIP(path, "c3d/cmu_85_02.c3d");
+  MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories t;
   ASSERT_TRUE(ReadMarkerFile(path, &t).ok());
   const Subject s = BuiltinSubject();

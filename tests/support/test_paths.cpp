@@ -9,12 +9,14 @@
 
 namespace mocap::testing {
 
+std::string RealFile(const std::string& relative) {
+  const std::string path = std::string(MOCAP_TEST_DATA) + "/data/real/" + relative;
+  return std::filesystem::exists(path) ? path : std::string();
+}
+
 std::string SharedFile(const std::string& relative) {
-  for (const std::string& root : {std::string(MOCAP_TEST_DATA) + "/data/real", std::string(MOCAP_SHARED_DATA)}) {
-    const std::string path = root + "/" + relative;
-    if (std::filesystem::exists(path)) return path;
-  }
-  return std::string();
+  const std::string path = std::string(MOCAP_SHARED_DATA) + "/" + relative;
+  return std::filesystem::exists(path) ? path : std::string();
 }
 
 std::string TestFile(const std::string& relative) { return std::string(MOCAP_TEST_DATA) + "/" + relative; }

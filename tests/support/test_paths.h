@@ -12,9 +12,11 @@
 
 namespace mocap::testing {
 
-// A real data file by its path in the shared layout ("c3d/cmu_85_02.c3d"):
-// the in-repo copy under tests/data/real, else ../shared/data/real, else ""
-// when neither has it.
+// A real file by its path in the shared layout ("c3d/cmu_85_02.c3d"): the
+// in-repo copy under tests/data/real (permissive licences), "" when absent.
+std::string RealFile(const std::string& relative);
+// A GPL real file (the ezc3d samples), only ever read from
+// ../shared/data/real; "" when the shared set is not beside the clone.
 std::string SharedFile(const std::string& relative);
 // Path under tests/ (fixtures copied into the repo).
 std::string TestFile(const std::string& relative);
@@ -29,10 +31,15 @@ std::string ReadBytes(const std::string& path);
 
 }  // namespace mocap::testing
 
-// Skips the current test when a real file is in neither place (only the GPL
-// files can be missing: they are never copied into the repo).
-#define MOCAP_SHARED_OR_SKIP(var, relative)                                       \
-  const std::string var = ::mocap::testing::SharedFile(relative);                 \
-  if (var.empty())                                                                \
-  GTEST_SKIP() << "real data file absent: ../shared/data/real/" << (relative)     \
-               << " (GPL, not copied into tests/data/real: put the shared set beside the clone)"
+// An in-repo real file; the test fails (it never skips) when the copy is missing.
+#define MOCAP_REAL_FILE(var, relative)                          \
+  const std::string var = ::mocap::testing::RealFile(relative); \
+  if (var.empty()) FAIL() << "in-repo real file missing: tests/data/real/" << (relative)
+
+// Skips the current test when a GPL file is absent (../shared/data/real is
+// not beside the clone): those are never copied into the repo.
+#define MOCAP_SHARED_OR_SKIP(var, relative)                             \
+  const std::string var = ::mocap::testing::SharedFile(relative);       \
+  if (var.empty())                                                      \
+  GTEST_SKIP() << "GPL file absent: ../shared/data/real/" << (relative) \
+               << " (not copied into tests/data/real: put the shared set beside the clone)"
