@@ -35,7 +35,7 @@ namespace mocap::app {
 namespace {
 
 struct PlayArgs {
-  std::string motion, out, size = "640x360", camera = "pov";
+  std::string motion, out, size = "640x360", camera = "follow", inset;
   std::string report;  // report.json to add the play entry to; empty: none
   double seconds = 8.0, fps = 30.0, major = 6.0, minor = 2.5, lane = 0.0, jump_spin = 0.0;
   std::vector<double> jump_direction;
@@ -115,7 +115,9 @@ int Run(const PlayArgs& a, bool seconds_given) {
     return ReportError("--size: '" + a.size + "' is not WxH within 16x16 .. 7680x4320");
   if (!(a.fps >= 1 && a.fps <= 240)) return ReportError("--fps: must be in [1, 240]");
   if (!(a.seconds > 0 && a.seconds <= 600)) return ReportError("--seconds: must be in (0, 600]");
-  if (a.camera != "pov" && a.camera != "orbit") return ReportError("--camera: must be pov or orbit");
+  TorusCameraKind camera = TorusCameraKind::kFollow;
+  if (!ParseTorusCamera(a.camera, &camera)) return ReportError("--camera: '" + a.camera + "' must be follow, pov or orbit");
+  if (!a.inset.empty() && a.inset != "pov") return ReportError("--inset: '" + a.inset + "' must be pov");
   if (!a.jump_direction.empty() && a.jump_direction.size() != 3)
     return ReportError("--jump-direction: needs three numbers X,Y,Z");
 
@@ -123,7 +125,8 @@ int Run(const PlayArgs& a, bool seconds_given) {
   po.width = w;
   po.height = h;
   po.msaa_samples = a.msaa;
-  po.camera = a.camera == "orbit" ? TorusCameraKind::kOrbit : TorusCameraKind::kPov;
+  po.camera = camera;
+  po.inset_pov = a.inset == "pov";
   po.scene.torus.major = a.major;
   po.scene.torus.minor = a.minor;
   po.jump.enabled = !a.no_jump;
@@ -177,7 +180,12 @@ int Run(const PlayArgs& a, bool seconds_given) {
     }
     // A window without --seconds plays until it is closed.
     const bool until_closed = a.window && !seconds_given;
-    const int frames = static_cast<int>(std::lround(a.seconds * a.fps));
+    // Without --seconds a clip plays once, for its own length (its last frame
+    // included); the builtin walk is made as long as asked (8 s by default).
+    const bool builtin = a.motion.rfind("builtin:", 0) == 0;
+    const double clip_seconds = anim.motion.duration();
+    const int frames = seconds_given || builtin ? static_cast<int>(std::lround(a.seconds * a.fps))
+                                                : static_cast<int>(std::floor(clip_seconds * a.fps + 1e-9)) + 1;
     std::vector<unsigned char> rgba(static_cast<size_t>(w) * h * 4);
     const auto t0 = std::chrono::steady_clock::now();
     const auto frame_period = std::chrono::duration<double>(1.0 / a.fps);
@@ -202,8 +210,10 @@ int Run(const PlayArgs& a, bool seconds_given) {
           std::printf("play: click at (%d, %d), t=%.3f s: no floor direction there\n", c.x, c.y, player.time());
         std::fflush(stdout);
       }
-      if (in.toggle_camera)
-        player.SetCamera(player.camera() == TorusCameraKind::kPov ? TorusCameraKind::kOrbit : TorusCameraKind::kPov);
+      if (in.toggle_camera)  // follow -> pov -> orbit -> follow
+        player.SetCamera(player.camera() == TorusCameraKind::kFollow ? TorusCameraKind::kPov
+                         : player.camera() == TorusCameraKind::kPov  ? TorusCameraKind::kOrbit
+                                                                     : TorusCameraKind::kFollow);
       if (in.toggle_pause) paused = !paused;
       if (in.quit) break;
       // Real time: each frame waits for its slot; a slow frame delays the rest (no frames are skipped).
@@ -228,6 +238,11 @@ int Run(const PlayArgs& a, bool seconds_given) {
                               {"fps", a.fps},
                               {"codec", codec},
                               {"camera", a.camera},
+                              {"inset", a.inset},
+                              {"seconds", shown / a.fps},
+                              {"clip_seconds", clip_seconds},
+                              {"looped", !builtin && shown > std::floor(clip_seconds * a.fps + 1e-9) + 1},
+                              {"camera_cuts", player.follow_camera().cuts()},
                               {"jumps", player.character().jumps()},
                               {"render_seconds", secs},
                               {"render_fps", secs > 0 ? shown / secs : 0.0},
@@ -259,8 +274,14 @@ void RegisterPlay(CLI::App& app, int* exit_code) {
   cmd->add_option("MOTION", a->motion, "Motion: .bvh .glb .gltf, or builtin:pman-walk")->required();
   cmd->add_option("--out", a->out, "Output (optional with --window): VIDEO.mp4 (H.264, else mp4v), .mkv (FFV1), .avi (MJPG), or a PNG folder");
   cmd->add_option("--size", a->size, "Image size WxH (default 640x360)");
-  CLI::Option* seconds = cmd->add_option("--seconds", a->seconds, "Length in seconds (default 8; a window without it plays until closed)");
-  cmd->add_option("--camera", a->camera, "pov (the character's view of the ball) or orbit (default pov)");
+  CLI::Option* seconds = cmd->add_option(
+      "--seconds", a->seconds,
+      "Length in seconds (default: the clip's own length, once; 8 for builtin:pman-walk; longer than the clip "
+      "loops it, walking on round the ring; a window without it plays until closed)");
+  cmd->add_option("--camera", a->camera,
+                  "follow (third person, the whole character in frame), pov (the character's view of the ball) or "
+                  "orbit (a lap of the ring); default follow");
+  cmd->add_option("--inset", a->inset, "pov: the character's view as a picture-in-picture, top right");
   cmd->add_option("--fps", a->fps, "Frames per second (default 30)");
   cmd->add_option("--msaa", a->msaa, "0 or 4 samples (default 0)");
   cmd->add_option("--threads", a->threads, "llvmpipe render threads (LP_NUM_THREADS; default all cores)");

@@ -673,13 +673,13 @@ std::string Base64(const std::vector<uint8_t>& bytes) {
 
 // The retargeted clip in the torus scene at `count` times spread over it, as
 // PNG bytes: `mocap play`'s defaults (ring wrap, torus-floor foot IK, orbit
-// or POV camera).
+// or POV camera, or the follow camera by default).
 Status RenderStills(const Animation& anim, const ReportHtmlOptions& o, std::vector<std::vector<uint8_t>>* pngs,
                     std::vector<double>* times) {
   TorusPlayerOptions po;
   po.width = o.still_width;
   po.height = o.still_height;
-  po.camera = o.still_camera == "pov" ? TorusCameraKind::kPov : TorusCameraKind::kOrbit;
+  if (!ParseTorusCamera(o.still_camera, &po.camera)) return Status::Error("stills: unknown camera " + o.still_camera);
   po.jump.enabled = false;
   const double duration = std::max(0.0, anim.motion.duration());
   if (po.camera == TorusCameraKind::kOrbit) {
@@ -797,7 +797,8 @@ bool ReportHtmlOptions::IsValid(std::string* error) const {
   if (stills < 0 || stills > 12) return fail("stills must be in [0, 12]");
   if (still_width < 16 || still_width > 1920 || still_height < 16 || still_height > 1080)
     return fail("still size must be within 16x16 .. 1920x1080");
-  if (still_camera != "orbit" && still_camera != "pov") return fail("still_camera must be orbit or pov");
+  TorusCameraKind kind;
+  if (!ParseTorusCamera(still_camera, &kind)) return fail("still_camera must be follow, orbit or pov");
   if (max_heatmap_columns < 10 || max_heatmap_columns > 10000)
     return fail("max_heatmap_columns must be in [10, 10000]");
   return true;
@@ -1096,7 +1097,8 @@ void RegisterReport(CLI::App& app, int* exit_code) {
   cmd->add_option("--take", o->take_dir, "Take folder, for its truth/ (default: found from report.json)");
   cmd->add_option("--out", o->out_file, "HTML file to write (default DIR/report.html; written atomically)");
   cmd->add_option("--stills", o->stills, "Torus playback stills to embed (default 3, 0 = none)");
-  cmd->add_option("--still-camera", o->still_camera, "orbit or pov (default orbit)");
+  cmd->add_option("--still-camera", o->still_camera,
+                  "follow (third person), orbit or pov (the character's view); default follow");
   cmd->callback([o, exit_code]() {
     ReportHtmlSummary summary;
     if (Status st = WriteReportHtml(*o, &summary); !st.ok()) {

@@ -50,7 +50,7 @@ struct ReportHtmlOptions {
   std::string take_dir;
   int stills = 3;                            // torus stills, 0..12
   int still_width = 320, still_height = 180;  // px, 16..1920 x 16..1080
-  std::string still_camera = "orbit";        // "orbit" (flies round the ring) or "pov" (the character's view)
+  std::string still_camera = "follow";       // "follow" (third person), "orbit" (flies round the ring) or "pov"
   int max_heatmap_columns = 600;             // frames are binned down to this many columns (worst per bin)
   bool IsValid(std::string* error) const;
 };

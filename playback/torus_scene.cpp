@@ -353,6 +353,10 @@ bool TorusPlayerOptions::IsValid(std::string* error) const {
   rt.supersample = supersample;
   EngineOptions eo;
   eo.dt = dt;
+  FollowCameraOptions follow_checked = follow;  // its size and field of view are the player's
+  follow_checked.width = width;
+  follow_checked.height = height;
+  follow_checked.hfov = std::clamp(hfov, 0.2, 2.9);
   if (!rt.IsValid(&e)) {
   } else if (!eo.IsValid(&e)) {
   } else if (!scene.IsValid(&e)) {
@@ -364,6 +368,8 @@ bool TorusPlayerOptions::IsValid(std::string* error) const {
     e = "orbit_period must be in (0.5, 1e4) s";
   } else if (!std::isfinite(orbit_behind)) {
     e = "orbit_behind must be finite";
+  } else if (!follow_checked.IsValid(&e)) {
+    e = "follow: " + e;
   } else if (!(light_restitution >= 0 && light_restitution <= 1)) {
     e = "light_restitution must be in [0, 1]";
   } else {
@@ -401,6 +407,20 @@ Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& sk
     po.color = {0.85f, 0.55f, 0.35f, 1.0f};
     MOCAP_RETURN_IF_ERROR(BuildProceduralBody(skeleton, po, &body_mesh_));
   }
+  // The follow camera stays behind the way the clip travels round the ring
+  // (its root's ring angle, summed frame to frame), after the character in the engine.
+  double travel = 0;
+  for (int f = 1; f < motion.num_frames; ++f) {
+    const Eigen::Vector3d& a = motion.root_translation(f - 1);
+    const Eigen::Vector3d& b = motion.root_translation(f);
+    travel += std::remainder(std::atan2(b.z(), -b.x()) - std::atan2(a.z(), -a.x()), 2 * M_PI);
+  }
+  FollowCameraOptions fo = options.follow;
+  fo.width = options.width;
+  fo.height = options.height;
+  fo.hfov = options.hfov;
+  MOCAP_RETURN_IF_ERROR(follow_.Create(options.scene.torus, fo, &character_, BodyReach(body_mesh_), travel < 0 ? -1 : 1));
+  engine_.Add(&follow_);
   num_joints_ = skeleton.num_joints();
   head_ = std::max(0, skeleton.FindJoint("head"));
   RenderTargetOptions rt;
@@ -409,15 +429,43 @@ Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& sk
   rt.msaa_samples = options.msaa_samples;
   rt.supersample = options.supersample;
   MOCAP_RETURN_IF_ERROR(target_.Create(rt));
+  if (options.inset_pov) {
+    RenderTargetOptions inset = rt;
+    inset.width = std::max(16, options.width / 4);
+    inset.height = std::max(16, options.height / 4);
+    MOCAP_RETURN_IF_ERROR(inset_target_.Create(inset));
+    inset_rgba_.resize(static_cast<size_t>(inset.width) * inset.height * 4);
+  }
   MOCAP_RETURN_IF_ERROR(renderer_.Create());
   MOCAP_RETURN_IF_ERROR(scene_.Create(options.scene));
   MOCAP_RETURN_IF_ERROR(body_.Upload(body_mesh_, num_joints_));
   return Status::Ok();
 }
 
-Camera TorusPlayer::CurrentCamera() const {
-  if (options_.camera == TorusCameraKind::kOrbit)
+bool ParseTorusCamera(const std::string& name, TorusCameraKind* kind) {
+  for (const TorusCameraKind k : {TorusCameraKind::kPov, TorusCameraKind::kOrbit, TorusCameraKind::kFollow})
+    if (name == TorusCameraName(k)) {
+      *kind = k;
+      return true;
+    }
+  return false;
+}
+
+const char* TorusCameraName(TorusCameraKind kind) {
+  switch (kind) {
+    case TorusCameraKind::kPov: return "pov";
+    case TorusCameraKind::kOrbit: return "orbit";
+    case TorusCameraKind::kFollow: return "follow";
+  }
+  return "pov";
+}
+
+Camera TorusPlayer::CurrentCamera() const { return CameraOf(options_.camera); }
+
+Camera TorusPlayer::CameraOf(TorusCameraKind kind) const {
+  if (kind == TorusCameraKind::kOrbit)
     return orbit_.CameraAt(engine_.time(), options_.width, options_.height, options_.hfov);
+  if (kind == TorusCameraKind::kFollow) return follow_.CurrentCamera();
   std::vector<Rigid3d> pose;
   character_.Pose(&pose);
   const Rigid3d& head = pose[head_];
@@ -466,9 +514,26 @@ bool TorusPlayer::JumpTowardsPixel(double x, double y, Eigen::Vector3d* point) {
   return character_.RequestJump(p - pose[0].translation);
 }
 
-Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
+Status TorusPlayer::DrawView(const Camera& camera, bool draw_body, const std::array<TorusLight, 2>& lights) {
   GlCamera cam;
-  MOCAP_RETURN_IF_ERROR(MakeGlCamera(CurrentCamera(), 0.03, 40.0, &cam));
+  MOCAP_RETURN_IF_ERROR(MakeGlCamera(camera, 0.03, 40.0, &cam));
+  // Nearest first: the ball, the light markers and the character, then the
+  // room, whose costly fragments behind them the depth test drops early.
+  scene_.DrawBall(cam, ball_.centre(), ball_.orientation(), ball_.radius(), lights);
+  scene_.DrawLightMarkers(cam, lights);
+  if (draw_body) {
+    Shading shading;
+    const Eigen::Vector3f to_light = lights[0].position - pose_[0].translation.cast<float>();
+    shading.light_in_world = to_light.normalized();
+    shading.ambient = 0.35f;
+    shading.diffuse = 0.65f;
+    MOCAP_RETURN_IF_ERROR(renderer_.DrawSkinned(cam, body_, skin_, shading));
+  }
+  scene_.DrawRoom(cam, lights);
+  return Status::Ok();
+}
+
+Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
   std::array<TorusLight, 2> lights;
   const Eigen::Vector3f colors[2] = {Eigen::Vector3f(1.0f, 0.92f, 0.8f), Eigen::Vector3f(0.55f, 0.7f, 1.0f)};
   for (int i = 0; i < 2; ++i) {
@@ -476,22 +541,35 @@ Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
     lights[i].color = colors[i];
     lights[i].radius = static_cast<float>(lights_[i]->radius());
   }
-  target_.Begin(Eigen::Vector4f(0.02f, 0.02f, 0.03f, 1));
-  // Nearest first: the ball, the light markers and the character, then the
-  // room, whose costly fragments behind them the depth test drops early.
-  scene_.DrawBall(cam, ball_.centre(), ball_.orientation(), ball_.radius(), lights);
-  scene_.DrawLightMarkers(cam, lights);
   character_.Pose(&pose_);
   ComputeSkinMatrices(pose_, body_mesh_, &skin_);
-  Shading shading;
-  const Eigen::Vector3f to_light = lights[0].position - pose_[0].translation.cast<float>();
-  shading.light_in_world = to_light.normalized();
-  shading.ambient = 0.35f;
-  shading.diffuse = 0.65f;
+  const Eigen::Vector4f clear(0.02f, 0.02f, 0.03f, 1);
+  target_.Begin(clear);
   // The point of view is the character's own: its body is not drawn there.
-  if (options_.camera != TorusCameraKind::kPov) MOCAP_RETURN_IF_ERROR(renderer_.DrawSkinned(cam, body_, skin_, shading));
-  scene_.DrawRoom(cam, lights);
-  return target_.ReadRgba(rgba, bytes);
+  MOCAP_RETURN_IF_ERROR(DrawView(CurrentCamera(), options_.camera != TorusCameraKind::kPov, lights));
+  MOCAP_RETURN_IF_ERROR(target_.ReadRgba(rgba, bytes));
+  if (!options_.inset_pov) return Status::Ok();
+  const int iw = inset_target_.width(), ih = inset_target_.height();
+  Camera pov = CameraOf(TorusCameraKind::kPov);
+  const double s = static_cast<double>(iw) / options_.width;
+  pov.width = iw;
+  pov.height = ih;
+  pov.K << pov.K(0, 0) * s, 0, 0.5 * (iw - 1), 0, pov.K(1, 1) * s, 0.5 * (ih - 1), 0, 0, 1;
+  inset_target_.Begin(clear);
+  MOCAP_RETURN_IF_ERROR(DrawView(pov, false, lights));
+  MOCAP_RETURN_IF_ERROR(inset_target_.ReadRgba(inset_rgba_.data(), inset_rgba_.size()));
+  // Top right, `border` px in from the edges, framed by `border` px of white.
+  const int border = 2, x0 = options_.width - iw - 2 * border, y0 = 2 * border;
+  for (int y = y0 - border; y < y0 + ih + border; ++y)
+    for (int x = x0 - border; x < x0 + iw + border; ++x) {
+      if (x < 0 || y < 0 || x >= options_.width || y >= options_.height) continue;
+      unsigned char* out = rgba + (static_cast<size_t>(y) * options_.width + x) * 4;
+      const bool inside = x >= x0 && y >= y0 && x < x0 + iw && y < y0 + ih;
+      const unsigned char* in =
+          inside ? &inset_rgba_[(static_cast<size_t>(y - y0) * iw + (x - x0)) * 4] : nullptr;
+      for (int c = 0; c < 4; ++c) out[c] = inside ? in[c] : 255;
+    }
+  return Status::Ok();
 }
 
 }  // namespace mocap

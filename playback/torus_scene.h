@@ -27,6 +27,7 @@
 #include "data/skinned_mesh.h"
 #include "data/status.h"
 #include "playback/camera_view.h"
+#include "playback/follow_camera.h"
 #include "playback/gpu_mesh.h"
 #include "playback/render_target.h"
 #include "playback/renderer.h"
@@ -121,7 +122,13 @@ class OrbitPath {
   double period_ = 16.0, look_down_ = 0.35;
 };
 
-enum class TorusCameraKind { kPov, kOrbit };
+// kPov: from the character's eyes towards the ball (its own body is not drawn);
+// kOrbit: OrbitPath's lap of the ring; kFollow: FollowCamera, third person.
+enum class TorusCameraKind { kPov, kOrbit, kFollow };
+
+// "pov", "orbit", "follow"; false for anything else.
+bool ParseTorusCamera(const std::string& name, TorusCameraKind* kind);
+const char* TorusCameraName(TorusCameraKind kind);
 
 struct TorusPlayerOptions {
   int width = 640, height = 360;
@@ -137,6 +144,11 @@ struct TorusPlayerOptions {
   // of ring behind the character, so a walker at ~1.2 m/s stays in its view
   // for the first laps' seconds.
   double orbit_period = 30.0, orbit_behind = 0.45;
+  // The follow camera's springs and framing (its width, height and hfov are the player's).
+  FollowCameraOptions follow;
+  // A picture-in-picture of the POV camera in the top right corner, a quarter
+  // of the width and height (at least 16 px), framed by a 2 px white border.
+  bool inset_pov = false;
   std::array<Eigen::Vector3d, 2> light_positions{Eigen::Vector3d(-5.4, 3.2, 1.0), Eigen::Vector3d(-4.0, 2.0, -3.9)};
   std::array<Eigen::Vector3d, 2> light_velocities{Eigen::Vector3d(0.6, 0.0, 1.1), Eigen::Vector3d(-0.9, 1.5, 0.4)};
   double light_restitution = 1.0;
@@ -155,6 +167,9 @@ class TorusPlayer {
   Status Render(unsigned char* rgba, size_t bytes);
   Camera CurrentCamera() const;
   void SetCamera(TorusCameraKind kind) { options_.camera = kind; }
+  // The camera of `kind` at the current time, whichever is shown.
+  Camera CameraOf(TorusCameraKind kind) const;
+  const FollowCamera& follow_camera() const { return follow_; }
   TorusCameraKind camera() const { return options_.camera; }
   // The point of the torus's inside seen at pixel (x, y) of the current
   // camera (pixel centres at integers, top row 0), to 1e-9 m; false outside the image.
@@ -176,10 +191,13 @@ class TorusPlayer {
   RollingBall ball_;
   TorusCharacter character_;
   OrbitPath orbit_;
+  FollowCamera follow_;
   SkinnedMesh body_mesh_;
   int num_joints_ = 0;
   int head_ = 0;
-  RenderTarget target_;
+  RenderTarget target_, inset_target_;
+  std::vector<unsigned char> inset_rgba_;
+  Status DrawView(const Camera& camera, bool draw_body, const std::array<TorusLight, 2>& lights);
   Renderer renderer_;
   TorusScene scene_;
   GpuSkinnedMesh body_;

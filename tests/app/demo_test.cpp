@@ -135,8 +135,12 @@ TEST(Demo, EveryStageWithinItsBudgetAgainstTheTruth) {
   EXPECT_LE(stage["retarget"]["max_penetration_mm"].get<double>(), 1.0);
   EXPECT_LT(stage["retarget"]["vertical_scale"].get<double>(), 0.9);
 
-  // Play (issue 8): play's default 8 s at 30 fps.
-  EXPECT_EQ(stage["play"]["frames"].get<int>(), 240);
+  // Play (issues 8, 28): the clip once, for its own length, at 30 fps, from the follow camera.
+  const double clip_seconds = stage["play"]["clip_seconds"].get<double>();
+  EXPECT_NEAR(clip_seconds, 2.0, 0.05);
+  EXPECT_EQ(stage["play"]["frames"].get<int>(), static_cast<int>(std::floor(clip_seconds * 30 + 1e-9)) + 1);
+  EXPECT_FALSE(stage["play"]["looped"].get<bool>());
+  EXPECT_EQ(stage["play"]["camera"], "follow");
   EXPECT_GT(fs::file_size(out + "/torus.mp4"), 10000u);
 
   // The report: every chart and still inline.

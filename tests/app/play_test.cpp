@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
+#include <cmath>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -39,7 +41,9 @@ TEST(Play, RefusesBadInput) {
   auto r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/a.mp4", "--size", "12x"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--size"), std::string::npos);
-  EXPECT_EQ(RunMocap({"play", "builtin:pman-walk", "--out", dir + "/a.mp4", "--camera", "top"}).exit_code, 2);
+  r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/a.mp4", "--camera", "top"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("follow, pov or orbit"), std::string::npos) << r.err;
   r = RunMocap({"play", "builtin:pman-walk"});  // no --out, no display
   EXPECT_EQ(r.exit_code, 2);
   r = RunMocap({"play", "builtin:pman-walk", "--window"});
@@ -71,6 +75,38 @@ TEST(Play, WritesAVideoAndAPngFolder) {
   EXPECT_EQ(png.substr(1, 3), "PNG");
   // No temp names left behind.
   for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos);
+}
+
+// A clip from a file plays once, for its own length, by default (the real BVH
+// file: 455 frames of 0.033333 s = 15.133 s, at 10 fps 152 frames), from the follow
+// camera; --seconds longer loops it on round the ring, and says so in the report.
+TEST(Play, AClipPlaysForItsOwnLengthUnlessToldOtherwise) {
+  const std::string dir = testing::TempDir();
+  MOCAP_REAL_FILE(bvh, "bvh/bvhpython_test_mocapbank.bvh");
+  auto r = RunMocap({"play", bvh, "--out", dir + "/once", "--size", "64x36", "--fps", "10", "--report",
+                     dir + "/report.json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  int pngs = 0;
+  for (const auto& e : fs::directory_iterator(dir + "/once")) pngs += e.path().extension() == ".png";
+  const nlohmann::json report = nlohmann::json::parse(Slurp(dir + "/report.json"));
+  const nlohmann::json& play = report["stages"].back();
+  const double clip = play["clip_seconds"].get<double>();
+  EXPECT_NEAR(clip, 454 * 0.033333, 1e-6);
+  EXPECT_EQ(pngs, static_cast<int>(std::floor(clip * 10)) + 1);
+  EXPECT_EQ(play["frames"], pngs);
+  EXPECT_EQ(play["camera"], "follow");
+  EXPECT_FALSE(play["looped"].get<bool>());
+  r = RunMocap({"play", bvh, "--out", dir + "/looped", "--size", "64x36", "--fps", "10", "--seconds", "16",
+                "--inset", "pov", "--report", dir + "/report.json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json looped = nlohmann::json::parse(Slurp(dir + "/report.json"))["stages"].back();
+  EXPECT_EQ(looped["frames"], 160);
+  EXPECT_TRUE(looped["looped"].get<bool>());
+  EXPECT_EQ(looped["inset"], "pov");
+  r = RunMocap({"play", bvh, "--out", dir + "/x", "--inset", "orbit"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--inset"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/x"));
 }
 
 // The walk off the bottom line (lane 0.6 m in a 2.5 m tube): the floor under

@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "data/pman.h"
+#include "data/procedural_body.h"
 #include "tests/support/gl_test_context.h"
 #include "tests/support/test_paths.h"
 
@@ -219,7 +220,7 @@ TEST(TorusScene, ClickOnTheFloorJumpsTowardsIt) {
       << off.transpose() << " vs " << expected.transpose();
 }
 
-// Frames of the pman walk in the torus from both cameras, `frames` steps of 1/10 s.
+// Frames of the pman walk in the torus from the three cameras (pov, orbit, follow), `frames` steps of 1/10 s.
 std::vector<std::vector<unsigned char>> TorusFrames(TorusPlayerOptions po, int frames, int* drawn, int* patches) {
   Skeleton s;
   Motion m;
@@ -228,7 +229,7 @@ std::vector<std::vector<unsigned char>> TorusFrames(TorusPlayerOptions po, int f
   EXPECT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
   EXPECT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
   std::vector<std::vector<unsigned char>> out;
-  for (const TorusCameraKind kind : {TorusCameraKind::kPov, TorusCameraKind::kOrbit}) {
+  for (const TorusCameraKind kind : {TorusCameraKind::kPov, TorusCameraKind::kOrbit, TorusCameraKind::kFollow}) {
     po.camera = kind;
     TorusPlayer player;
     EXPECT_TRUE(player.Create(po, s, m).ok());
@@ -264,7 +265,7 @@ TEST(TorusScene, RoomCullingChangesNoPixel) {
               100.0 * drawn / patches);
 }
 
-// Golden frames: the scene after 2.5 s from both cameras at 320x180 against
+// Golden frames: the scene after 2.5 s from the three cameras at 320x180 against
 // PNGs in tests/playback/golden/ (written by this test with MOCAP_UPDATE_GOLDEN=1
 // and looked at by eye). Another Mesa or CPU may round differently: each
 // frame's mean |difference| within 1/255 and 99.5 % of its pixels within 12/255.
@@ -275,8 +276,8 @@ TEST(TorusScene, GoldenFrames) {
   po.height = 180;
   const auto frames = TorusFrames(po, 25, nullptr, nullptr);
   const bool update = std::getenv("MOCAP_UPDATE_GOLDEN") != nullptr;
-  const char* names[2] = {"torus_pov.png", "torus_orbit.png"};
-  for (int k = 0; k < 2; ++k) {
+  const char* names[3] = {"torus_pov.png", "torus_orbit.png", "torus_follow.png"};
+  for (int k = 0; k < 3; ++k) {
     const std::vector<unsigned char>& rgba = frames[25 * k + 24];
     cv::Mat rgb;
     cv::cvtColor(cv::Mat(po.height, po.width, CV_8UC4, const_cast<unsigned char*>(rgba.data())), rgb,
@@ -351,6 +352,81 @@ TEST(TorusScene, OrbitCameraFollowsItsPathAndSeesTheWalker) {
             px.x() >= 0 && px.y() >= 0 && px.x() < 320 && px.y() < 180;
   }
   EXPECT_EQ(seen, steps) << "the walker's root in the orbit camera's image for the first 5 s";
+}
+
+}  // namespace
+}  // namespace mocap
+
+namespace mocap {
+namespace {
+
+// The follow camera shows the character: pixels of the (green) body in every
+// frame of a 3 s walk, and the POV
+// inset, top right inside a white border, is the POV camera's own frame made
+// small (its mean colour within 6/255 of the full-size POV frame box-filtered
+// to the inset's size).
+TEST(TorusScene, FollowCameraShowsTheCharacterAndTheInsetIsThePov) {
+  ASSERT_NE(testing::TestGlContext(), nullptr);
+  Skeleton s;
+  Motion m;
+  PmanWalkOptions w;
+  w.seconds = 4;
+  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
+  TorusPlayerOptions po;
+  po.width = 320;
+  po.height = 180;
+  po.camera = TorusCameraKind::kFollow;
+  po.jump.enabled = false;
+  ASSERT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
+  TorusPlayerOptions with_inset = po;
+  with_inset.inset_pov = true;
+  SkinnedMesh green;
+  ProceduralBodyOptions bo;
+  bo.color = {0.1f, 0.9f, 0.1f, 1.0f};
+  ASSERT_TRUE(BuildProceduralBody(s, bo, &green).ok());
+  TorusPlayer player, inset_player, pov_player;
+  ASSERT_TRUE(player.Create(po, s, m, &green).ok());
+  ASSERT_TRUE(inset_player.Create(with_inset, s, m, &green).ok());
+  TorusPlayerOptions pov = po;
+  pov.camera = TorusCameraKind::kPov;
+  ASSERT_TRUE(pov_player.Create(pov, s, m, &green).ok());
+  std::vector<unsigned char> rgba(320 * 180 * 4), inset(320 * 180 * 4), full_pov(320 * 180 * 4);
+  int frames_with_body = 0;
+  double worst_inset = 0;
+  for (int f = 0; f < 30; ++f) {
+    for (TorusPlayer* p : {&player, &inset_player, &pov_player}) p->Advance(0.1);
+    ASSERT_TRUE(player.Render(rgba.data(), rgba.size()).ok());
+    ASSERT_TRUE(inset_player.Render(inset.data(), inset.size()).ok());
+    ASSERT_TRUE(pov_player.Render(full_pov.data(), full_pov.size()).ok());
+    // The body is green, a colour nothing else in the scene has.
+    int body = 0;
+    for (size_t i = 0; i < rgba.size(); i += 4) body += rgba[i + 1] > rgba[i] + 40 && rgba[i + 1] > rgba[i + 2] + 40;
+    frames_with_body += body > 200;
+    // Outside the inset the two frames are the same picture.
+    const int iw = 80, ih = 45, x0 = 320 - iw - 4, y0 = 4;
+    size_t differ = 0;
+    for (int y = 0; y < 180; ++y)
+      for (int x = 0; x < 320; ++x) {
+        if (x >= x0 - 2 && x < x0 + iw + 2 && y >= y0 - 2 && y < y0 + ih + 2) continue;
+        const size_t k = (static_cast<size_t>(y) * 320 + x) * 4;
+        differ += rgba[k] != inset[k] || rgba[k + 1] != inset[k + 1] || rgba[k + 2] != inset[k + 2];
+      }
+    EXPECT_EQ(differ, 0u) << "frame " << f;
+    // The border is white; the inset's mean colour is the POV frame's.
+    EXPECT_EQ(inset[(static_cast<size_t>(y0 - 1) * 320 + x0 + 10) * 4], 255);
+    double mean_inset[3] = {0, 0, 0}, mean_pov[3] = {0, 0, 0};
+    for (int y = 0; y < ih; ++y)
+      for (int x = 0; x < iw; ++x)
+        for (int c = 0; c < 3; ++c) mean_inset[c] += inset[(static_cast<size_t>(y0 + y) * 320 + x0 + x) * 4 + c];
+    for (size_t i = 0; i < full_pov.size(); i += 4)
+      for (int c = 0; c < 3; ++c) mean_pov[c] += full_pov[i + c];
+    for (int c = 0; c < 3; ++c)
+      worst_inset = std::max(worst_inset, std::abs(mean_inset[c] / (iw * ih) - mean_pov[c] / (320 * 180)));
+  }
+  EXPECT_EQ(frames_with_body, 30);
+  EXPECT_LT(worst_inset, 6.0);
+  std::printf("[ figures  ] follow: the body in %d/30 frames; inset mean colour within %.2f/255 of the POV frame's\n",
+              frames_with_body, worst_inset);
 }
 
 }  // namespace
