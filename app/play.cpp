@@ -30,6 +30,7 @@
 #include "playback/torus_video.h"
 #include "playback/window.h"
 #include "retarget/retarget.h"
+#include "retarget/rig_presets.h"
 
 namespace mocap::app {
 namespace {
@@ -161,8 +162,13 @@ int Run(const PlayArgs& a, bool seconds_given) {
   int code = 0;
   {
     TorusPlayer player;
-    const SkinnedMesh* mesh = anim.meshes.empty() ? nullptr : &anim.meshes[0];
-    st = player.Create(po, anim.skeleton, played, mesh);
+    // A clip with no skin (BVH, a solved take) gets a person's volume.
+    SkinnedMesh body;
+    if (anim.meshes.empty()) {
+      st = BuildHumanBody(anim.skeleton, {0.85f, 0.55f, 0.35f, 1.0f}, &body);
+      if (!st.ok()) return ReportError(a.motion + ": " + st.message());
+    }
+    st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? &body : &anim.meshes[0]);
     if (!st.ok()) return ReportError(st.message());
 
     TorusFrameWriter writer;

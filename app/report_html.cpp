@@ -28,6 +28,7 @@
 #include "playback/torus_scene.h"
 #include "retarget/joint_mapping.h"
 #include "retarget/retarget.h"
+#include "retarget/rig_presets.h"
 
 namespace mocap::app {
 namespace {
@@ -704,7 +705,9 @@ Status RenderStills(const Animation& anim, const ReportHtmlOptions& o, std::vect
   Status st;
   {
     TorusPlayer player;
-    st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? nullptr : &anim.meshes[0]);
+    SkinnedMesh body;  // a clip with no skin gets a person's volume, as in `mocap play`
+    if (anim.meshes.empty()) st = BuildHumanBody(anim.skeleton, {0.85f, 0.55f, 0.35f, 1.0f}, &body);
+    if (st.ok()) st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? &body : &anim.meshes[0]);
     std::vector<unsigned char> rgba(static_cast<size_t>(po.width) * po.height * 4);
     for (int i = 0; i < o.stills && st.ok(); ++i) {
       const double t = duration * (i + 0.5) / o.stills;

@@ -7,6 +7,7 @@
 #include "data/kinematics.h"
 #include "data/model_files.h"
 #include "data/procedural_body.h"
+#include "retarget/joint_mapping.h"
 
 #if __has_include("data/pman.h")
 #include "data/pman.h"
@@ -25,6 +26,7 @@ struct Proportions {
   bool bone_axes = false;  // local +Y along the bone (Blender), else world-aligned frames
   std::map<std::string, std::string> names;  // humanoid name -> preset name
   std::array<float, 4> color{0.8f, 0.8f, 0.8f, 1.0f};
+  double girth = 1.0;  // HumanBodyOptions: the body's thickness against an average adult's
 };
 
 std::map<std::string, std::string> SidedNames(const std::map<std::string, std::string>& centre,
@@ -45,6 +47,7 @@ Status PresetProportions(const std::string& name, Proportions* p) {
   Proportions q;
   if (name == "tall") {
     q.height = 1.85;
+    q.girth = 0.95;
     q.bone_axes = true;
     q.color = {0.55f, 0.65f, 0.85f, 1.0f};
     q.names = SidedNames(
@@ -58,6 +61,7 @@ Status PresetProportions(const std::string& name, Proportions* p) {
   } else if (name == "child") {
     q.height = 1.2;
     q.leg = 0.85, q.arm = 0.9, q.torso = 0.95, q.head = 1.45, q.width = 0.9;
+    q.girth = 1.05;
     q.color = {0.9f, 0.7f, 0.4f, 1.0f};
     q.names = SidedNames({{"pelvis", "pelvis"}, {"spine", "spine_01"}, {"chest", "spine_02"}, {"neck", "neck_01"},
                           {"head", "head"}, {"head_end", "head_end"}},
@@ -68,6 +72,7 @@ Status PresetProportions(const std::string& name, Proportions* p) {
   } else if (name == "stocky") {
     q.height = 1.6;
     q.leg = 0.7, q.torso = 1.1, q.width = 1.35, q.arm = 0.95;
+    q.girth = 1.45;
     q.color = {0.6f, 0.8f, 0.5f, 1.0f};
     q.names = SidedNames({{"pelvis", "hips"}, {"spine", "spine"}, {"chest", "chest"}, {"neck", "neck"},
                           {"head", "head"}, {"head_end", "headEnd"}},
@@ -276,6 +281,16 @@ Status BuildRigPreset(const std::string& name, double height, Animation* rig) {
     for (Vec3& w : scaled.world) w *= k;
     a.skeleton = SkeletonFromBody(scaled, p.bone_axes, p.names);
     body_options.color = p.color;
+    // A person's volume: each joint's body part is the humanoid name it was made from.
+    std::map<std::string, std::string> role_of;
+    for (const auto& [ours, theirs] : p.names) role_of[theirs] = ours;
+    std::vector<std::string> roles;
+    for (const Joint& j : a.skeleton.joints) {
+      const auto it = role_of.find(j.name);
+      const std::string role = it == role_of.end() ? j.name : it->second;
+      roles.push_back(role.find("_end") == std::string::npos ? role : "");
+    }
+    MOCAP_RETURN_IF_ERROR(HumanBodyOptions(a.skeleton, roles, p.girth, &body_options));
   }
   MOCAP_RETURN_IF_ERROR(a.skeleton.Validate());
   a.motion.InitRest(a.skeleton, 1, 30.0);
@@ -293,6 +308,21 @@ Status BuildRigPreset(const std::string& name, double height, Animation* rig) {
   MOCAP_RETURN_IF_ERROR(a.Validate());
   *rig = std::move(a);
   return Status::Ok();
+}
+
+Status BuildHumanBody(const Skeleton& skeleton, const std::array<float, 4>& color, SkinnedMesh* mesh) {
+  MOCAP_RETURN_IF_ERROR(skeleton.Validate());
+  const std::vector<BodyRole> roles = ClassifyJoints(skeleton);
+  std::vector<std::string> names;
+  bool any = false;
+  for (const BodyRole r : roles) {
+    names.push_back(BodyRoleName(r));
+    any = any || r != BodyRole::kNone;
+  }
+  ProceduralBodyOptions options;
+  options.color = color;
+  if (any) MOCAP_RETURN_IF_ERROR(HumanBodyOptions(skeleton, names, 1.0, &options));
+  return BuildProceduralBody(skeleton, options, mesh);
 }
 
 }  // namespace mocap
