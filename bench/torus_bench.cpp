@@ -41,7 +41,10 @@ void BM_TorusFrame(benchmark::State& state) {
   TorusPlayerOptions po;
   po.width = static_cast<int>(state.range(0));
   po.height = static_cast<int>(state.range(1));
-  po.camera = state.range(2) ? TorusCameraKind::kOrbit : TorusCameraKind::kPov;
+  // 0 pov (no body drawn), 1 orbit, 2 follow (the default: the character always in view).
+  po.camera = state.range(2) == 2 ? TorusCameraKind::kFollow
+              : state.range(2)    ? TorusCameraKind::kOrbit
+                                  : TorusCameraKind::kPov;
   if (!PmanWalk(w, &s, &m, nullptr).ok() || !WrapMotionOntoRing(po.scene.torus, 0, &m).ok()) {
     state.SkipWithError("pman walk");
     return;
@@ -60,7 +63,11 @@ void BM_TorusFrame(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_TorusFrame)->Args({1280, 720, 0})->Args({1280, 720, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TorusFrame)
+    ->Args({1280, 720, 0})
+    ->Args({1280, 720, 1})
+    ->Args({1280, 720, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_TorusClearReadBackFloor(benchmark::State& state) {
   if (TorusBenchContext() == nullptr || !TorusBenchContext()->MakeCurrent().ok()) {
