@@ -732,6 +732,80 @@ Status RenderStills(const Animation& anim, const ReportHtmlOptions& o, std::vect
 
 // ---- stages ------------------------------------------------------------------
 
+// `mocap label`'s entry: what came in and what was labelled, the samples each
+// marker got (a bar per marker), the identity decisions, and the runs of
+// lowest confidence. Every figure is read from the entry.
+std::string LabelSection(Page* page, const Json& label) {
+  std::string h = "<table><tr><th>figure</th><th>value</th></tr>\n";
+  const auto row = [&](const std::string& name, const char* key, int digits, double scale = 1.0) {
+    h += "<tr>" + Cell(name) + FigureCell(std::string("label.") + key, scale * Number(&label, key), digits) + "</tr>\n";
+  };
+  row("frames", "frames", 0);
+  row("input columns", "columns_in", 0);
+  row("tracklets", "tracklets", 0);
+  row("tracklets labelled", "tracklets_labelled", 0);
+  row("samples in", "samples_in", 0);
+  row("samples labelled", "samples_labelled", 0);
+  row("samples labelled, %", "labelled_fraction", 2, 100.0);
+  row("start frame", "start_frame", 0);
+  row("labels at the start", "start_labels", 0);
+  row("columns split at a jump", "jump_splits", 0);
+  row("columns split by the check", "verify_splits", 0);
+  row("input columns left unlabelled", "leftover_columns", 0);
+  h += "</table>\n<p>marker set: " + XmlEscape(String(&label, "marker_set")) + "; source " +
+       XmlEscape(String(&label, "source")) + "</p>\n";
+  if (label.contains("per_marker") && label["per_marker"].is_array() && !label["per_marker"].empty()) {
+    BarChart bars;
+    bars.title = "samples labelled per marker";
+    bars.y_label = "samples";
+    bars.width = 900;
+    LineSeries series{"samples", {}, {}, "#1f77b4"};
+    for (const Json& m : label["per_marker"]) {
+      if (!m.is_object()) continue;
+      bars.categories.push_back(String(&m, "label"));
+      series.y.push_back(Number(&m, "samples"));
+    }
+    bars.series.push_back(std::move(series));
+    bars.hline = Number(&label, "frames");
+    bars.hline_label = "frames in the take";
+    h += page->Chart(RenderBarChart(bars));
+  }
+  if (label.contains("decisions") && label["decisions"].is_array() && !label["decisions"].empty()) {
+    constexpr size_t kMaxRows = 40;
+    h += "<h3>identity decisions</h3><table><tr><th>what</th><th>label</th><th>column</th><th>frames</th></tr>\n";
+    size_t shown = 0;
+    for (const Json& d : label["decisions"]) {
+      if (!d.is_object() || shown == kMaxRows) continue;
+      ++shown;
+      h += "<tr>" + Cell(String(&d, "what")) + Cell(String(&d, "label")) + Cell(String(&d, "column")) +
+           Cell(Fmt(Number(&d, "first_frame"), 0) + "-" + Fmt(Number(&d, "last_frame"), 0), "num") + "</tr>\n";
+    }
+    h += "</table>\n";
+    if (label["decisions"].size() > shown)
+      h += "<p>" + std::to_string(label["decisions"].size() - shown) + " more in report.json</p>\n";
+  }
+  if (label.contains("runs") && label["runs"].is_array()) {
+    // The ten labelled runs of lowest confidence, longest first among equals.
+    std::vector<const Json*> runs;
+    for (const Json& r : label["runs"])
+      if (r.is_object() && std::isfinite(Number(&r, "confidence"))) runs.push_back(&r);
+    std::stable_sort(runs.begin(), runs.end(), [](const Json* a, const Json* b) {
+      return Number(a, "confidence") < Number(b, "confidence");
+    });
+    if (runs.size() > 10) runs.resize(10);
+    if (!runs.empty()) {
+      h += "<h3>least confident runs</h3><table><tr><th>column</th><th>label</th><th>frames</th>"
+           "<th>confidence</th></tr>\n";
+      for (const Json* r : runs)
+        h += "<tr>" + Cell(String(r, "column")) + Cell(String(r, "label")) +
+             Cell(Fmt(Number(r, "first_frame"), 0) + "-" + Fmt(Number(r, "last_frame"), 0), "num") +
+             Cell(Fmt(Number(r, "confidence"), 3), "num") + "</tr>\n";
+      h += "</table>\n";
+    }
+  }
+  return h;
+}
+
 std::string StagesSection(const Json& report) {
   std::string h;
   for (const Json& s : report["stages"]) {
@@ -835,7 +909,7 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
 
   const Json *calibrate = FindStage(report, "calibrate"), *track = FindStage(report, "track"),
              *solve = FindStage(report, "solve"), *retarget = FindStage(report, "retarget"),
-             *run = FindStage(report, "run");
+             *run = FindStage(report, "run"), *label = FindStage(report, "label");
   std::string take = o.take_dir;
   if (take.empty()) {
     const std::string source = String(track, "source");
@@ -921,9 +995,14 @@ Status WriteReportHtml(const ReportHtmlOptions& o, ReportHtmlSummary* summary_ou
   MarkerTrajectories markers;
   // The track's output, else (a solve run on its own, e.g. on a real C3D) the
   // markers the solve read.
-  Status markers_status = Status::Error("no track or solve entry names a markers file");
+  Status markers_status = Status::Error("no track, solve or label entry names a markers file");
   std::string markers_file = Resolve(track ? String(track, "markers_file") : "", o.out_dir);
   if (markers_file.empty()) markers_file = Resolve(solve ? String(solve, "markers_file") : "", o.out_dir);
+  if (markers_file.empty()) markers_file = Resolve(label ? String(label, "markers_file") : "", o.out_dir);
+  if (label) {
+    page.Section("label", "Labelling", LabelSection(&page, *label));
+    gates.push_back(StatusRow("label", label));
+  }
   if (!markers_file.empty()) markers_status = ReadMarkerFile(markers_file, &markers);
   gates.push_back(StatusRow("track", track));
   if (markers_status.ok())

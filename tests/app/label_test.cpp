@@ -2,6 +2,7 @@
 // unlabelled export (tests/support/unlabelled_export.h).
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -58,6 +59,23 @@ TEST(LabelCommand, TemplateOfTheFirstThreeSecondsLabelsTheRest) {
   EXPECT_TRUE((*label)["decisions"].is_array());
   EXPECT_GT((*label)["runs"].size(), 41u);
   EXPECT_GE((*label)["labelled_fraction"].get<double>(), 0.95);
+
+  // `mocap report` shows the entry: its figures in the page are the entry's,
+  // and the labelled markers' coverage is drawn from its output.
+  const testing::CliResult page = RunMocap({"report", dir, "--take", dir + "/no-take", "--stills", "0"});
+  ASSERT_EQ(page.exit_code, 0) << page.err;
+  const std::string html = testing::ReadBytes(dir + "/report.html");
+  EXPECT_NE(html.find("id=\"label\""), std::string::npos);
+  const auto figure = [&](const std::string& name) {
+    const std::string key = "data-figure=\"" + name + "\">";
+    const size_t at = html.find(key);
+    return at == std::string::npos ? -1.0 : std::atof(html.c_str() + at + key.size());
+  };
+  EXPECT_EQ(figure("label.samples_labelled"), (*label)["samples_labelled"].get<double>());
+  EXPECT_NEAR(figure("label.labelled_fraction"), 100 * (*label)["labelled_fraction"].get<double>(), 0.006);
+  EXPECT_EQ(figure("label.tracklets"), (*label)["tracklets"].get<double>());
+  EXPECT_NE(html.find("samples labelled per marker"), std::string::npos);
+  EXPECT_NE(html.find("id=\"coverage\""), std::string::npos);
 
   // The set it saved labels the same export again.
   const testing::CliResult again =
