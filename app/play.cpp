@@ -162,13 +162,14 @@ int Run(const PlayArgs& a, bool seconds_given) {
   int code = 0;
   {
     TorusPlayer player;
-    // A clip with no skin (BVH, a solved take) gets a person's volume.
+    // Every mesh of the character is drawn; a clip with no skin (BVH, a solved
+    // take) gets a person's volume.
     SkinnedMesh body;
     if (anim.meshes.empty()) {
       st = BuildHumanBody(anim.skeleton, {0.85f, 0.55f, 0.35f, 1.0f}, &body);
       if (!st.ok()) return ReportError(a.motion + ": " + st.message());
     }
-    st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? &body : &anim.meshes[0]);
+    st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? std::vector<SkinnedMesh>{body} : anim.meshes);
     if (!st.ok()) return ReportError(st.message());
 
     TorusFrameWriter writer;

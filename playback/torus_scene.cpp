@@ -383,6 +383,11 @@ bool TorusPlayerOptions::IsValid(std::string* error) const {
 
 Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& skeleton, const Motion& motion,
                            const SkinnedMesh* mesh) {
+  return Create(options, skeleton, motion, mesh ? std::vector<SkinnedMesh>{*mesh} : std::vector<SkinnedMesh>{});
+}
+
+Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& skeleton, const Motion& motion,
+                           const std::vector<SkinnedMesh>& meshes) {
   std::string why;
   if (!options.IsValid(&why)) return Status::Error("TorusPlayer: options: " + why);
   options_ = options;
@@ -400,12 +405,18 @@ Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& sk
   engine_.Add(lights_[1].get());
   engine_.Add(&ball_);
   engine_.Add(&character_);
-  if (mesh) {
-    body_mesh_ = *mesh;
-  } else {
+  body_meshes_ = meshes;
+  if (body_meshes_.empty()) {
     ProceduralBodyOptions po;
     po.color = {0.85f, 0.55f, 0.35f, 1.0f};
-    MOCAP_RETURN_IF_ERROR(BuildProceduralBody(skeleton, po, &body_mesh_));
+    body_meshes_.emplace_back();
+    MOCAP_RETURN_IF_ERROR(BuildProceduralBody(skeleton, po, &body_meshes_.back()));
+  }
+  double reach = 0;
+  for (const SkinnedMesh& m : body_meshes_) {
+    if (Status st = m.Validate(skeleton.num_joints()); !st.ok())
+      return Status::Error("TorusPlayer: mesh '" + m.name + "': " + st.message());
+    reach = std::max(reach, BodyReach(m));
   }
   // The follow camera stays behind the way the clip travels round the ring
   // (its root's ring angle, summed frame to frame), after the character in the engine.
@@ -419,7 +430,7 @@ Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& sk
   fo.width = options.width;
   fo.height = options.height;
   fo.hfov = options.hfov;
-  MOCAP_RETURN_IF_ERROR(follow_.Create(options.scene.torus, fo, &character_, BodyReach(body_mesh_), travel < 0 ? -1 : 1));
+  MOCAP_RETURN_IF_ERROR(follow_.Create(options.scene.torus, fo, &character_, reach, travel < 0 ? -1 : 1));
   engine_.Add(&follow_);
   num_joints_ = skeleton.num_joints();
   head_ = std::max(0, skeleton.FindJoint("head"));
@@ -438,7 +449,12 @@ Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& sk
   }
   MOCAP_RETURN_IF_ERROR(renderer_.Create());
   MOCAP_RETURN_IF_ERROR(scene_.Create(options.scene));
-  MOCAP_RETURN_IF_ERROR(body_.Upload(body_mesh_, num_joints_));
+  bodies_.clear();
+  for (const SkinnedMesh& m : body_meshes_) {
+    bodies_.push_back(std::make_unique<GpuSkinnedMesh>());
+    MOCAP_RETURN_IF_ERROR(bodies_.back()->Upload(m, num_joints_));
+  }
+  skins_.assign(body_meshes_.size(), {});
   return Status::Ok();
 }
 
@@ -527,7 +543,8 @@ Status TorusPlayer::DrawView(const Camera& camera, bool draw_body, const std::ar
     shading.light_in_world = to_light.normalized();
     shading.ambient = 0.35f;
     shading.diffuse = 0.65f;
-    MOCAP_RETURN_IF_ERROR(renderer_.DrawSkinned(cam, body_, skin_, shading));
+    for (size_t i = 0; i < bodies_.size(); ++i)
+      MOCAP_RETURN_IF_ERROR(renderer_.DrawSkinned(cam, *bodies_[i], skins_[i], shading));
   }
   scene_.DrawRoom(cam, lights);
   return Status::Ok();
@@ -542,7 +559,7 @@ Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
     lights[i].radius = static_cast<float>(lights_[i]->radius());
   }
   character_.Pose(&pose_);
-  ComputeSkinMatrices(pose_, body_mesh_, &skin_);
+  for (size_t i = 0; i < body_meshes_.size(); ++i) ComputeSkinMatrices(pose_, body_meshes_[i], &skins_[i]);
   const Eigen::Vector4f clear(0.02f, 0.02f, 0.03f, 1);
   target_.Begin(clear);
   // The point of view is the character's own: its body is not drawn there.

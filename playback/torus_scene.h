@@ -160,6 +160,10 @@ struct TorusPlayerOptions {
 // the ring). Step with Advance(seconds), then Render().
 class TorusPlayer {
  public:
+  // Every mesh is drawn (each with its own skin over `skeleton`'s joints,
+  // its base colour factor and texture); none: the procedural body.
+  Status Create(const TorusPlayerOptions& options, const Skeleton& skeleton, const Motion& motion,
+                const std::vector<SkinnedMesh>& meshes);
   Status Create(const TorusPlayerOptions& options, const Skeleton& skeleton, const Motion& motion,
                 const SkinnedMesh* mesh = nullptr);  // null: procedural body
   void Advance(double seconds) { engine_.Advance(seconds); }
@@ -192,7 +196,7 @@ class TorusPlayer {
   TorusCharacter character_;
   OrbitPath orbit_;
   FollowCamera follow_;
-  SkinnedMesh body_mesh_;
+  std::vector<SkinnedMesh> body_meshes_;
   int num_joints_ = 0;
   int head_ = 0;
   RenderTarget target_, inset_target_;
@@ -200,9 +204,9 @@ class TorusPlayer {
   Status DrawView(const Camera& camera, bool draw_body, const std::array<TorusLight, 2>& lights);
   Renderer renderer_;
   TorusScene scene_;
-  GpuSkinnedMesh body_;
+  std::vector<std::unique_ptr<GpuSkinnedMesh>> bodies_;
   std::vector<Rigid3d> pose_;
-  std::vector<Eigen::Matrix4f> skin_;
+  std::vector<std::vector<Eigen::Matrix4f>> skins_;  // per mesh
 };
 
 }  // namespace mocap

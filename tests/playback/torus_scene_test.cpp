@@ -431,3 +431,65 @@ TEST(TorusScene, FollowCameraShowsTheCharacterAndTheInsetIsThePov) {
 
 }  // namespace
 }  // namespace mocap
+
+namespace mocap {
+namespace {
+
+// A character of two meshes (the procedural body's triangles split in two, one
+// half green, one half magenta (colours nothing else in the scene has), each
+// with its own copy of the skin): the player draws both, from the follow camera.
+TEST(TorusScene, EveryMeshOfTheCharacterIsDrawn) {
+  ASSERT_NE(testing::TestGlContext(), nullptr);
+  Skeleton s;
+  Motion m;
+  PmanWalkOptions w;
+  w.seconds = 2;
+  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
+  TorusPlayerOptions po;
+  po.width = 320;
+  po.height = 180;
+  po.camera = TorusCameraKind::kFollow;
+  po.jump.enabled = false;
+  ASSERT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
+  SkinnedMesh whole;
+  ASSERT_TRUE(BuildProceduralBody(s, ProceduralBodyOptions(), &whole).ok());
+  std::vector<SkinnedMesh> halves(2, whole);
+  const size_t cut = (whole.indices.size() / 6) * 3;
+  halves[0].indices.assign(whole.indices.begin(), whole.indices.begin() + cut);
+  halves[1].indices.assign(whole.indices.begin() + cut, whole.indices.end());
+  halves[0].base_color_factor = {0.1f, 0.9f, 0.1f, 1.0f};
+  halves[1].base_color_factor = {0.9f, 0.1f, 0.9f, 1.0f};
+  TorusPlayer player;
+  ASSERT_TRUE(player.Create(po, s, m, halves).ok());
+  player.Advance(1.0);
+  std::vector<unsigned char> rgba(320 * 180 * 4);
+  ASSERT_TRUE(player.Render(rgba.data(), rgba.size()).ok());
+  const auto count = [&](int* green, int* magenta) {
+    *green = *magenta = 0;
+    for (size_t i = 0; i < rgba.size(); i += 4) {
+      *green += rgba[i + 1] > rgba[i] + 40 && rgba[i + 1] > rgba[i + 2] + 40;
+      *magenta += rgba[i] > rgba[i + 1] + 40 && rgba[i + 2] > rgba[i + 1] + 40;
+    }
+  };
+  int green = 0, magenta = 0;
+  count(&green, &magenta);
+  std::printf("[ figures  ] two meshes: %d green and %d magenta pixels\n", green, magenta);
+  EXPECT_GT(green, 100);
+  EXPECT_GT(magenta, 100);
+  // The first mesh alone: no magenta anywhere (the count sees only the second mesh).
+  TorusPlayer first_only;
+  ASSERT_TRUE(first_only.Create(po, s, m, std::vector<SkinnedMesh>{halves[0]}).ok());
+  first_only.Advance(1.0);
+  ASSERT_TRUE(first_only.Render(rgba.data(), rgba.size()).ok());
+  count(&green, &magenta);
+  EXPECT_EQ(magenta, 0);
+  // A mesh whose skin does not fit the skeleton is refused, not drawn wrong.
+  halves[1].inverse_bind.pop_back();
+  TorusPlayer refused;
+  const Status st = refused.Create(po, s, m, halves);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("mesh"), std::string::npos) << st.message();
+}
+
+}  // namespace
+}  // namespace mocap
