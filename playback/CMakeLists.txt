@@ -11,6 +11,8 @@ target_link_libraries(mocap_playback
   PRIVATE mocap_warnings PkgConfig::OSMESA)
 # studio_board.cpp: tag bit patterns from apriltag, video and PNG output through OpenCV.
 target_link_libraries(mocap_playback PRIVATE apriltag::apriltag ${OpenCV_LIBS})
+# spacetime_jump.cpp: the jump's push-off and landing by space-time optimisation.
+target_link_libraries(mocap_playback PRIVATE Ceres::ceres)
 # window.cpp: SDL2 presents offscreen frames in a desktop window (no GL of its own).
 if(TARGET SDL2::SDL2)
   target_link_libraries(mocap_playback PRIVATE SDL2::SDL2)
