@@ -54,8 +54,8 @@ struct HeightCost {
 
 // weight * max(0, |c + offset - ankle| - reach).
 struct ReachCost {
-  ReachCost(double w, const Eigen::Vector3d& pelvis_from_com, const Eigen::Vector3d& planted, double limit)
-      : weight(w), offset(pelvis_from_com), ankle(planted), reach(limit) {}
+  ReachCost(double w, const Eigen::Vector3d& hip_from_com, const Eigen::Vector3d& planted, double limit)
+      : weight(w), offset(hip_from_com), ankle(planted), reach(limit) {}
   template <typename T>
   bool operator()(const T* c, T* r) const {
     T d2 = T(0);
@@ -75,8 +75,8 @@ struct ReachCost {
 double WorstReach(const JumpPhase& phase, const std::vector<Eigen::Vector3d>& samples) {
   double worst = 0;
   for (const Eigen::Vector3d& c : samples)
-    for (const Eigen::Vector3d& a : phase.planted)
-      worst = std::max(worst, (c + phase.pelvis_from_com - a).norm() - phase.reach);
+    for (size_t k = 0; k < phase.planted.size(); ++k)
+      worst = std::max(worst, (c + phase.hip_from_com[k] - phase.planted[k]).norm() - phase.reach);
   return worst;
 }
 
@@ -84,10 +84,13 @@ Status CheckPhase(const JumpPhase& phase, const SpaceTimeJumpOptions& options, d
   std::string why;
   if (!options.IsValid(&why)) return Status::Error("space-time jump: options: " + why);
   if (!phase.start.allFinite() || !phase.start_velocity.allFinite() || !phase.end.allFinite() ||
-      !phase.end_velocity.allFinite() || !phase.land.allFinite() || !phase.pelvis_from_com.allFinite())
+      !phase.end_velocity.allFinite() || !phase.land.allFinite())
     return Status::Error("space-time jump: a non-finite state");
-  for (const Eigen::Vector3d& a : phase.planted)
-    if (!a.allFinite()) return Status::Error("space-time jump: a non-finite planted ankle");
+  if (phase.hip_from_com.size() != phase.planted.size())
+    return Status::Error("space-time jump: one hip offset per planted ankle");
+  for (size_t k = 0; k < phase.planted.size(); ++k)
+    if (!phase.planted[k].allFinite() || !phase.hip_from_com[k].allFinite())
+      return Status::Error("space-time jump: a non-finite planted ankle or hip");
   if (!(phase.reach > 0) || !std::isfinite(phase.reach)) return Status::Error("space-time jump: reach must be > 0");
   if (!(seconds >= 2 * options.step)) return Status::Error("space-time jump: the phase is under two steps long");
   return Status::Ok();
@@ -170,9 +173,9 @@ Status PlanPushOff(const JumpPhase& phase, const SpaceTimeJumpOptions& options, 
       new ceres::AutoDiffCostFunction<HeightCost, 1, 3>(new HeightCost(options.height_weight, phase.takeoff_height)),
       nullptr, c[n + 1].data());
   for (int i = 2; i <= n + 1; ++i)
-    for (const Eigen::Vector3d& a : phase.planted)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(
-                                   new ReachCost(options.reach_weight, phase.pelvis_from_com, a, phase.reach)),
+    for (size_t k = 0; k < phase.planted.size(); ++k)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
+                                   options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach)),
                                nullptr, c[i].data());
   MOCAP_RETURN_IF_ERROR(Solve(&problem));
   JumpPath out;
@@ -204,9 +207,9 @@ Status PlanLanding(const JumpPhase& phase, const SpaceTimeJumpOptions& options, 
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AccelerationCost, 3, 3, 3, 3>(new AccelerationCost(h)),
                              nullptr, c[i - 1].data(), c[i].data(), c[i + 1].data());
   for (int i = 2; i <= n; ++i)
-    for (const Eigen::Vector3d& a : phase.planted)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(
-                                   new ReachCost(options.reach_weight, phase.pelvis_from_com, a, phase.reach)),
+    for (size_t k = 0; k < phase.planted.size(); ++k)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
+                                   options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach)),
                                nullptr, c[i].data());
   MOCAP_RETURN_IF_ERROR(Solve(&problem));
   JumpPath out;

@@ -15,8 +15,8 @@
 //    the take-off height pulled to `takeoff_height` (standing: the legs extend).
 //  - landing: c_0 = the touchdown point, c_{-1} = c_0 - v_land h (the flight's
 //    velocity), c_N and c_{N+1} fixed (the clip's path and pace it returns to).
-//  - both: the pelvis (c + pelvis_from_com) within `reach` of every planted
-//    ankle (a hinge penalty, weight reach_weight per metre).
+//  - both: each planted leg's hip (c + hip_from_com) within `reach` of its
+//    planted ankle (a hinge penalty, weight reach_weight per metre).
 // Solved with Ceres (dense Schur-free normal equations; a few dozen samples).
 // Units: metres, seconds; g = (0, -9.81, 0).
 #pragma once
@@ -46,9 +46,9 @@ struct JumpPhase {
   Eigen::Vector3d end = Eigen::Vector3d::Zero(), end_velocity = Eigen::Vector3d::Zero();
   Eigen::Vector3d land = Eigen::Vector3d::Zero();
   double flight_seconds = 0.7, takeoff_height = 0.0;
-  std::vector<Eigen::Vector3d> planted;  // ankle points held during the phase
-  Eigen::Vector3d pelvis_from_com = Eigen::Vector3d::Zero();
-  double reach = 1.0;  // hip-to-ankle, m
+  std::vector<Eigen::Vector3d> planted;       // ankle points held during the phase
+  std::vector<Eigen::Vector3d> hip_from_com;  // each planted leg's hip from the centre of mass (held)
+  double reach = 1.0;                         // hip-to-ankle, m
 };
 
 struct JumpPath {
@@ -56,7 +56,7 @@ struct JumpPath {
   std::vector<Eigen::Vector3d> samples;                    // c_0 .. c_N (N = phase seconds / step)
   Eigen::Vector3d end_velocity = Eigen::Vector3d::Zero();  // push-off: the launch velocity
   double effort = 0;                                       // E above, m^2/s^3
-  double worst_reach = 0;  // largest pelvis-to-planted-ankle distance past `reach`, m (0: within)
+  double worst_reach = 0;  // largest hip-to-planted-ankle distance past `reach`, m (0: within)
   // The path at time t after the phase's start (cubic Hermite through the
   // samples with central-difference slopes), and its velocity.
   Eigen::Vector3d At(double t) const;

@@ -61,7 +61,7 @@ TEST(SpaceTimeJump, AVerticalJumpFromRestCrouchesByTheCubic) {
   EXPECT_LT((c - p.land).norm(), 1e-9);
 }
 
-TEST(SpaceTimeJump, TheReachHoldsThePelvisNearThePlantedFeet) {
+TEST(SpaceTimeJump, TheReachHoldsTheHipsNearThePlantedFeet) {
   SpaceTimeJumpOptions o;
   JumpPhase p;
   p.start = Eigen::Vector3d(0, 0.95, 0);
@@ -70,7 +70,7 @@ TEST(SpaceTimeJump, TheReachHoldsThePelvisNearThePlantedFeet) {
   p.land = Eigen::Vector3d(0.9, 0.95, 1.2);
   p.takeoff_height = 0.95;
   p.planted = {Eigen::Vector3d(-0.1, 0.08, 0), Eigen::Vector3d(0.1, 0.08, 0.1)};
-  p.pelvis_from_com = Eigen::Vector3d(0, -0.05, 0);
+  p.hip_from_com = {Eigen::Vector3d(-0.1, -0.05, 0), Eigen::Vector3d(0.1, -0.05, 0)};
   p.reach = 0.86;
   JumpPath free, held;
   JumpPhase unlimited = p;
@@ -79,9 +79,9 @@ TEST(SpaceTimeJump, TheReachHoldsThePelvisNearThePlantedFeet) {
   ASSERT_TRUE(PlanPushOff(p, o, &held).ok());
   double free_worst = 0;
   for (const Eigen::Vector3d& c : free.samples)
-    for (const Eigen::Vector3d& a : p.planted) free_worst = std::max(free_worst, (c + p.pelvis_from_com - a).norm());
+    for (size_t k = 0; k < 2; ++k) free_worst = std::max(free_worst, (c + p.hip_from_com[k] - p.planted[k]).norm());
   std::printf(
-      "[ figures  ] pelvis to ankle at most %.3f m free, %.3f m past the 0.86 m reach held; effort %.1f / %.1f\n",
+      "[ figures  ] hip to ankle at most %.3f m free, %.3f m past the 0.86 m reach held; effort %.1f / %.1f\n",
       free_worst, held.worst_reach, free.effort, held.effort);
   EXPECT_GT(free_worst, p.reach + 0.02) << "the case needs the limit";
   EXPECT_LT(held.worst_reach, 2e-3);
