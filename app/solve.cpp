@@ -117,8 +117,17 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
                     {"first_frame", run.first_frame},
                     {"last_frame", run.last_frame},
                     {"peak_frame", run.peak_frame},
-                    {"peak_mm", 1000 * run.peak}});
+                    {"peak_mm", 1000 * run.peak},
+                    {"pattern_fill_from", run.donor >= 0 ? s.markers[run.donor].name : std::string()}});
   r["outlying_runs"] = runs;
+  Json fills = Json::array();
+  for (const PatternFill& fill : s.pattern_fills)
+    fills.push_back({{"marker", s.markers[fill.marker].name},
+                     {"donor", s.markers[fill.donor].name},
+                     {"first_frame", fill.first_frame},
+                     {"last_frame", fill.last_frame},
+                     {"rms_mm", 1000 * fill.rms}});
+  r["pattern_fills"] = fills;
   // The gate as the library measured it; `status` follows from it.
   Json gates = Json::array();
   for (const Gate& g : s.gates)

@@ -8,6 +8,7 @@
 
 #include "data/kinematics.h"
 #include "data/rotation.h"
+#include "solve/donor_fill.h"
 #include "solve/marker_cost.h"
 #include "solve/smoother.h"
 
@@ -119,6 +120,41 @@ std::string SolveSummary::BriefReport() const {
                 ms_per_frame());
   return line;
 }
+
+namespace {
+
+// SolveSummary::pattern_fills: the donor fills between matched markers; of
+// each pair, the marker that fits its segment worse over the stretch is the
+// fill. Marks the outlying runs that overlap one.
+void FindPatternFills(const Subject& subject, const MarkerTrajectories& markers, const std::vector<int>& file_to_subject,
+                      const Motion& motion, SolveSummary* s) {
+  std::vector<Rigid3d> world;
+  for (const DonorFill& fill : FindDonorFills(markers, DonorFillOptions{})) {
+    const int ma = file_to_subject[fill.a], mb = file_to_subject[fill.b];
+    if (ma < 0 || mb < 0) continue;
+    double sum2[2] = {0.0, 0.0};
+    const int file[2] = {fill.a, fill.b}, m[2] = {ma, mb};
+    for (int f = fill.first_frame; f <= fill.last_frame; ++f) {
+      ForwardKinematics(subject.skeleton, motion, f, &world);
+      for (int k = 0; k < 2; ++k) {
+        const MarkerDef& def = subject.markers.markers[m[k]];
+        sum2[k] += (world[subject.skeleton.FindJoint(def.segment)] * def.offset - markers.position(f, file[k])).squaredNorm();
+      }
+    }
+    const int filled = sum2[1] > sum2[0] ? 1 : 0;
+    const int n = fill.last_frame - fill.first_frame + 1;
+    s->pattern_fills.push_back({m[filled], m[1 - filled], fill.first_frame, fill.last_frame, std::sqrt(sum2[filled] / n)});
+  }
+  std::sort(s->pattern_fills.begin(), s->pattern_fills.end(), [](const PatternFill& a, const PatternFill& b) {
+    return a.marker != b.marker ? a.marker < b.marker : a.first_frame < b.first_frame;
+  });
+  for (OutlyingRun& run : s->outlying_runs)
+    for (const PatternFill& fill : s->pattern_fills)
+      if (fill.marker == run.marker && fill.first_frame <= run.last_frame && run.first_frame <= fill.last_frame)
+        run.donor = fill.donor;
+}
+
+}  // namespace
 
 std::vector<double> BoneLengths(const Skeleton& skeleton) {
   std::vector<double> lengths(skeleton.num_joints(), 0.0);
@@ -772,6 +808,7 @@ Status SolveMotion(const Subject& subject, const MarkerTrajectories& markers, co
   for (int m = 0; m < nm; ++m)
     if (s.markers[m].samples > 0) s.markers[m].rms = std::sqrt(sum2[m] / s.markers[m].samples);
   s.rms = total_n > 0 ? std::sqrt(total2 / total_n) : 0.0;
+  FindPatternFills(subject, markers, file_to_subject, *motion, &s);
   EvaluateSolveGates(options.gate, &s);
   if (summary) *summary = std::move(s);
   return Status::Ok();

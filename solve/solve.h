@@ -164,6 +164,20 @@ struct OutlyingRun {
   int last_frame = 0;   // inclusive
   int peak_frame = 0;   // where the error is largest
   double peak = 0.0;    // m
+  int donor = -1;       // the run overlaps a pattern fill of this marker from `donor` (SolveSummary::pattern_fills); -1: none
+};
+
+// A stretch in which a marker's samples are another marker's plus a linearly
+// changing offset: a pattern fill (solve/donor_fill.h), not a measurement. Of
+// the pair the detector finds, `marker` is the one that fits its segment
+// worse over the stretch. The solve fits these samples as any other; the
+// report names them so that a run they cause is not read as the model's.
+struct PatternFill {
+  int marker = -1;      // index into SolveSummary::markers
+  int donor = -1;       // index into SolveSummary::markers
+  int first_frame = 0;  // inclusive
+  int last_frame = 0;   // inclusive
+  double rms = 0.0;     // m, the marker's error over the stretch
 };
 
 // One quality figure against its budget; passes when value <= budget. Both in
@@ -197,6 +211,7 @@ struct SolveSummary {
   int backward_frames = 0;                 // frames solved again by the backward pass
   int backward_kept = 0;                   // of those, frames whose backward pose was kept
   std::vector<OutlyingRun> outlying_runs;  // by marker, then frame; a missing sample ends a run
+  std::vector<PatternFill> pattern_fills;  // by marker, then frame
   std::vector<FrameRun> frames_over;       // frames whose worst marker is above the gate's frame_worst
   int frames_over_count = 0;               // frames in frames_over
   std::vector<Gate> gates;                 // SolveOptions::gate's figures (EvaluateSolveGates)
