@@ -442,6 +442,9 @@ std::string ResidualSection(Page* page, const Residuals& r, const Json* solve, d
       h += (i ? "; " : "") + XmlEscape(String(&run, "marker")) + " frames " + Fmt(Number(&run, "first_frame"), 0) +
            "-" + Fmt(Number(&run, "last_frame"), 0) + " (peak " + Fmt(Number(&run, "peak_mm"), 1) + " mm at " +
            Fmt(Number(&run, "peak_frame"), 0) + ")";
+      // A run inside a pattern fill: the samples copy another marker's path, not a measurement.
+      if (const std::string donor = String(&run, "pattern_fill_from"); !donor.empty())
+        h += ", in a pattern fill from " + XmlEscape(donor);
     }
     if (runs.size() > 12) h += "; and " + std::to_string(runs.size() - 12) + " more";
     h += ".</p>\n";

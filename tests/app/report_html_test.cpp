@@ -297,8 +297,9 @@ void FieldPaths(const nlohmann::json& j, const nlohmann::json::json_pointer& at,
   }
 }
 
-// The solve's outlying runs: none on the clean studio take; a run in the entry
-// is listed under the residual charts with its marker, frames and peak.
+// The solve's outlying runs: none on the clean studio take, whose pattern
+// fills are the tracker's flagged gap fills; a run in the entry is listed under the residual charts with its
+// marker, frames and peak, and the donor when it lies in a pattern fill.
 TEST_F(ReportHtmlRun, OutlyingRunsAreListed) {
   std::ifstream in(Out() + "/report.json");
   nlohmann::json report = nlohmann::json::parse(in);
@@ -309,19 +310,37 @@ TEST_F(ReportHtmlRun, OutlyingRunsAreListed) {
   ASSERT_TRUE((*solve)["outlying_runs"].is_array());
   EXPECT_TRUE((*solve)["outlying_runs"].empty()) << (*solve)["outlying_runs"].dump();
   EXPECT_EQ((*solve)["outlier_threshold_mm"], 45.0);
+  // The pattern fills the solve names on the tracked take are the tracker's
+  // own gap fills: every one lies in samples markers.c3d flags as filled.
+  ASSERT_TRUE((*solve)["pattern_fills"].is_array());
+  MarkerTrajectories tracked;
+  ASSERT_TRUE(ReadMarkerFile(Out() + "/markers.c3d", &tracked).ok());
+  for (const auto& fill : (*solve)["pattern_fills"]) {
+    const int k = tracked.Find(fill.value("marker", ""));
+    ASSERT_GE(k, 0) << fill.dump();
+    for (int f = fill.value("first_frame", -1); f <= fill.value("last_frame", -2); ++f)
+      EXPECT_EQ(tracked.state(f, k), SampleState::kFilled) << fill.dump() << " frame " << f;
+  }
   EXPECT_EQ(Slurp(Out() + "/report.html").find("Outlying samples"), std::string::npos);
 
   const std::string dir = testing::TempDir() + "/outlying";
   fs::remove_all(dir);
   fs::copy(Out(), dir, fs::copy_options::recursive);
   (*solve)["outlying_runs"] = nlohmann::json::array(
-      {{{"marker", "RFWT"}, {"first_frame", 12}, {"last_frame", 20}, {"peak_frame", 17}, {"peak_mm", 83.4}}});
+      {{{"marker", "RFWT"}, {"first_frame", 12}, {"last_frame", 20}, {"peak_frame", 17}, {"peak_mm", 83.4}},
+       {{"marker", "RFWT"},
+        {"first_frame", 30},
+        {"last_frame", 40},
+        {"peak_frame", 35},
+        {"peak_mm", 60.0},
+        {"pattern_fill_from", "RBWT"}}});
   std::ofstream(dir + "/report.json") << report.dump();
   const auto r = RunMocap({"report", dir, "--stills", "0"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string html = Slurp(dir + "/report.html");
   EXPECT_NE(html.find("Outlying samples (further than 45 mm from the model; they weigh under a tenth in the fit): "
-                      "RFWT frames 12-20 (peak 83.4 mm at 17)."),
+                      "RFWT frames 12-20 (peak 83.4 mm at 17); RFWT frames 30-40 (peak 60.0 mm at 35), in a pattern "
+                      "fill from RBWT."),
             std::string::npos);
 }
 
