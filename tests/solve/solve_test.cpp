@@ -552,15 +552,19 @@ TEST(SolveReal, Cmu85_02WrongStartBasinIsLeftBackwards) {
   EXPECT_LT(both.rms, forward.rms);
 }
 
-// The whole clip: FAILS the max gate today (worst 83.4 mm, RFWT at frame 580,
-// RMS 6.49 mm on the solve's own LM loops; 87.2 / 6.76 through Ceres; RBAC,
-// T10 and RFWT 20-50 mm in frames 440-620, the crouches), so it is disabled
-// (it takes 10 s); run it with --gtest_also_run_disabled_tests for the
-// per-frame worst-marker table. The cause is in the data, not a local minimum
-// (re-initialising those frames finds nothing better): the markers of one
-// rigid segment do not keep their distances there (RFWT-LBWT 263 -> 222 mm,
-// RBAC-C7 183 -> 131 mm, T10-C7 233 -> 196 mm), so a rigid-segment model must
-// leave one of them far off.
+// The whole clip against the solve's gate (marker RMS <= 10 mm, <= 1 % of
+// frames with the worst marker above 30 mm): FAILS today, 91 of 810 frames
+// (11.2 %; RMS 6.49 mm, worst 84.5 mm, RFWT at 580), all inside the tumble
+// (450-600), so it is disabled (it takes 10 s); run it with
+// --gtest_also_run_disabled_tests for the per-frame worst-marker table. The
+// causes are in the data, measured (notes of issue 29's body-model work):
+// RFWT 557-589 is a pattern fill from RBWT, not a measurement (>= 16 frames
+// over 30 mm at any robust scale, SolveSummary::pattern_fills); the
+// hip-to-knee-marker distances grow 15-30 mm in the tucks (a functional hip
+// centre's sphere fit), which a rigid thigh can only meet by moving the
+// pelvis off its markers (RFWT 504-530, LFWT 542-553); the chest's markers
+// are not one rigid body (left out of a rigid fit of the others, T10 is over
+// 30 mm in 140 frames, C7 in 129, RBAC in 61).
 TEST(SolveReal, DISABLED_Cmu85_02WholeClip) {
   MOCAP_REAL_FILE(path, "c3d/cmu_85_02.c3d");
   MarkerTrajectories t;
@@ -590,10 +594,15 @@ TEST(SolveReal, DISABLED_Cmu85_02WholeClip) {
   for (const OutlyingRun& run : summary.outlying_runs)
     std::printf("  outlying: %s frames %d-%d, peak %.1f mm at %d\n", summary.markers[run.marker].name.c_str(),
                 run.first_frame, run.last_frame, 1000 * run.peak, run.peak_frame);
+  for (const PatternFill& fill : summary.pattern_fills)
+    std::printf("  pattern fill: %s from %s frames %d-%d, %.1f mm RMS\n", summary.markers[fill.marker].name.c_str(),
+                summary.markers[fill.donor].name.c_str(), fill.first_frame, fill.last_frame, 1000 * fill.rms);
+  std::printf("%s\n", summary.GateReport().c_str());
   EXPECT_EQ(summary.frames, 810);
   EXPECT_GE(summary.matched_labels, 41);
   EXPECT_LE(summary.rms, 0.010);
-  EXPECT_LE(summary.max, 0.030);
+  EXPECT_LE(summary.frames_over_count, 8);  // 1 % of 810
+  EXPECT_TRUE(summary.passed()) << summary.GateReport();
 }
 
 }  // namespace
