@@ -148,7 +148,10 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
                     {"markers", names}});
   }
   r["frames_over_gate"] = {
-      {"threshold_mm", 1000 * c.solve.gate.frame_worst}, {"frames", s.frames_over_count}, {"runs", over}};
+      {"threshold_mm", 1000 * c.solve.gate.frame_worst},
+      {"frames", s.frames_over_count},
+      {"frames_worst_in_pattern_fills", s.frames_over_in_pattern_fills},
+      {"runs", over}};
   Json bones = Json::object();
   const std::vector<double> lengths = BoneLengths(subject.skeleton);
   for (int j = 1; j < subject.skeleton.num_joints(); ++j) bones[subject.skeleton.joints[j].name] = lengths[j];

@@ -63,6 +63,7 @@ bool SolveGateOptions::IsValid(std::string* error) const {
 void EvaluateSolveGates(const SolveGateOptions& options, SolveSummary* s) {
   s->frames_over.clear();
   s->frames_over_count = 0;
+  s->frames_over_in_pattern_fills = 0;
   std::vector<int> count(s->markers.size(), 0);
   auto close = [&] {
     FrameRun& run = s->frames_over.back();
@@ -86,6 +87,11 @@ void EvaluateSolveGates(const SolveGateOptions& options, SolveSummary* s) {
     if (ff.worst_error > run.peak) run.peak = ff.worst_error, run.peak_frame = f;
     if (ff.worst_marker >= 0 && ff.worst_marker < static_cast<int>(count.size())) ++count[ff.worst_marker];
     ++s->frames_over_count;
+    for (const PatternFill& fill : s->pattern_fills)
+      if (fill.marker == ff.worst_marker && fill.first_frame <= f && f <= fill.last_frame) {
+        ++s->frames_over_in_pattern_fills;
+        break;
+      }
   }
   if (open) close();
   const double fraction = s->frames > 0 ? static_cast<double>(s->frames_over_count) / s->frames : 0.0;

@@ -214,6 +214,10 @@ struct SolveSummary {
   std::vector<PatternFill> pattern_fills;  // by marker, then frame
   std::vector<FrameRun> frames_over;       // frames whose worst marker is above the gate's frame_worst
   int frames_over_count = 0;               // frames in frames_over
+  // Of those, frames whose worst marker is a sample of a pattern fill
+  // (pattern_fills): over because of a fill, not a measurement. Reported
+  // only; the gate counts them.
+  int frames_over_in_pattern_fills = 0;
   std::vector<Gate> gates;                 // SolveOptions::gate's figures (EvaluateSolveGates)
   int smoother_iterations = 0;             // LM iterations of the whole-clip smoother (0: off)
   double seconds = 0.0;                    // wall time of the per-frame solves and the smoother
@@ -223,8 +227,8 @@ struct SolveSummary {
   std::string GateReport() const;   // one line: each gate's value and budget, the failed ones first
 };
 
-// Fills summary->frames_over, frames_over_count and gates from its frame_fits,
-// rms and markers (SolveMotion calls it with SolveOptions::gate).
+// Fills summary->frames_over, frames_over_count, frames_over_in_pattern_fills
+// and gates from its frame_fits, rms, markers and pattern_fills (SolveMotion calls it with SolveOptions::gate).
 void EvaluateSolveGates(const SolveGateOptions& options, SolveSummary* summary);
 
 // Solves every frame of `markers` on `subject`. The output motion has the

@@ -52,7 +52,8 @@ TEST(DonorFill, NoneInTruthOrNoisyMarkers) {
 
 // A 41-frame pattern fill of LTHI from LKNE injected into the noisy walk
 // (the truth: which frames were overwritten) is found exactly, and the solve
-// names LTHI the fill: over the gap its fill slides along the turning thigh.
+// names LTHI the fill: over the gap its fill slides along the turning thigh;
+// frames over the gate because of it are counted as such.
 TEST(DonorFill, FindsAnInjectedPatternFillAndTheSolveNamesTheFilledMarker) {
   const Subject s = BuiltinSubject();
   const Motion walk = TruthWalk(s.skeleton, 300, 1);
@@ -80,6 +81,17 @@ TEST(DonorFill, FindsAnInjectedPatternFillAndTheSolveNamesTheFilledMarker) {
   EXPECT_EQ(p.first_frame, 150);
   EXPECT_EQ(p.last_frame, 190);
   std::printf("injected fill: LTHI %.1f mm RMS over frames 150-190\n", 1000 * p.rms);
+  // With a 5 mm frame gate, the frames over are the fill's (the walk's
+  // 0.5 mm noise stays under it), and each is counted as one.
+  SolveGateOptions gate;
+  gate.frame_worst = 0.005;
+  EvaluateSolveGates(gate, &summary);
+  EXPECT_GT(summary.frames_over_count, 0);
+  EXPECT_EQ(summary.frames_over_in_pattern_fills, summary.frames_over_count);
+  for (const FrameRun& run : summary.frames_over) {
+    EXPECT_GE(run.first_frame, 150);
+    EXPECT_LE(run.last_frame, 190);
+  }
 }
 
 // Real data. cmu_85_02's RFWT over frames 557..589 is RBWT plus a linearly

@@ -597,7 +597,8 @@ TEST(SolveReal, DISABLED_Cmu85_02WholeClip) {
   for (const PatternFill& fill : summary.pattern_fills)
     std::printf("  pattern fill: %s from %s frames %d-%d, %.1f mm RMS\n", summary.markers[fill.marker].name.c_str(),
                 summary.markers[fill.donor].name.c_str(), fill.first_frame, fill.last_frame, 1000 * fill.rms);
-  std::printf("%s\n", summary.GateReport().c_str());
+  std::printf("%s; %d of the frames over have their worst marker in a pattern fill\n", summary.GateReport().c_str(),
+              summary.frames_over_in_pattern_fills);
   EXPECT_EQ(summary.frames, 810);
   EXPECT_GE(summary.matched_labels, 41);
   EXPECT_LE(summary.rms, 0.010);
