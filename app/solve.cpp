@@ -147,11 +147,10 @@ Json SolveReport(const SolveCommand& c, const Subject& subject, const SolveSumma
                     {"peak_mm", 1000 * run.peak},
                     {"markers", names}});
   }
-  r["frames_over_gate"] = {
-      {"threshold_mm", 1000 * c.solve.gate.frame_worst},
-      {"frames", s.frames_over_count},
-      {"frames_worst_in_pattern_fills", s.frames_over_in_pattern_fills},
-      {"runs", over}};
+  r["frames_over_gate"] = {{"threshold_mm", 1000 * c.solve.gate.frame_worst},
+                           {"frames", s.frames_over_count},
+                           {"frames_worst_in_pattern_fills", s.frames_over_in_pattern_fills},
+                           {"runs", over}};
   Json bones = Json::object();
   const std::vector<double> lengths = BoneLengths(subject.skeleton);
   for (int j = 1; j < subject.skeleton.num_joints(); ++j) bones[subject.skeleton.joints[j].name] = lengths[j];

@@ -132,8 +132,8 @@ namespace {
 // SolveSummary::pattern_fills: the donor fills between matched markers; of
 // each pair, the marker that fits its segment worse over the stretch is the
 // fill. Marks the outlying runs that overlap one.
-void FindPatternFills(const Subject& subject, const MarkerTrajectories& markers, const std::vector<int>& file_to_subject,
-                      const Motion& motion, SolveSummary* s) {
+void FindPatternFills(const Subject& subject, const MarkerTrajectories& markers,
+                      const std::vector<int>& file_to_subject, const Motion& motion, SolveSummary* s) {
   std::vector<Rigid3d> world;
   for (const DonorFill& fill : FindDonorFills(markers, DonorFillOptions{})) {
     const int ma = file_to_subject[fill.a], mb = file_to_subject[fill.b];
@@ -144,12 +144,14 @@ void FindPatternFills(const Subject& subject, const MarkerTrajectories& markers,
       ForwardKinematics(subject.skeleton, motion, f, &world);
       for (int k = 0; k < 2; ++k) {
         const MarkerDef& def = subject.markers.markers[m[k]];
-        sum2[k] += (world[subject.skeleton.FindJoint(def.segment)] * def.offset - markers.position(f, file[k])).squaredNorm();
+        sum2[k] +=
+            (world[subject.skeleton.FindJoint(def.segment)] * def.offset - markers.position(f, file[k])).squaredNorm();
       }
     }
     const int filled = sum2[1] > sum2[0] ? 1 : 0;
     const int n = fill.last_frame - fill.first_frame + 1;
-    s->pattern_fills.push_back({m[filled], m[1 - filled], fill.first_frame, fill.last_frame, std::sqrt(sum2[filled] / n)});
+    s->pattern_fills.push_back(
+        {m[filled], m[1 - filled], fill.first_frame, fill.last_frame, std::sqrt(sum2[filled] / n)});
   }
   std::sort(s->pattern_fills.begin(), s->pattern_fills.end(), [](const PatternFill& a, const PatternFill& b) {
     return a.marker != b.marker ? a.marker < b.marker : a.first_frame < b.first_frame;

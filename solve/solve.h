@@ -164,7 +164,7 @@ struct OutlyingRun {
   int last_frame = 0;   // inclusive
   int peak_frame = 0;   // where the error is largest
   double peak = 0.0;    // m
-  int donor = -1;       // the run overlaps a pattern fill of this marker from `donor` (SolveSummary::pattern_fills); -1: none
+  int donor = -1;       // the run overlaps a pattern fill of this marker from it (SolveSummary::pattern_fills)
 };
 
 // A stretch in which a marker's samples are another marker's plus a linearly
@@ -228,7 +228,8 @@ struct SolveSummary {
 };
 
 // Fills summary->frames_over, frames_over_count, frames_over_in_pattern_fills
-// and gates from its frame_fits, rms, markers and pattern_fills (SolveMotion calls it with SolveOptions::gate).
+// and gates from its frame_fits, rms, markers and pattern_fills (SolveMotion
+// calls it with SolveOptions::gate).
 void EvaluateSolveGates(const SolveGateOptions& options, SolveSummary* summary);
 
 // Solves every frame of `markers` on `subject`. The output motion has the
