@@ -29,6 +29,7 @@
 #include "playback/torus_scene.h"
 #include "playback/torus_video.h"
 #include "playback/window.h"
+#include "retarget/joint_mapping.h"
 #include "retarget/retarget.h"
 #include "retarget/rig_presets.h"
 
@@ -36,7 +37,7 @@ namespace mocap::app {
 namespace {
 
 struct PlayArgs {
-  std::string motion, out, size = "640x360", camera = "follow", inset;
+  std::string motion, out, size = "640x360", camera = "follow", inset, jump = "space-time";
   std::string report;  // report.json to add the play entry to; empty: none
   double seconds = 8.0, fps = 30.0, major = 6.0, minor = 2.5, lane = 0.0, jump_spin = 0.0;
   std::vector<double> jump_direction;
@@ -119,6 +120,8 @@ int Run(const PlayArgs& a, bool seconds_given) {
   TorusCameraKind camera = TorusCameraKind::kFollow;
   if (!ParseTorusCamera(a.camera, &camera)) return ReportError("--camera: '" + a.camera + "' must be follow, pov or orbit");
   if (!a.inset.empty() && a.inset != "pov") return ReportError("--inset: '" + a.inset + "' must be pov");
+  if (a.jump != "space-time" && a.jump != "ballistic")
+    return ReportError("--jump: '" + a.jump + "' must be space-time or ballistic");
   if (!a.jump_direction.empty() && a.jump_direction.size() != 3)
     return ReportError("--jump-direction: needs three numbers X,Y,Z");
 
@@ -131,6 +134,7 @@ int Run(const PlayArgs& a, bool seconds_given) {
   po.scene.torus.major = a.major;
   po.scene.torus.minor = a.minor;
   po.jump.enabled = !a.no_jump;
+  po.jump.space_time = a.jump == "space-time";
   po.jump.spin = a.jump_spin;
   if (a.jump_direction.size() == 3)
     po.jump.scripted_direction = Eigen::Vector3d(a.jump_direction[0], a.jump_direction[1], a.jump_direction[2]);
@@ -144,6 +148,13 @@ int Run(const PlayArgs& a, bool seconds_given) {
   Motion wrapped = anim.motion;
   st = WrapMotionOntoRing(po.scene.torus, po.character_u0, &wrapped, a.lane);
   if (!st.ok()) return ReportError(a.motion + ": " + st.message());
+  {  // the legs whose feet the space-time jump holds, by body part whatever the names
+    const std::vector<BodyRole> roles = ClassifyJoints(anim.skeleton);
+    const BodyRole parts[2][3] = {{BodyRole::kThighL, BodyRole::kShinL, BodyRole::kFootL},
+                                  {BodyRole::kThighR, BodyRole::kShinR, BodyRole::kFootR}};
+    for (int leg = 0; leg < 2; ++leg)
+      for (int k = 0; k < 3; ++k) po.jump.legs[leg][k] = FindRole(roles, parts[leg][k]);
+  }
   RetargetOptions ro;
   ro.ground = po.scene.torus.Ground();
   ro.foot_ik = !a.no_foot_ik;
@@ -251,6 +262,9 @@ int Run(const PlayArgs& a, bool seconds_given) {
                               {"looped", !builtin && shown > std::floor(clip_seconds * a.fps + 1e-9) + 1},
                               {"camera_cuts", player.follow_camera().cuts()},
                               {"jumps", player.character().jumps()},
+                              {"jump_model", a.jump},
+                              {"jump_effort", player.character().last_effort()},
+                              {"jump_effort_ballistic_blend", player.character().last_ballistic_effort()},
                               {"render_seconds", secs},
                               {"render_fps", secs > 0 ? shown / secs : 0.0},
                               {"feet_planted_max_mm", foot_mm},
@@ -289,6 +303,9 @@ void RegisterPlay(CLI::App& app, int* exit_code) {
                   "follow (third person, the whole character in frame), pov (the character's view of the ball) or "
                   "orbit (a lap of the ring); default follow");
   cmd->add_option("--inset", a->inset, "pov: the character's view as a picture-in-picture, top right");
+  cmd->add_option("--jump", a->jump,
+                  "space-time (a crouch, take-off, flight and landing of least effort, feet held; default) or "
+                  "ballistic (launched at once, the offset faded after)");
   cmd->add_option("--fps", a->fps, "Frames per second (default 30)");
   cmd->add_option("--msaa", a->msaa, "0 or 4 samples (default 0)");
   cmd->add_option("--threads", a->threads, "llvmpipe render threads (LP_NUM_THREADS; default all cores)");

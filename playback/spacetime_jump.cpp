@@ -52,10 +52,10 @@ struct HeightCost {
   double weight, height;
 };
 
-// weight * max(0, |c + offset - ankle| - reach).
+// weight * (max(0, d - reach) + max(0, min_reach - d)), d = |c + offset - ankle|.
 struct ReachCost {
-  ReachCost(double w, const Eigen::Vector3d& hip_from_com, const Eigen::Vector3d& planted, double limit)
-      : weight(w), offset(hip_from_com), ankle(planted), reach(limit) {}
+  ReachCost(double w, const Eigen::Vector3d& hip_from_com, const Eigen::Vector3d& planted, double limit, double least)
+      : weight(w), offset(hip_from_com), ankle(planted), reach(limit), min_reach(least) {}
   template <typename T>
   bool operator()(const T* c, T* r) const {
     T d2 = T(0);
@@ -64,19 +64,31 @@ struct ReachCost {
       d2 += e * e;
     }
     const T d = ceres::sqrt(d2 + T(1e-12));
-    r[0] = d > T(reach) ? T(weight) * (d - T(reach)) : T(0);
+    r[0] = d > T(reach) ? T(weight) * (d - T(reach)) : d < T(min_reach) ? T(weight) * (T(min_reach) - d) : T(0);
     return true;
   }
   double weight;
   Eigen::Vector3d offset, ankle;
-  double reach;
+  double reach, min_reach;
+};
+
+// weight_k * (c_k - target_k): its height pulled hard, its place on the floor softly.
+struct PullCost {
+  PullCost(const Eigen::Vector3d& w, const Eigen::Vector3d& to) : weight(w), target(to) {}
+  template <typename T>
+  bool operator()(const T* c, T* r) const {
+    for (int k = 0; k < 3; ++k) r[k] = T(weight[k]) * (c[k] - T(target[k]));
+    return true;
+  }
+  Eigen::Vector3d weight, target;
 };
 
 double WorstReach(const JumpPhase& phase, const std::vector<Eigen::Vector3d>& samples) {
   double worst = 0;
   for (const Eigen::Vector3d& c : samples)
     for (size_t k = 0; k < phase.planted.size(); ++k)
-      worst = std::max(worst, (c + phase.hip_from_com[k] - phase.planted[k]).norm() - phase.reach);
+      worst = std::max({worst, (c + phase.hip_from_com[k] - phase.planted[k]).norm() - phase.reach,
+                        phase.min_reach - (c + phase.hip_from_com[k] - phase.planted[k]).norm()});
   return worst;
 }
 
@@ -91,7 +103,8 @@ Status CheckPhase(const JumpPhase& phase, const SpaceTimeJumpOptions& options, d
   for (size_t k = 0; k < phase.planted.size(); ++k)
     if (!phase.planted[k].allFinite() || !phase.hip_from_com[k].allFinite())
       return Status::Error("space-time jump: a non-finite planted ankle or hip");
-  if (!(phase.reach > 0) || !std::isfinite(phase.reach)) return Status::Error("space-time jump: reach must be > 0");
+  if (!(phase.reach > 0) || !std::isfinite(phase.reach) || !(phase.min_reach >= 0 && phase.min_reach < phase.reach))
+    return Status::Error("space-time jump: reach must be > min_reach >= 0");
   if (!(seconds >= 2 * options.step)) return Status::Error("space-time jump: the phase is under two steps long");
   return Status::Ok();
 }
@@ -116,8 +129,9 @@ bool SpaceTimeJumpOptions::IsValid(std::string* error) const {
     e = "step must be in (1e-4, 0.05] s";
   } else if (!(push_seconds >= 2 * step && push_seconds <= 2) || !(land_seconds >= 2 * step && land_seconds <= 2)) {
     e = "push_seconds and land_seconds must be in [2 step, 2] s";
-  } else if (!(height_weight >= 0 && reach_weight >= 0) || !std::isfinite(height_weight) ||
-             !std::isfinite(reach_weight)) {
+  } else if (!(height_weight >= 0 && reach_weight >= 0 && end_weight >= 0 && end_floor_weight >= 0) ||
+             !std::isfinite(height_weight) || !std::isfinite(reach_weight) || !std::isfinite(end_weight) ||
+             !std::isfinite(end_floor_weight)) {
     e = "the weights must be finite and >= 0";
   }
   if (error) *error = e;
@@ -174,9 +188,10 @@ Status PlanPushOff(const JumpPhase& phase, const SpaceTimeJumpOptions& options, 
       nullptr, c[n + 1].data());
   for (int i = 2; i <= n + 1; ++i)
     for (size_t k = 0; k < phase.planted.size(); ++k)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
-                                   options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach)),
-                               nullptr, c[i].data());
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
+              options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach, phase.min_reach)),
+          nullptr, c[i].data());
   MOCAP_RETURN_IF_ERROR(Solve(&problem));
   JumpPath out;
   out.step = h;
@@ -202,20 +217,38 @@ Status PlanLanding(const JumpPhase& phase, const SpaceTimeJumpOptions& options, 
   for (int i = 1; i <= n; ++i) c[i] = phase.start + (phase.end - phase.start) * (i - 1.0) / n;
   ceres::Problem problem;
   for (Eigen::Vector3d& x : c) problem.AddParameterBlock(x.data(), 3);
-  for (int i : {0, 1, n + 1, n + 2}) problem.SetParameterBlockConstant(c[i].data());
+  for (int i : {0, 1}) problem.SetParameterBlockConstant(c[i].data());
+  if (phase.free_end) {
+    // Pulled to the end state and its pace; the reach holds the last samples too.
+    const Eigen::Vector3d end_next = phase.end + phase.end_velocity * h;
+    const Eigen::Vector3d w(options.end_floor_weight, options.end_weight, options.end_floor_weight);
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PullCost, 3, 3>(new PullCost(w, phase.end)), nullptr,
+                             c[n + 1].data());
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PullCost, 3, 3>(new PullCost(w, end_next)), nullptr,
+                             c[n + 2].data());
+    for (int i : {n + 1, n + 2})
+      for (size_t k = 0; k < phase.planted.size(); ++k)
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
+                options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach, phase.min_reach)),
+            nullptr, c[i].data());
+  } else {
+    for (int i : {n + 1, n + 2}) problem.SetParameterBlockConstant(c[i].data());
+  }
   for (int i = 1; i <= n + 1; ++i)
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AccelerationCost, 3, 3, 3, 3>(new AccelerationCost(h)),
                              nullptr, c[i - 1].data(), c[i].data(), c[i + 1].data());
   for (int i = 2; i <= n; ++i)
     for (size_t k = 0; k < phase.planted.size(); ++k)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
-                                   options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach)),
-                               nullptr, c[i].data());
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
+              options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach, phase.min_reach)),
+          nullptr, c[i].data());
   MOCAP_RETURN_IF_ERROR(Solve(&problem));
   JumpPath out;
   out.step = h;
   out.samples.assign(c.begin() + 1, c.begin() + n + 2);
-  out.end_velocity = phase.end_velocity;
+  out.end_velocity = (c[n + 2] - c[n + 1]) / h;
   out.effort = PathEffort(c, h);
   out.worst_reach = std::max(0.0, WorstReach(phase, out.samples));
   *path = std::move(out);

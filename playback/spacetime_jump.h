@@ -14,9 +14,11 @@
 //      v(c_N) = (land - c_N) / T - g T / 2,   c_{N+1} = c_N + v h + g h^2 / 2;
 //    the take-off height pulled to `takeoff_height` (standing: the legs extend).
 //  - landing: c_0 = the touchdown point, c_{-1} = c_0 - v_land h (the flight's
-//    velocity), c_N and c_{N+1} fixed (the clip's path and pace it returns to).
-//  - both: each planted leg's hip (c + hip_from_com) within `reach` of its
-//    planted ankle (a hinge penalty, weight reach_weight per metre).
+//    velocity), c_N and c_{N+1} fixed (the clip's path and pace it returns to),
+//    or with `free_end` pulled there (end_weight per metre of height,
+//    end_floor_weight along the floor) as far as the reach allows.
+//  - both: each planted leg's hip (c + hip_from_com) within [min_reach, reach]
+//    of its planted ankle (hinge penalties, weight reach_weight per metre).
 // Solved with Ceres (dense Schur-free normal equations; a few dozen samples).
 // Units: metres, seconds; g = (0, -9.81, 0).
 #pragma once
@@ -30,11 +32,13 @@
 namespace mocap {
 
 struct SpaceTimeJumpOptions {
-  double push_seconds = 0.3;    // push-off before take-off
-  double land_seconds = 0.4;    // absorption after landing
-  double step = 1.0 / 120.0;    // h, s
-  double height_weight = 30.0;  // on (c_N.y - takeoff_height), per metre, against the effort's scale
-  double reach_weight = 1e3;    // per metre past reach
+  double push_seconds = 0.3;      // push-off before take-off
+  double land_seconds = 0.3;      // absorption after landing
+  double step = 1.0 / 120.0;      // h, s
+  double height_weight = 30.0;    // on (c_N.y - takeoff_height), per metre, against the effort's scale
+  double reach_weight = 1e3;      // per metre past reach
+  double end_weight = 300.0;      // landing with free_end: per metre off the end state's height
+  double end_floor_weight = 0.3;  // and along the floor (the settle after it closes that gap)
   bool IsValid(std::string* error) const;
 };
 
@@ -46,9 +50,11 @@ struct JumpPhase {
   Eigen::Vector3d end = Eigen::Vector3d::Zero(), end_velocity = Eigen::Vector3d::Zero();
   Eigen::Vector3d land = Eigen::Vector3d::Zero();
   double flight_seconds = 0.7, takeoff_height = 0.0;
+  bool free_end = false;                      // landing: the end state a soft target
   std::vector<Eigen::Vector3d> planted;       // ankle points held during the phase
   std::vector<Eigen::Vector3d> hip_from_com;  // each planted leg's hip from the centre of mass (held)
-  double reach = 1.0;                         // hip-to-ankle, m
+  double reach = 1.0;                         // hip-to-ankle at most, m
+  double min_reach = 0.0;                     // and at least (the knee folds so far), m
 };
 
 struct JumpPath {
@@ -56,7 +62,7 @@ struct JumpPath {
   std::vector<Eigen::Vector3d> samples;                    // c_0 .. c_N (N = phase seconds / step)
   Eigen::Vector3d end_velocity = Eigen::Vector3d::Zero();  // push-off: the launch velocity
   double effort = 0;                                       // E above, m^2/s^3
-  double worst_reach = 0;  // largest hip-to-planted-ankle distance past `reach`, m (0: within)
+  double worst_reach = 0;  // largest hip-to-planted-ankle distance outside [min_reach, reach], m (0: within)
   // The path at time t after the phase's start (cubic Hermite through the
   // samples with central-difference slopes), and its velocity.
   Eigen::Vector3d At(double t) const;

@@ -5,6 +5,7 @@
 
 #include "data/kinematics.h"
 #include "data/rotation.h"
+#include "data/two_bone_ik.h"
 
 namespace mocap {
 namespace {
@@ -170,6 +171,9 @@ bool TorusJumpOptions::IsValid(std::string* error) const {
   else if (!(cooldown_seconds >= settle_seconds && cooldown_seconds < 600)) e = "cooldown_seconds must be >= settle_seconds";
   else if (!(mass > 0 && mass < 1e4)) e = "mass must be in (0, 1e4) kg";
   else if (!scripted_direction.allFinite()) e = "scripted_direction must be finite";
+  else if (!(contact_height >= 0 && contact_height < 1)) e = "contact_height must be in [0, 1) m";
+  else if (!(release_seconds > 0 && release_seconds < 10)) e = "release_seconds must be in (0, 10) s";
+  else if (!space_time_options.IsValid(&e)) e = "space_time_options: " + e;
   if (error) *error = e;
   return e.empty();
 }
@@ -208,7 +212,22 @@ Status TorusCharacter::Create(const Skeleton& skeleton, const Motion& motion, co
   in_flight_ = want_jump_ = requested_ = false;
   jumps_ = requested_jumps_ = 0;
   time_ = 0;
-  land_time_ = -1e9;
+  land_time_ = landing_end_ = offset_time_ = -1e9;
+  phase_ = Phase::kWalk;
+  planted_.clear();
+  planted_legs_.clear();
+  // The legs for the space-time jump's foot holds: given, else by name; a
+  // chain that is not hip -> knee -> ankle is no leg.
+  const char* names[2][3] = {{"hip_l", "knee_l", "ankle_l"}, {"hip_r", "knee_r", "ankle_r"}};
+  for (int leg = 0; leg < 2; ++leg) {
+    std::array<int, 3> j = options.legs[leg];
+    for (int k = 0; k < 3; ++k)
+      if (j[k] < 0) j[k] = skeleton.FindJoint(names[leg][k]);
+    const bool chain = j[0] >= 0 && j[1] >= 0 && j[2] >= 0 && j[0] < skeleton.num_joints() &&
+                       j[1] < skeleton.num_joints() && j[2] < skeleton.num_joints() &&
+                       skeleton.joints[j[1]].parent == j[0] && skeleton.joints[j[2]].parent == j[1];
+    legs_[leg] = chain ? j : std::array<int, 3>{-1, -1, -1};
+  }
   return Status::Ok();
 }
 
@@ -298,7 +317,7 @@ Rigid3d TorusCharacter::ClipRoot(double t) const {
 
 void TorusCharacter::Control(double t, double) {
   want_jump_ = false;
-  if (in_flight_) return;
+  if (in_flight_ || phase_ != Phase::kWalk) return;
   if (requested_) {  // a click: on the ground, jumps at once
     jump_direction_ = requested_direction_;
     want_jump_ = true;
@@ -319,16 +338,34 @@ void TorusCharacter::Control(double t, double) {
 
 void TorusCharacter::Animate(double t, double dt) {
   time_ = t;  // Pose() below: the state at the step's start
-  if (want_jump_ && !in_flight_) {
+  const double T = options_.flight_seconds;
+  const bool legs = legs_[0][2] >= 0 || legs_[1][2] >= 0;
+  if (want_jump_ && !in_flight_ && phase_ == Phase::kWalk && options_.space_time && legs) {
+    StartPushOff(t);
+    want_jump_ = false;
+  }
+  bool launch = false;
+  Eigen::Vector3d c0, v0;
+  std::vector<Rigid3d> start;
+  if (want_jump_ && !in_flight_ && phase_ == Phase::kWalk) {
     // From the pose as drawn now (still settling from a previous landing, it
     // carries that offset and turn): no jump in the pose at take-off.
-    const double T = options_.flight_seconds;
-    std::vector<Rigid3d> start;
     Pose(&start);
-    const Eigen::Vector3d c0 = CentreOfMass(start);
+    c0 = CentreOfMass(start);
     const Eigen::Vector3d land = ClipCentreOfMass(t + T) + options_.jump_distance * jump_direction_;
     // c(T) = c0 + v0 T + g T^2 / 2 = land.
-    const Eigen::Vector3d v0 = (land - c0) / T - 0.5 * kGravityVector * T;
+    v0 = (land - c0) / T - 0.5 * kGravityVector * T;
+    launch = true;
+  } else if (phase_ == Phase::kPushOff && t >= push_start_ + options_.space_time_options.push_seconds - 1e-9) {
+    Pose(&start);
+    c0 = push_path_.samples.back();
+    v0 = push_path_.end_velocity;
+    phase_ = Phase::kWalk;
+    planted_.clear();
+    planted_legs_.clear();
+    launch = true;
+  }
+  if (launch) {
     body_.position = c0;
     body_.orientation = start[0].rotation;
     body_.inertia_body = InertiaAboutCentreOfMass(start);
@@ -345,12 +382,156 @@ void TorusCharacter::Animate(double t, double dt) {
   time_ = t + dt;
   if (in_flight_) {
     body_.Step(dt, body_.mass * kGravityVector);
-    if (time_ >= launch_time_ + options_.flight_seconds - 1e-9) {
+    if (time_ >= launch_time_ + T - 1e-9) {
       in_flight_ = false;
-      land_time_ = time_;
+      land_time_ = offset_time_ = time_;
       landed_offset_ = body_.position - ClipCentreOfMass(time_);
       landed_turn_ = (body_.orientation * launch_rotation_.conjugate()).normalized();
+      if (options_.space_time && legs) StartLanding(time_);
     }
+  }
+  if (phase_ == Phase::kLanding && time_ >= land_time_ + options_.space_time_options.land_seconds - 1e-9) {
+    // The settle's offset fades from where the landing left the centre of mass.
+    std::vector<Rigid3d> pose;
+    Pose(&pose);
+    phase_ = Phase::kWalk;
+    landed_offset_ = CentreOfMass(pose) - ClipCentreOfMass(time_);
+    offset_time_ = time_;
+    landing_end_ = time_;  // planted_ stays while the feet are released
+  }
+  if (phase_ == Phase::kWalk && !planted_.empty() && time_ - landing_end_ > options_.release_seconds) {
+    planted_.clear();
+    planted_legs_.clear();
+  }
+}
+
+void TorusCharacter::StartPushOff(double t) {
+  const SpaceTimeJumpOptions& so = options_.space_time_options;
+  std::vector<Rigid3d> pose;
+  Pose(&pose);
+  const double h = so.step;
+  JumpPhase phase;
+  phase.start = CentreOfMass(pose);
+  phase.start_velocity = (ClipCentreOfMass(t) - ClipCentreOfMass(t - h)) / h;
+  phase.flight_seconds = options_.flight_seconds;
+  const double takeoff = t + so.push_seconds;
+  phase.land = ClipCentreOfMass(takeoff + options_.flight_seconds) + options_.jump_distance * jump_direction_;
+  phase.takeoff_height = ClipCentreOfMass(takeoff).y();
+  // The legs in contact: ankles within contact_height of the lower one's height.
+  double lowest = 1e300;
+  for (int leg = 0; leg < 2; ++leg)
+    if (legs_[leg][2] >= 0) lowest = std::min(lowest, pose[legs_[leg][2]].translation.y());
+  planted_.clear();
+  planted_legs_.clear();
+  double reach = 1e300, min_reach = 0;
+  for (int leg = 0; leg < 2; ++leg) {
+    if (legs_[leg][2] < 0 || pose[legs_[leg][2]].translation.y() > lowest + options_.contact_height) continue;
+    planted_legs_.push_back(leg);
+    planted_.push_back(pose[legs_[leg][2]].translation);
+    phase.hip_from_com.push_back(pose[legs_[leg][0]].translation - phase.start);
+    const double l1 = (pose[legs_[leg][1]].translation - pose[legs_[leg][0]].translation).norm();
+    const double l2 = (pose[legs_[leg][2]].translation - pose[legs_[leg][1]].translation).norm();
+    reach = std::min(reach, 0.995 * (l1 + l2));
+    min_reach = std::max(min_reach, 0.6 * (l1 + l2));
+  }
+  phase.planted = planted_;
+  phase.reach = reach;
+  phase.min_reach = min_reach;
+  // A plan that fails (it should not) leaves the ballistic jump.
+  if (!PlanPushOff(phase, so, &push_path_).ok()) {
+    planted_.clear();
+    planted_legs_.clear();
+    want_jump_ = true;
+    return;
+  }
+  push_land_ = phase.land;
+  // The ballistic blend on the same samples: the walk's path to the trigger,
+  // then launched at once.
+  std::vector<Eigen::Vector3d> blend = {phase.start - phase.start_velocity * h, phase.start};
+  const Eigen::Vector3d v = (ClipCentreOfMass(t + options_.flight_seconds) +
+                             options_.jump_distance * jump_direction_ - phase.start) /
+                                options_.flight_seconds -
+                            0.5 * kGravityVector * options_.flight_seconds;
+  blend.push_back(phase.start + v * h + 0.5 * kGravityVector * h * h);
+  last_ballistic_effort_ = PathEffort(blend, h);
+  last_effort_ = push_path_.effort;
+  push_start_ = t;
+  phase_ = Phase::kPushOff;
+}
+
+void TorusCharacter::StartLanding(double t) {
+  const SpaceTimeJumpOptions& so = options_.space_time_options;
+  const double h = so.step, A = so.land_seconds, S = options_.settle_seconds;
+  std::vector<Rigid3d> pose;
+  Pose(&pose);  // the touchdown pose (the flight's last)
+  JumpPhase phase;
+  phase.start = body_.position;
+  phase.start_velocity = body_.velocity();
+  // Back on the clip's path carrying the settle's offset at A, at its pace.
+  const double w = std::max(0.0, 1.0 - A / S);
+  phase.end = ClipCentreOfMass(t + A) + w * landed_offset_;
+  phase.end_velocity = (ClipCentreOfMass(t + A + h) - ClipCentreOfMass(t + A)) / h - landed_offset_ / S;
+  phase.free_end = true;  // the feet may not reach the clip's path by then: the settle takes over from where it ends
+  double lowest = 1e300;
+  for (int leg = 0; leg < 2; ++leg)
+    if (legs_[leg][2] >= 0) lowest = std::min(lowest, pose[legs_[leg][2]].translation.y());
+  planted_.clear();
+  planted_legs_.clear();
+  double reach = 1e300, min_reach = 0;
+  for (int leg = 0; leg < 2; ++leg) {
+    const int ankle = legs_[leg][2];
+    if (ankle < 0 || pose[ankle].translation.y() > lowest + options_.contact_height) continue;
+    // Where it touched down (the flight lands the centre of mass, not the feet,
+    // on the clip's path: the touchdown pose is the reachable one).
+    planted_legs_.push_back(leg);
+    planted_.push_back(pose[ankle].translation);
+    phase.hip_from_com.push_back(pose[legs_[leg][0]].translation - phase.start);
+    const double l1 = (pose[legs_[leg][1]].translation - pose[legs_[leg][0]].translation).norm();
+    const double l2 = (pose[ankle].translation - pose[legs_[leg][1]].translation).norm();
+    reach = std::min(reach, 0.995 * (l1 + l2));
+    min_reach = std::max(min_reach, 0.6 * (l1 + l2));
+  }
+  phase.planted = planted_;
+  phase.reach = reach;
+  phase.min_reach = min_reach;
+  if (!PlanLanding(phase, so, &landing_path_).ok()) {
+    planted_.clear();
+    planted_legs_.clear();
+    return;
+  }
+  std::vector<Eigen::Vector3d> blend;  // the ballistic blend's landing: stop at touchdown, then the settle
+  for (int i = -1; i <= static_cast<int>(landing_path_.samples.size()); ++i) {
+    const double s = t + i * h;
+    blend.push_back(i < 0 ? Eigen::Vector3d(phase.start - phase.start_velocity * h)
+                          : Eigen::Vector3d(ClipCentreOfMass(s) + std::max(0.0, 1.0 - (s - t) / S) * landed_offset_));
+  }
+  last_ballistic_effort_ += PathEffort(blend, h);
+  last_effort_ += landing_path_.effort;
+  phase_ = Phase::kLanding;
+}
+
+void TorusCharacter::HoldAnkles(double weight, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p,
+                                std::vector<Rigid3d>* world) const {
+  for (size_t k = 0; k < planted_legs_.size(); ++k) {
+    const std::array<int, 3>& leg = legs_[planted_legs_[k]];
+    const Eigen::Vector3d hip = (*world)[leg[0]].translation, knee = (*world)[leg[1]].translation,
+                          ankle = (*world)[leg[2]].translation;
+    const Eigen::Vector3d goal = ankle + weight * (planted_[k] - ankle);
+    const double l1 = (knee - hip).norm(), l2 = (ankle - knee).norm();
+    // The knee bends the way it bends now (else forward, the root's +z).
+    Eigen::Vector3d bend = knee - hip - (knee - hip).dot((ankle - hip).normalized()) * (ankle - hip).normalized();
+    const Eigen::Vector3d forward = (*world)[0].rotation * Eigen::Vector3d::UnitZ();
+    if (bend.norm() < 1e-6) bend = forward;
+    const TwoBoneIkSolution<double> ik = SolveTwoBoneIk<double>(hip, l1, l2, goal, bend, forward);
+    Eigen::Quaterniond d_hip, d_knee;
+    TwoBoneIkRotations<double>(hip, knee, ankle, ik, &d_hip, &d_knee);
+    const int parent = skeleton_.joints[leg[0]].parent;
+    const Eigen::Quaterniond parent_world = parent >= 0 ? (*world)[parent].rotation : Eigen::Quaterniond::Identity();
+    const Eigen::Quaterniond hip_world = (d_hip * (*world)[leg[0]].rotation).normalized();
+    const Eigen::Quaterniond knee_world = (d_knee * d_hip * (*world)[leg[1]].rotation).normalized();
+    (*r)[leg[0]] = (parent_world.conjugate() * hip_world).normalized();
+    (*r)[leg[1]] = (hip_world.conjugate() * knee_world).normalized();
+    ForwardKinematics(skeleton_, r->data(), p->data(), world->data());
   }
 }
 
@@ -361,23 +542,41 @@ void TorusCharacter::Pose(std::vector<Rigid3d>* world_from_joint) const {
   world_from_joint->resize(r.size());
   // In flight: the clip's pose turned by the body's rotation since take-off,
   // its centre of mass on the body's position. Settling: the turn and the
-  // centre of mass's offset from the clip's fade out together.
+  // centre of mass's offset from the clip's fade out together. Space-time
+  // push-off and landing: the centre of mass on the planned path.
+  const double settle = time_ - land_time_ < options_.settle_seconds
+                            ? 1.0 - (time_ - land_time_) / options_.settle_seconds
+                            : 0.0;
+  const double offset_weight = time_ - offset_time_ < options_.settle_seconds
+                                   ? 1.0 - (time_ - offset_time_) / options_.settle_seconds
+                                   : 0.0;
   Eigen::Vector3d centre;
+  bool place = true;
   if (in_flight_) {
     r[0] = (body_.orientation * launch_rotation_.conjugate() * r[0]).normalized();
     centre = body_.position;
-  } else if (time_ - land_time_ < options_.settle_seconds) {
-    const double w = 1.0 - (time_ - land_time_) / options_.settle_seconds;
-    ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
-    centre = CentreOfMass(*world_from_joint) + w * landed_offset_;
-    r[0] = (Eigen::Quaterniond::Identity().slerp(w, landed_turn_) * r[0]).normalized();
   } else {
-    ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
-    return;
+    if (phase_ == Phase::kPushOff) {
+      centre = push_path_.At(time_ - push_start_);
+    } else if (phase_ == Phase::kLanding) {
+      centre = landing_path_.At(time_ - land_time_);
+    } else if (settle > 0 || offset_weight > 0) {  // the offset from the clip's own centre of mass, before the turn
+      ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
+      centre = CentreOfMass(*world_from_joint) + offset_weight * landed_offset_;
+    } else {
+      place = false;
+    }
+    if (settle > 0) r[0] = (Eigen::Quaterniond::Identity().slerp(settle, landed_turn_) * r[0]).normalized();
   }
   ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
-  p[0] += centre - CentreOfMass(*world_from_joint);  // FK is rigid in the root: this moves the centre of mass exactly
-  ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
+  if (place) {
+    p[0] += centre - CentreOfMass(*world_from_joint);  // FK is rigid in the root: this moves the centre of mass exactly
+    ForwardKinematics(skeleton_, r.data(), p.data(), world_from_joint->data());
+  }
+  if (!planted_.empty() && !in_flight_) {
+    const double weight = phase_ != Phase::kWalk ? 1.0 : 1.0 - (time_ - landing_end_) / options_.release_seconds;
+    if (weight > 0) HoldAnkles(std::min(1.0, weight), &r, &p, world_from_joint);
+  }
 }
 
 }  // namespace mocap

@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,7 @@
 #include "data/skeleton.h"
 #include "data/status.h"
 #include "playback/engine.h"
+#include "playback/spacetime_jump.h"
 #include "playback/rigid_body.h"
 #include "playback/spline.h"
 
@@ -126,6 +128,19 @@ Status WrapMotionOntoRing(const TorusFrame& torus, double u0, Motion* motion, do
 // angular momentum is conserved. After landing the offset from the clip (of
 // the centre of mass, and the turn) fades out over `settle_seconds`.
 //
+// Space-time jump (`space_time`): the trigger starts a push-off of
+// space_time_options.push_seconds before take-off and the landing an absorption
+// of land_seconds, both by PlanPushOff / PlanLanding (playback/spacetime_jump.h):
+// the centre of mass on the least-effort path (a crouch before take-off, a give
+// at landing), the ankles of the legs in contact (within contact_height of the
+// lower ankle's height) held by two-bone IK where they stood at the trigger and
+// where they touched down, released over release_seconds after landing; the
+// hips within 60-99.5 % of the legs' length from them. Flight is as above, from the
+// push-off's take-off state. Legs: hip, knee, ankle joints, found by the names
+// hip_l/knee_l/ankle_l (_r) unless given; a rig without them jumps ballistically.
+// The effort of each jump (SpaceTimeJumpOptions: squared contact force per unit
+// mass over push-off and landing) beside the ballistic blend's on the same samples.
+//
 // Mass model: each bone (joint to child joint) is a solid cylinder of the
 // procedural body's capsule radius (clamp(0.12 length, 0.035, 0.065) m) and
 // uniform density, its mass at the bone's midpoint, scaled so all bones weigh
@@ -140,6 +155,11 @@ struct TorusJumpOptions {
   double mass = 70.0;              // kg
   Eigen::Vector3d scripted_direction = Eigen::Vector3d::Zero();     // world; zero = away from the ball
   bool enabled = true;
+  bool space_time = false;
+  SpaceTimeJumpOptions space_time_options;
+  double contact_height = 0.03;   // m above the lower ankle's height: that ankle stands too
+  double release_seconds = 0.2;   // after the landing's absorption, the feet return to the clip
+  std::array<std::array<int, 3>, 2> legs{{{-1, -1, -1}, {-1, -1, -1}}};  // hip, knee, ankle; -1: by name
   bool IsValid(std::string* error) const;
 };
 
@@ -165,12 +185,28 @@ class TorusCharacter : public SimObject {
   const Eigen::Vector3d& jump_direction() const { return jump_direction_; }
   int requested_jumps() const { return requested_jumps_; }
   bool in_flight() const { return in_flight_; }
+  // Space-time jump: in the push-off or the landing's absorption, and the
+  // ankle points held there (world; empty otherwise).
+  bool pushing_off() const { return phase_ == Phase::kPushOff; }
+  bool landing() const { return phase_ == Phase::kLanding; }
+  const std::vector<Eigen::Vector3d>& planted_ankles() const { return planted_; }
+  // The legs' ankle joints (-1: none found) and the efforts of the last jump
+  // (push-off + landing, m^2/s^3), planned and the ballistic blend's.
+  int ankle_joint(int leg) const { return legs_[leg][2]; }
+  double last_effort() const { return last_effort_; }
+  double last_ballistic_effort() const { return last_ballistic_effort_; }
   int jumps() const { return jumps_; }
   const RigidBody& body() const { return body_; }
   double time() const { return time_; }
 
  private:
+  enum class Phase { kWalk, kPushOff, kLanding };
   void ClipLocal(double t, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p) const;
+  void StartPushOff(double t);
+  void StartLanding(double t);
+  // Moves the planted legs' ankles onto planted_ (weight 1) or part way.
+  void HoldAnkles(double weight, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p,
+                  std::vector<Rigid3d>* world) const;
   void ClipPose(double t, std::vector<Rigid3d>* world_from_joint) const;
   struct Segment {
     int from = 0, to = 0;
@@ -185,11 +221,19 @@ class TorusCharacter : public SimObject {
   bool in_flight_ = false, want_jump_ = false, requested_ = false;
   int jumps_ = 0, requested_jumps_ = 0;
   Eigen::Vector3d requested_direction_ = Eigen::Vector3d::Zero();
-  double time_ = 0, launch_time_ = 0, land_time_ = -1e9;
+  double time_ = 0, launch_time_ = 0, land_time_ = -1e9, offset_time_ = -1e9;  // offset: the settle's start
   Eigen::Quaterniond launch_rotation_ = Eigen::Quaterniond::Identity();
   Eigen::Vector3d landed_offset_ = Eigen::Vector3d::Zero();
   Eigen::Quaterniond landed_turn_ = Eigen::Quaterniond::Identity();
   Eigen::Vector3d jump_direction_ = Eigen::Vector3d::Zero();
+  Phase phase_ = Phase::kWalk;
+  std::array<std::array<int, 3>, 2> legs_{{{-1, -1, -1}, {-1, -1, -1}}};
+  double push_start_ = 0, landing_end_ = -1e9;
+  JumpPath push_path_, landing_path_;
+  std::vector<int> planted_legs_;
+  std::vector<Eigen::Vector3d> planted_;
+  Eigen::Vector3d push_land_ = Eigen::Vector3d::Zero();
+  double last_effort_ = 0, last_ballistic_effort_ = 0;
 };
 
 }  // namespace mocap

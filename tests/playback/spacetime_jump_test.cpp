@@ -80,9 +80,8 @@ TEST(SpaceTimeJump, TheReachHoldsTheHipsNearThePlantedFeet) {
   double free_worst = 0;
   for (const Eigen::Vector3d& c : free.samples)
     for (size_t k = 0; k < 2; ++k) free_worst = std::max(free_worst, (c + p.hip_from_com[k] - p.planted[k]).norm());
-  std::printf(
-      "[ figures  ] hip to ankle at most %.3f m free, %.3f m past the 0.86 m reach held; effort %.1f / %.1f\n",
-      free_worst, held.worst_reach, free.effort, held.effort);
+  std::printf("[ figures  ] hip to ankle at most %.3f m free, %.3f m past the 0.86 m reach held; effort %.1f / %.1f\n",
+              free_worst, held.worst_reach, free.effort, held.effort);
   EXPECT_GT(free_worst, p.reach + 0.02) << "the case needs the limit";
   EXPECT_LT(held.worst_reach, 2e-3);
   EXPECT_GE(held.effort, free.effort);

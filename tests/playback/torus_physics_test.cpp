@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <cstdlib>
+
 #include <cmath>
 
 #include "data/kinematics.h"
@@ -186,6 +189,90 @@ TEST(TorusPhysics, CharacterJumpsBallisticallyAndKeepsItsSpin) {
   std::vector<Rigid3d> pose;
   ch.Pose(&pose);
   EXPECT_GT((ch.CentreOfMass(pose) - pose[0].translation).norm(), 0.01);
+}
+
+// The space-time jump (space_time): the same walk and ball. In the push-off
+// the ankles in contact stay within 1 mm of where they stood, the centre of mass
+// crouches below its standing height and leaves at the planned velocity; in
+// flight it is on the parabola within 1 mm; in the landing the ankles stay
+// within 1 mm of their touchdown points on the floor; each jump's effort is
+// below the ballistic blend's on the same samples.
+TEST(TorusPhysics, SpaceTimeJumpCrouchesHoldsTheFeetAndCostsLessEffort) {
+  TorusFrame t;
+  Skeleton s;
+  Motion m;
+  PmanWalkOptions w;
+  w.seconds = 8;
+  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
+  ASSERT_TRUE(WrapMotionOntoRing(t, 0.0, &m).ok());
+  RollingBall ball;
+  ASSERT_TRUE(ball.Create(t, {}).ok());
+  TorusJumpOptions j;
+  j.space_time = true;
+  TorusCharacter ch;
+  ASSERT_TRUE(ch.Create(s, m, j, &ball).ok());
+  ASSERT_GE(ch.ankle_joint(0), 0);
+  ASSERT_GE(ch.ankle_joint(1), 0);
+  Engine e;
+  ASSERT_TRUE(e.Create({1.0 / 240}).ok());
+  e.Add(&ball);
+  e.Add(&ch);
+  bool was_flying = false;
+  Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), v0 = p0;
+  double t0 = 0, worst_flight = 0, worst_push_foot = 0, worst_land_foot = 0, deepest = 0;
+  int flights = 0, push_steps = 0, land_steps = 0;
+  std::vector<double> efforts, ballistic;
+  std::vector<Rigid3d> pose;
+  while (e.time() < 7.5) {
+    e.Advance(1.0 / 240);
+    ch.Pose(&pose);
+    const Eigen::Vector3d c = ch.CentreOfMass(pose);
+    if (ch.pushing_off() || ch.landing()) {
+      ASSERT_FALSE(ch.planted_ankles().empty());
+      double worst = 0;
+      for (const Eigen::Vector3d& a : ch.planted_ankles()) {
+        double nearest = 1e9;
+        for (int leg = 0; leg < 2; ++leg) nearest = std::min(nearest, (pose[ch.ankle_joint(leg)].translation - a).norm());
+        worst = std::max(worst, nearest);
+      }
+      (ch.pushing_off() ? worst_push_foot : worst_land_foot) =
+          std::max(ch.pushing_off() ? worst_push_foot : worst_land_foot, worst);
+      (ch.pushing_off() ? push_steps : land_steps)++;
+      if (ch.pushing_off()) deepest = std::max(deepest, ch.ClipCentreOfMass(e.time()).y() - c.y());
+    }
+    if (ch.in_flight() && !was_flying) {
+      p0 = ch.body().position;
+      v0 = ch.body().velocity();
+      t0 = e.time();
+      ++flights;
+      efforts.push_back(ch.last_effort());
+      ballistic.push_back(ch.last_ballistic_effort());
+    } else if (ch.in_flight()) {
+      const double tau = e.time() - t0;
+      const Eigen::Vector3d expected = p0 + v0 * tau + 0.5 * Eigen::Vector3d(0, -9.81, 0) * tau * tau;
+      worst_flight = std::max(worst_flight, (c - expected).norm());
+    }
+    if (!ch.in_flight() && was_flying) {
+      efforts.back() = ch.last_effort();  // push-off + landing, once landed
+      ballistic.back() = ch.last_ballistic_effort();
+    }
+    was_flying = ch.in_flight();
+  }
+  std::printf("[ figures  ] %d jumps; push-off %d steps, ankles within %.4f mm, crouch %.3f m; flight centre of mass "
+              "within %.2e m of the parabola; landing %d steps, ankles within %.4f mm\n",
+              flights, push_steps, 1e3 * worst_push_foot, deepest, worst_flight, land_steps, 1e3 * worst_land_foot);
+  ASSERT_GE(flights, 1);
+  EXPECT_GT(push_steps, 0);
+  EXPECT_GT(land_steps, 0);
+  EXPECT_LT(worst_push_foot, 1e-3);
+  EXPECT_LT(worst_land_foot, 1e-3);
+  EXPECT_LT(worst_flight, 1e-3);
+  EXPECT_GT(deepest, 0.03) << "a crouch before take-off";
+  for (size_t i = 0; i < efforts.size(); ++i) {
+    std::printf("[ figures  ] jump %zu: effort %.1f against the ballistic blend's %.1f (m^2/s^3)\n", i, efforts[i],
+                ballistic[i]);
+    EXPECT_LT(efforts[i], ballistic[i]);
+  }
 }
 
 // The mass model by hand: two 1 m bones, one up and one forward, both of the
