@@ -172,6 +172,7 @@ bool TorusJumpOptions::IsValid(std::string* error) const {
   else if (!(mass > 0 && mass < 1e4)) e = "mass must be in (0, 1e4) kg";
   else if (!scripted_direction.allFinite()) e = "scripted_direction must be finite";
   else if (!(contact_height >= 0 && contact_height < 1)) e = "contact_height must be in [0, 1) m";
+  else if (!(max_jump_distance > 0 && max_jump_distance < 20)) e = "max_jump_distance must be in (0, 20) m";
   else if (!(release_seconds > 0 && release_seconds < 10)) e = "release_seconds must be in (0, 10) s";
   else if (!space_time_options.IsValid(&e)) e = "space_time_options: " + e;
   if (error) *error = e;
@@ -269,12 +270,34 @@ Eigen::Vector3d TorusCharacter::ClipCentreOfMass(double t) const {
   return CentreOfMass(w);
 }
 
+Eigen::Vector3d TorusCharacter::LandingCentre(double land_time, const std::vector<Rigid3d>& pose) const {
+  const Eigen::Vector3d clip = ClipCentreOfMass(land_time);
+  if (!jump_target_) return clip + options_.jump_distance * jump_direction_;
+  // Over the target at the clip's height above its own floor (y = 0 at the
+  // bottom line), at most max_jump_distance from where the jump starts.
+  const Eigen::Vector3d from = CentreOfMass(pose);
+  Eigen::Vector3d across = *jump_target_ - from;
+  across.y() = 0;
+  if (across.norm() > options_.max_jump_distance) across *= options_.max_jump_distance / across.norm();
+  return Eigen::Vector3d(from.x() + across.x(), jump_target_->y() + clip.y(), from.z() + across.z());
+}
+
+bool TorusCharacter::RequestJumpTo(const Eigen::Vector3d& point) {
+  if (!point.allFinite()) return false;
+  std::vector<Rigid3d> pose;
+  Pose(&pose);
+  if (!RequestJump(point - pose[0].translation)) return false;
+  requested_target_ = point;
+  return true;
+}
+
 bool TorusCharacter::RequestJump(const Eigen::Vector3d& direction) {
   if (!direction.allFinite()) return false;
   Eigen::Vector3d d = direction;
   d.y() = 0;  // within the floor's tangent plane at the bottom line (up = +Y), as the dodge
   if (d.norm() < 1e-6) return false;
   requested_direction_ = d.normalized();
+  requested_target_.reset();
   requested_ = true;
   return true;
 }
@@ -320,6 +343,7 @@ void TorusCharacter::Control(double t, double) {
   if (in_flight_ || phase_ != Phase::kWalk) return;
   if (requested_) {  // a click: on the ground, jumps at once
     jump_direction_ = requested_direction_;
+    jump_target_ = requested_target_;
     want_jump_ = true;
     return;
   }
@@ -333,6 +357,7 @@ void TorusCharacter::Control(double t, double) {
   dir.y() = 0;                           // within the floor's tangent plane at the bottom line (up = +Y)
   if (dir.norm() < 1e-9) dir = Eigen::Vector3d::UnitX();
   jump_direction_ = dir.normalized();
+  jump_target_.reset();
   want_jump_ = true;
 }
 
@@ -352,7 +377,7 @@ void TorusCharacter::Animate(double t, double dt) {
     // carries that offset and turn): no jump in the pose at take-off.
     Pose(&start);
     c0 = CentreOfMass(start);
-    const Eigen::Vector3d land = ClipCentreOfMass(t + T) + options_.jump_distance * jump_direction_;
+    const Eigen::Vector3d land = LandingCentre(t + T, start);
     // c(T) = c0 + v0 T + g T^2 / 2 = land.
     v0 = (land - c0) / T - 0.5 * kGravityVector * T;
     launch = true;
@@ -415,7 +440,7 @@ void TorusCharacter::StartPushOff(double t) {
   phase.start_velocity = (ClipCentreOfMass(t) - ClipCentreOfMass(t - h)) / h;
   phase.flight_seconds = options_.flight_seconds;
   const double takeoff = t + so.push_seconds;
-  phase.land = ClipCentreOfMass(takeoff + options_.flight_seconds) + options_.jump_distance * jump_direction_;
+  phase.land = LandingCentre(takeoff + options_.flight_seconds, pose);
   phase.takeoff_height = ClipCentreOfMass(takeoff).y();
   // The legs in contact: ankles within contact_height of the lower one's height.
   double lowest = 1e300;
@@ -448,8 +473,7 @@ void TorusCharacter::StartPushOff(double t) {
   // The ballistic blend on the same samples: the walk's path to the trigger,
   // then launched at once.
   std::vector<Eigen::Vector3d> blend = {phase.start - phase.start_velocity * h, phase.start};
-  const Eigen::Vector3d v = (ClipCentreOfMass(t + options_.flight_seconds) +
-                             options_.jump_distance * jump_direction_ - phase.start) /
+  const Eigen::Vector3d v = (LandingCentre(t + options_.flight_seconds, pose) - phase.start) /
                                 options_.flight_seconds -
                             0.5 * kGravityVector * options_.flight_seconds;
   blend.push_back(phase.start + v * h + 0.5 * kGravityVector * h * h);

@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -159,6 +160,7 @@ struct TorusJumpOptions {
   SpaceTimeJumpOptions space_time_options;
   double contact_height = 0.03;   // m above the lower ankle's height: that ankle stands too
   double release_seconds = 0.2;   // after the landing's absorption, the feet return to the clip
+  double max_jump_distance = 3.0;  // m: a jump to a point (RequestJumpTo) lands at most this far
   std::array<std::array<int, 3>, 2> legs{{{-1, -1, -1}, {-1, -1, -1}}};  // hip, knee, ankle; -1: by name
   bool IsValid(std::string* error) const;
 };
@@ -182,6 +184,10 @@ class TorusCharacter : public SimObject {
   // Jump at the next step (when on the ground) along `direction` (world; its
   // part in the floor's tangent plane); false when it has none there.
   bool RequestJump(const Eigen::Vector3d& direction);
+  // Jump to land over `point` (a floor point, world): the centre of mass comes
+  // down over it (at most max_jump_distance away, along the floor) at the
+  // clip's height above the floor. False when it has no direction (straight above).
+  bool RequestJumpTo(const Eigen::Vector3d& point);
   const Eigen::Vector3d& jump_direction() const { return jump_direction_; }
   int requested_jumps() const { return requested_jumps_; }
   bool in_flight() const { return in_flight_; }
@@ -203,6 +209,8 @@ class TorusCharacter : public SimObject {
   enum class Phase { kWalk, kPushOff, kLanding };
   void ClipLocal(double t, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p) const;
   void StartPushOff(double t);
+  // Where the jump's flight brings the centre of mass down at land_time (from `pose`, the take-off's).
+  Eigen::Vector3d LandingCentre(double land_time, const std::vector<Rigid3d>& pose) const;
   void StartLanding(double t);
   // Moves the planted legs' ankles onto planted_ (weight 1) or part way.
   void HoldAnkles(double weight, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p,
@@ -221,6 +229,7 @@ class TorusCharacter : public SimObject {
   bool in_flight_ = false, want_jump_ = false, requested_ = false;
   int jumps_ = 0, requested_jumps_ = 0;
   Eigen::Vector3d requested_direction_ = Eigen::Vector3d::Zero();
+  std::optional<Eigen::Vector3d> requested_target_, jump_target_;
   double time_ = 0, launch_time_ = 0, land_time_ = -1e9, offset_time_ = -1e9;  // offset: the settle's start
   Eigen::Quaterniond launch_rotation_ = Eigen::Quaterniond::Identity();
   Eigen::Vector3d landed_offset_ = Eigen::Vector3d::Zero();

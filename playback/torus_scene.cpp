@@ -525,9 +525,7 @@ bool TorusPlayer::JumpTowardsPixel(double x, double y, Eigen::Vector3d* point) {
   Eigen::Vector3d p;
   if (!SurfacePointAt(x, y, &p)) return false;
   if (point) *point = p;
-  std::vector<Rigid3d> pose;
-  character_.Pose(&pose);
-  return character_.RequestJump(p - pose[0].translation);
+  return character_.RequestJumpTo(p);
 }
 
 Status TorusPlayer::DrawView(const Camera& camera, bool draw_body, const std::array<TorusLight, 2>& lights) {

@@ -179,8 +179,9 @@ class TorusPlayer {
   // camera (pixel centres at integers, top row 0), to 1e-9 m; false outside the image.
   bool SurfacePointAt(double x, double y, Eigen::Vector3d* point) const;
   // A click at pixel (x, y): the character jumps (at the next step, once on
-  // the ground) towards the surface point seen there, within the floor's
-  // tangent plane. False when there is no such direction (the point is straight above or below it).
+  // the ground) to land over the surface point seen there (at most
+  // TorusJumpOptions::max_jump_distance away). False when there is no such
+  // direction (the point is straight above or below it).
   bool JumpTowardsPixel(double x, double y, Eigen::Vector3d* point = nullptr);
   double time() const { return engine_.time(); }
   const RollingBall& ball() const { return ball_; }

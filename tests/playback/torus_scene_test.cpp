@@ -148,8 +148,7 @@ TEST(TorusScene, PovCameraLooksAtTheBallAndFramesAreDeterministic) {
 // A click: floor points chosen here (on the torus's own surface, a metre or
 // two around the character) are projected by the current camera; the point
 // seen at that pixel is the chosen one, and a click there makes the
-// character jump towards it: its centre of mass lands `jump_distance` from
-// the clip's along the point's direction in the floor plane.
+// character jump to it: its centre of mass comes down over the point.
 TEST(TorusScene, ClickOnTheFloorJumpsTowardsIt) {
   ASSERT_NE(testing::TestGlContext(), nullptr);
   Skeleton s;
@@ -214,10 +213,13 @@ TEST(TorusScene, ClickOnTheFloorJumpsTowardsIt) {
   ASSERT_TRUE(player.character().in_flight());
   EXPECT_EQ(player.character().requested_jumps(), 1);
   while (player.character().in_flight()) player.Advance(1.0 / 240);
-  const Eigen::Vector3d off = player.character().body().position - player.character().ClipCentreOfMass(player.time());
-  EXPECT_NEAR(off.norm(), po.jump.jump_distance, 0.02);
-  EXPECT_GT(off.normalized().dot(expected), std::cos(2.0 * M_PI / 180))
-      << off.transpose() << " vs " << expected.transpose();
+  // Landed over the clicked point: along the floor within 1 cm (the point is within max_jump_distance).
+  Eigen::Vector3d across = player.character().body().position - click_point;
+  across.y() = 0;
+  EXPECT_LT(across.norm(), 0.01) << player.character().body().position.transpose() << " vs " << click_point.transpose();
+  Eigen::Vector3d travelled = player.character().body().position - pose[0].translation;
+  travelled.y() = 0;
+  EXPECT_GT(travelled.normalized().dot(expected), std::cos(5.0 * M_PI / 180));
 }
 
 // Frames of the pman walk in the torus from the three cameras (pov, orbit, follow), `frames` steps of 1/10 s.
