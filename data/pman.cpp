@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "data/two_bone_ik.h"
+
 namespace mocap {
 namespace {
 
@@ -139,16 +141,20 @@ Status PmanWalk(const PmanWalkOptions& options, Skeleton* skeleton_out, Motion* 
     motion.rotation(frame, knee[stance]) = Eigen::Quaterniond::Identity();
     motion.rotation(frame, ankle[stance]) = RotX(theta);  // foot flat
 
-    // Swing: ankle target, planar two-bone IK with the knee bending backwards.
+    // Swing: the ankle on its target by two-bone IK in the leg's plane (x
+    // dropped), the knee forward of the hip-to-ankle line (its hinge bends the
+    // shin back); no margin, so a fully reached step keeps the leg straight.
     const double swing_z = plant_z - 2.0 * L * std::sin(A) * std::cos(M_PI * s);
     const double swing_y = p.ankle + options.clearance * std::sin(M_PI * s);
-    const double dz = swing_z - body_z;  // forward, hip to target
-    const double dy = hip_y - swing_y;   // downward, hip to target
-    const double dist = std::min(std::hypot(dz, dy), L);
-    const double cos_k = std::clamp((dist * dist - p.thigh * p.thigh - p.shin * p.shin) / (2 * p.thigh * p.shin), -1.0, 1.0);
-    const double k = std::acos(cos_k);
-    const double gamma = std::asin(std::clamp(p.shin * std::sin(k) / std::max(dist, 1e-12), -1.0, 1.0));
-    const double swing_theta = std::atan2(dz, dy) + gamma;
+    const Eigen::Vector3d hip_point(0, hip_y, body_z);
+    const TwoBoneIkSolution<double> leg =
+        SolveTwoBoneIk<double>(hip_point, p.thigh, p.shin, Eigen::Vector3d(0, swing_y, swing_z),
+                               Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitZ(), 0.0);
+    // RotX(-t) swings the hanging thigh (0, -l, 0) to (0, -l cos t, l sin t); the
+    // knee angle is the one between thigh and shin.
+    const Eigen::Vector3d thigh = leg.mid - hip_point, shin = leg.end - leg.mid;
+    const double swing_theta = std::atan2(thigh.z(), -thigh.y());
+    const double k = std::atan2(thigh.cross(shin).norm(), thigh.dot(shin));
     motion.rotation(frame, hip[swing]) = RotX(-swing_theta);
     motion.rotation(frame, knee[swing]) = RotX(k);
     motion.rotation(frame, ankle[swing]) = RotX(swing_theta - k);
