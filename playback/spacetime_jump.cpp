@@ -83,6 +83,17 @@ struct PullCost {
   Eigen::Vector3d weight, target;
 };
 
+// The reach penalties of every planted leg on samples first..last of c.
+void AddReachCosts(const JumpPhase& phase, const SpaceTimeJumpOptions& options, int first, int last,
+                   std::vector<Eigen::Vector3d>* c, ceres::Problem* problem) {
+  for (int i = first; i <= last; ++i)
+    for (size_t k = 0; k < phase.planted.size(); ++k)
+      problem->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
+              options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach, phase.min_reach)),
+          nullptr, (*c)[i].data());
+}
+
 double WorstReach(const JumpPhase& phase, const std::vector<Eigen::Vector3d>& samples) {
   double worst = 0;
   for (const Eigen::Vector3d& c : samples)
@@ -186,12 +197,7 @@ Status PlanPushOff(const JumpPhase& phase, const SpaceTimeJumpOptions& options, 
   problem.AddResidualBlock(
       new ceres::AutoDiffCostFunction<HeightCost, 1, 3>(new HeightCost(options.height_weight, phase.takeoff_height)),
       nullptr, c[n + 1].data());
-  for (int i = 2; i <= n + 1; ++i)
-    for (size_t k = 0; k < phase.planted.size(); ++k)
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
-              options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach, phase.min_reach)),
-          nullptr, c[i].data());
+  AddReachCosts(phase, options, 2, n + 1, &c, &problem);
   MOCAP_RETURN_IF_ERROR(Solve(&problem));
   JumpPath out;
   out.step = h;
@@ -226,24 +232,14 @@ Status PlanLanding(const JumpPhase& phase, const SpaceTimeJumpOptions& options, 
                              c[n + 1].data());
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PullCost, 3, 3>(new PullCost(w, end_next)), nullptr,
                              c[n + 2].data());
-    for (int i : {n + 1, n + 2})
-      for (size_t k = 0; k < phase.planted.size(); ++k)
-        problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
-                options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach, phase.min_reach)),
-            nullptr, c[i].data());
+    AddReachCosts(phase, options, n + 1, n + 2, &c, &problem);
   } else {
     for (int i : {n + 1, n + 2}) problem.SetParameterBlockConstant(c[i].data());
   }
   for (int i = 1; i <= n + 1; ++i)
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AccelerationCost, 3, 3, 3, 3>(new AccelerationCost(h)),
                              nullptr, c[i - 1].data(), c[i].data(), c[i + 1].data());
-  for (int i = 2; i <= n; ++i)
-    for (size_t k = 0; k < phase.planted.size(); ++k)
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<ReachCost, 1, 3>(new ReachCost(
-              options.reach_weight, phase.hip_from_com[k], phase.planted[k], phase.reach, phase.min_reach)),
-          nullptr, c[i].data());
+  AddReachCosts(phase, options, 2, n, &c, &problem);
   MOCAP_RETURN_IF_ERROR(Solve(&problem));
   JumpPath out;
   out.step = h;

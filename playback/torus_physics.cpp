@@ -430,6 +430,33 @@ void TorusCharacter::Animate(double t, double dt) {
   }
 }
 
+// The legs in contact in `pose` (ankles within contact_height of the lower
+// one's height) are held where they are: planted_, and the phase's ankles, hip
+// offsets from its start and the reach (60-99.5 % of the shorter leg's length).
+void TorusCharacter::PlantLegs(const std::vector<Rigid3d>& pose, JumpPhase* phase) {
+  double lowest = 1e300;
+  for (int leg = 0; leg < 2; ++leg)
+    if (legs_[leg][2] >= 0) lowest = std::min(lowest, pose[legs_[leg][2]].translation.y());
+  planted_.clear();
+  planted_legs_.clear();
+  phase->hip_from_com.clear();
+  double reach = 1e300, min_reach = 0;
+  for (int leg = 0; leg < 2; ++leg) {
+    const std::array<int, 3>& j = legs_[leg];
+    if (j[2] < 0 || pose[j[2]].translation.y() > lowest + options_.contact_height) continue;
+    planted_legs_.push_back(leg);
+    planted_.push_back(pose[j[2]].translation);
+    phase->hip_from_com.push_back(pose[j[0]].translation - phase->start);
+    const double length = (pose[j[1]].translation - pose[j[0]].translation).norm() +
+                          (pose[j[2]].translation - pose[j[1]].translation).norm();
+    reach = std::min(reach, 0.995 * length);
+    min_reach = std::max(min_reach, 0.6 * length);
+  }
+  phase->planted = planted_;
+  phase->reach = reach;
+  phase->min_reach = std::min(min_reach, 0.9 * reach);
+}
+
 void TorusCharacter::StartPushOff(double t) {
   const SpaceTimeJumpOptions& so = options_.space_time_options;
   std::vector<Rigid3d> pose;
@@ -442,26 +469,7 @@ void TorusCharacter::StartPushOff(double t) {
   const double takeoff = t + so.push_seconds;
   phase.land = LandingCentre(takeoff + options_.flight_seconds, pose);
   phase.takeoff_height = ClipCentreOfMass(takeoff).y();
-  // The legs in contact: ankles within contact_height of the lower one's height.
-  double lowest = 1e300;
-  for (int leg = 0; leg < 2; ++leg)
-    if (legs_[leg][2] >= 0) lowest = std::min(lowest, pose[legs_[leg][2]].translation.y());
-  planted_.clear();
-  planted_legs_.clear();
-  double reach = 1e300, min_reach = 0;
-  for (int leg = 0; leg < 2; ++leg) {
-    if (legs_[leg][2] < 0 || pose[legs_[leg][2]].translation.y() > lowest + options_.contact_height) continue;
-    planted_legs_.push_back(leg);
-    planted_.push_back(pose[legs_[leg][2]].translation);
-    phase.hip_from_com.push_back(pose[legs_[leg][0]].translation - phase.start);
-    const double l1 = (pose[legs_[leg][1]].translation - pose[legs_[leg][0]].translation).norm();
-    const double l2 = (pose[legs_[leg][2]].translation - pose[legs_[leg][1]].translation).norm();
-    reach = std::min(reach, 0.995 * (l1 + l2));
-    min_reach = std::max(min_reach, 0.6 * (l1 + l2));
-  }
-  phase.planted = planted_;
-  phase.reach = reach;
-  phase.min_reach = min_reach;
+  PlantLegs(pose, &phase);
   // A plan that fails (it should not) leaves the ballistic jump.
   if (!PlanPushOff(phase, so, &push_path_).ok()) {
     planted_.clear();
@@ -496,28 +504,9 @@ void TorusCharacter::StartLanding(double t) {
   phase.end = ClipCentreOfMass(t + A) + w * landed_offset_;
   phase.end_velocity = (ClipCentreOfMass(t + A + h) - ClipCentreOfMass(t + A)) / h - landed_offset_ / S;
   phase.free_end = true;  // the feet may not reach the clip's path by then: the settle takes over from where it ends
-  double lowest = 1e300;
-  for (int leg = 0; leg < 2; ++leg)
-    if (legs_[leg][2] >= 0) lowest = std::min(lowest, pose[legs_[leg][2]].translation.y());
-  planted_.clear();
-  planted_legs_.clear();
-  double reach = 1e300, min_reach = 0;
-  for (int leg = 0; leg < 2; ++leg) {
-    const int ankle = legs_[leg][2];
-    if (ankle < 0 || pose[ankle].translation.y() > lowest + options_.contact_height) continue;
-    // Where it touched down (the flight lands the centre of mass, not the feet,
-    // on the clip's path: the touchdown pose is the reachable one).
-    planted_legs_.push_back(leg);
-    planted_.push_back(pose[ankle].translation);
-    phase.hip_from_com.push_back(pose[legs_[leg][0]].translation - phase.start);
-    const double l1 = (pose[legs_[leg][1]].translation - pose[legs_[leg][0]].translation).norm();
-    const double l2 = (pose[ankle].translation - pose[legs_[leg][1]].translation).norm();
-    reach = std::min(reach, 0.995 * (l1 + l2));
-    min_reach = std::max(min_reach, 0.6 * (l1 + l2));
-  }
-  phase.planted = planted_;
-  phase.reach = reach;
-  phase.min_reach = min_reach;
+  // The feet where they touched down (the flight lands the centre of mass, not
+  // the feet, on the clip's path: the touchdown pose is the reachable one).
+  PlantLegs(pose, &phase);
   if (!PlanLanding(phase, so, &landing_path_).ok()) {
     planted_.clear();
     planted_legs_.clear();

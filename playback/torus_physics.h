@@ -209,6 +209,7 @@ class TorusCharacter : public SimObject {
   enum class Phase { kWalk, kPushOff, kLanding };
   void ClipLocal(double t, std::vector<Eigen::Quaterniond>* r, std::vector<Eigen::Vector3d>* p) const;
   void StartPushOff(double t);
+  void PlantLegs(const std::vector<Rigid3d>& pose, JumpPhase* phase);
   // Where the jump's flight brings the centre of mass down at land_time (from `pose`, the take-off's).
   Eigen::Vector3d LandingCentre(double land_time, const std::vector<Rigid3d>& pose) const;
   void StartLanding(double t);
