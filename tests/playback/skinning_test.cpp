@@ -103,9 +103,18 @@ SilhouetteComparison CompareSilhouette(const Camera& cam, const SkinnedMesh& mes
   return r;
 }
 
+// Renders `meshes` (each with its own skin) posed by world_from_joint, flat white on black, no antialiasing.
+std::vector<unsigned char> RenderMasks(const Camera& cam, const std::vector<SkinnedMesh>& meshes,
+                                       const std::vector<Rigid3d>& world_from_joint, bool cull = false);
+
 // Renders `mesh` posed by world_from_joint, flat white on black, no antialiasing.
 std::vector<unsigned char> RenderMask(const Camera& cam, const SkinnedMesh& mesh,
                                       const std::vector<Rigid3d>& world_from_joint, bool cull = false) {
+  return RenderMasks(cam, {mesh}, world_from_joint, cull);
+}
+
+std::vector<unsigned char> RenderMasks(const Camera& cam, const std::vector<SkinnedMesh>& meshes,
+                                       const std::vector<Rigid3d>& world_from_joint, bool cull) {
   GlCamera gl_cam;
   EXPECT_TRUE(MakeGlCamera(cam, 0.05, 50, &gl_cam).ok());
   RenderTargetOptions o;
@@ -113,24 +122,26 @@ std::vector<unsigned char> RenderMask(const Camera& cam, const SkinnedMesh& mesh
   o.height = cam.height;
   RenderTarget target;
   Renderer renderer;
-  GpuSkinnedMesh gpu;
   EXPECT_TRUE(target.Create(o).ok());
   EXPECT_TRUE(renderer.Create().ok());
-  const Status up = gpu.Upload(mesh, static_cast<int>(mesh.inverse_bind.size()));
-  EXPECT_TRUE(up.ok()) << up.message();
-  std::vector<Eigen::Matrix4f> skin;
-  ComputeSkinMatrices(world_from_joint, mesh, &skin);
-  Shading flat;
-  flat.lit = false;
-  flat.textured = false;
-  flat.cull_back_faces = cull;
-  flat.color = Eigen::Vector4f::Ones();
   std::vector<unsigned char> mask(static_cast<size_t>(cam.width) * cam.height);
   target.Begin(Eigen::Vector4f(0, 0, 0, 1));
-  // The mesh's base colour factor multiplies the flat colour: undo it for a white mask.
-  for (int i = 0; i < 3; ++i) flat.color[i] = 1.0f / std::max(1e-3f, mesh.base_color_factor[i]);
-  const Status drawn = renderer.DrawSkinned(gl_cam, gpu, skin, flat);
-  EXPECT_TRUE(drawn.ok()) << drawn.message();
+  for (const SkinnedMesh& mesh : meshes) {
+    GpuSkinnedMesh gpu;
+    const Status up = gpu.Upload(mesh, static_cast<int>(mesh.inverse_bind.size()));
+    EXPECT_TRUE(up.ok()) << up.message();
+    std::vector<Eigen::Matrix4f> skin;
+    ComputeSkinMatrices(world_from_joint, mesh, &skin);
+    Shading flat;
+    flat.lit = false;
+    flat.textured = false;
+    flat.cull_back_faces = cull;
+    // The mesh's base colour factor multiplies the flat colour: undo it for a white mask.
+    for (int i = 0; i < 3; ++i) flat.color[i] = 1.0f / std::max(1e-3f, mesh.base_color_factor[i]);
+    flat.color[3] = 1.0f;
+    const Status drawn = renderer.DrawSkinned(gl_cam, gpu, skin, flat);
+    EXPECT_TRUE(drawn.ok()) << drawn.message();
+  }
   EXPECT_TRUE(target.ReadGrey(mask.data(), mask.size()).ok());
   return mask;
 }
@@ -353,11 +364,19 @@ TEST(ProceduralBody, CapsulesFollowTheBonesAndRenderWhereCpuSkinningSays) {
 
 // A glTF character posed at a third of its clip: the GPU-skinned silhouette
 // matches the CPU-skinned triangles projected by Camera::Project. Returns the camera used.
+// Every mesh of the character is drawn with its own skin; the CPU side
+// rasterises all their triangles together.
 Camera ExpectGltfSilhouetteMatches(const Animation& animation, const char* name) {
-  const SkinnedMesh& mesh = animation.meshes[0];
   std::vector<Rigid3d> world_from_joint;
   ForwardKinematics(animation.skeleton, animation.motion, animation.motion.num_frames / 3, &world_from_joint);
-  const std::vector<Eigen::Vector3d> skinned = CpuSkin(mesh, world_from_joint);
+  SkinnedMesh mesh;  // all meshes' triangles, for the CPU side (positions only: skinned below)
+  std::vector<Eigen::Vector3d> skinned;
+  for (const SkinnedMesh& m : animation.meshes) {
+    const uint32_t first = static_cast<uint32_t>(skinned.size());
+    for (const Eigen::Vector3d& p : CpuSkin(m, world_from_joint)) skinned.push_back(p);
+    for (uint32_t i : m.indices) mesh.indices.push_back(first + i);
+    mesh.positions.insert(mesh.positions.end(), m.positions.begin(), m.positions.end());
+  }
   Eigen::Vector3d lo = skinned[0], hi = skinned[0];
   for (const auto& p : skinned) {
     lo = lo.cwiseMin(p);
@@ -366,11 +385,12 @@ Camera ExpectGltfSilhouetteMatches(const Animation& animation, const char* name)
   const Eigen::Vector3d centre = (lo + hi) / 2;
   const double size = (hi - lo).norm();
   const Camera cam = FrontCamera(256, 320, 360, centre + size * Eigen::Vector3d(0.6, 0.3, 1.8), centre);
-  const std::vector<unsigned char> mask = RenderMask(cam, mesh, world_from_joint);
+  const std::vector<unsigned char> mask = RenderMasks(cam, animation.meshes, world_from_joint);
   const SilhouetteComparison r = CompareSilhouette(cam, mesh, skinned, mask);
-  std::printf("[ info     ] %s (%d vertices): %d px covered (CPU %d), %d disagree, %d off an edge (worst %.3f px)\n",
-              name, mesh.num_vertices(), r.covered_gpu, r.covered_cpu, r.mismatches, r.mismatches_off_edge,
-              r.worst_off_edge);
+  std::printf("[ info     ] %s (%zu meshes, %zu vertices): %d px covered (CPU %d), %d disagree, %d off an edge "
+              "(worst %.3f px)\n",
+              name, animation.meshes.size(), skinned.size(), r.covered_gpu, r.covered_cpu, r.mismatches,
+              r.mismatches_off_edge, r.worst_off_edge);
   EXPECT_GT(r.covered_cpu, 3000) << name;
   EXPECT_EQ(r.mismatches_off_edge, 0) << name;
   EXPECT_LT(r.mismatches, r.covered_cpu / 200) << name;
