@@ -128,6 +128,19 @@ std::vector<int> Between(const Skeleton& s, int from, int to) {
   return out;
 }
 
+// A fixed joint with children is a node between joints (a glTF socket or
+// offset node that nothing animates): it carries a transform, not a body part.
+bool PassThrough(const Skeleton& s, int j) {
+  return s.joints[j].type == JointType::kFixed && !s.Children(j).empty();
+}
+
+// Between(), without the pass-through joints.
+std::vector<int> BetweenMoving(const Skeleton& s, int from, int to) {
+  std::vector<int> out = Between(s, from, to);
+  out.erase(std::remove_if(out.begin(), out.end(), [&](int j) { return PassThrough(s, j); }), out.end());
+  return out;
+}
+
 // Rest world positions of every joint.
 std::vector<Eigen::Vector3d> RestPositions(const Skeleton& s) {
   const int n = s.num_joints();
@@ -184,7 +197,7 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
   const int hand_a = rest_leaves[0], hand_b = rest_leaves[1];
   // Leg: skip short offset bones below the pelvis, then thigh, shin, foot, toe.
   auto leg = [&](int leaf) {
-    std::vector<int> path = Between(s, pelvis, leaf);
+    std::vector<int> path = BetweenMoving(s, pelvis, leaf);
     path.push_back(leaf);
     double total = 0;
     for (size_t i = 0; i + 1 < path.size(); ++i) total += (p[path[i + 1]] - p[path[i]]).norm();
@@ -215,7 +228,7 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
     const bool ha_left = (p[hand_a] - p[hand_b]).dot(left) > 0;
     for (int hand : {hand_a, hand_b}) {
       const bool is_left = hand == hand_a ? ha_left : !ha_left;
-      std::vector<int> path = Between(s, chest, hand);
+      std::vector<int> path = BetweenMoving(s, chest, hand);
       path.push_back(hand);
       // Upper arm and forearm: the two consecutive bones of greatest length.
       int best = -1;
@@ -310,7 +323,8 @@ std::vector<BodyRole> ClassifyJoints(const Skeleton& skeleton) {
   auto pick = [&](Side side, const std::vector<std::string>& words) {
     for (const std::string& w : words)
       for (int j = 0; j < n; ++j)
-        if (roles[j] == BodyRole::kNone && parts[j].side == side && parts[j].base == w) return j;
+        if (roles[j] == BodyRole::kNone && parts[j].side == side && parts[j].base == w && !PassThrough(skeleton, j))
+          return j;
     return -1;
   };
   auto assign = [&](int j, BodyRole role) {
@@ -371,13 +385,13 @@ std::vector<BodyRole> ClassifyChains(const Skeleton& skeleton, std::vector<BodyR
     int chest = CommonAncestor(skeleton, {head, arm_l, arm_r});
     if (chest == head || chest < 0 || !IsAncestor(skeleton, pelvis, chest)) chest = -1;
     if (chest >= 0 && chest != pelvis) {
-      for (int j : Between(skeleton, pelvis, chest))
+      for (int j : BetweenMoving(skeleton, pelvis, chest))
         if (roles[j] == BodyRole::kNone) roles[j] = BodyRole::kSpine;
       roles[chest] = BodyRole::kChest;
-      for (int j : Between(skeleton, chest, head))
+      for (int j : BetweenMoving(skeleton, chest, head))
         if (roles[j] == BodyRole::kNone) roles[j] = BodyRole::kNeck;
     } else {
-      for (int j : Between(skeleton, pelvis, head))
+      for (int j : BetweenMoving(skeleton, pelvis, head))
         if (roles[j] == BodyRole::kNone) roles[j] = BodyRole::kSpine;
     }
   }
