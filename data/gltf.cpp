@@ -582,8 +582,9 @@ struct SkeletonPlan {
   std::vector<int> nodes;      // skeleton joint -> glTF node; parents first
   std::vector<int> parents;    // skeleton joint -> parent joint (-1 for the root)
   std::vector<int> ancestors;  // the root's non-joint ancestors, top-level node first (baked into the root)
-  std::vector<char> in_skin;   // per skeleton joint
-  int skin = -1;
+  std::vector<char> in_skin;   // per skeleton joint: in one of `skins`
+  std::vector<int> skins;      // the skins read (their joints' union is the skeleton), ascending
+  std::vector<char> in_scene;  // per node: in the scene shown
 };
 
 // Depth of every node in the (acyclic) forest, without walking any chain twice.
@@ -612,11 +613,41 @@ int CommonAncestor(const std::vector<int>& parent, const std::vector<int>& depth
   return a;
 }
 
-// The skin of the first skinned mesh node (else skin 0), or -1 without skins.
-int ChooseSkin(const Model& model) {
-  for (const tinygltf::Node& node : model.nodes)
-    if (node.mesh >= 0 && node.skin >= 0 && node.skin < static_cast<int>(model.skins.size())) return node.skin;
-  return model.skins.empty() ? -1 : 0;
+// Nodes of the scene shown (the default scene, else scene 0), or every node when
+// the file has no scenes.
+std::vector<char> SceneNodes(const Model& model) {
+  const int n = static_cast<int>(model.nodes.size());
+  std::vector<char> in(n, 0);
+  const int scene = model.defaultScene >= 0 ? model.defaultScene : 0;
+  if (model.scenes.empty() || scene >= static_cast<int>(model.scenes.size())) {
+    in.assign(n, 1);
+    return in;
+  }
+  std::vector<int> stack;
+  for (int root : model.scenes[scene].nodes)
+    if (root >= 0 && root < n) stack.push_back(root);
+  while (!stack.empty()) {  // the node tree is a checked forest (BuildParents)
+    const int node = stack.back();
+    stack.pop_back();
+    if (in[node]) continue;
+    in[node] = 1;
+    for (int c : model.nodes[node].children) stack.push_back(c);
+  }
+  return in;
+}
+
+// The skins of the scene's skinned mesh nodes, ascending; *fallback: there are
+// none, so skin 0 alone (a skeleton without a mesh). Empty without skins.
+std::vector<int> ChooseSkins(const Model& model, const std::vector<char>& in_scene, bool* fallback) {
+  std::set<int> skins;
+  for (size_t i = 0; i < model.nodes.size(); ++i) {
+    const tinygltf::Node& node = model.nodes[i];
+    if (in_scene[i] && node.mesh >= 0 && node.skin >= 0 && node.skin < static_cast<int>(model.skins.size()))
+      skins.insert(node.skin);
+  }
+  *fallback = skins.empty() && !model.skins.empty();
+  if (*fallback) skins.insert(0);
+  return std::vector<int>(skins.begin(), skins.end());
 }
 
 Status PlanSkeleton(const std::string& path, const Model& model, const std::vector<int>& parent,
@@ -624,25 +655,35 @@ Status PlanSkeleton(const std::string& path, const Model& model, const std::vect
   const int n = static_cast<int>(model.nodes.size());
   std::vector<char> in(n, 0);
   std::vector<int> order_hint;  // the order joints keep where parents-first allows
-  plan->skin = ChooseSkin(model);
+  plan->in_scene = SceneNodes(model);
+  const std::vector<char>& in_scene = plan->in_scene;
+  bool fallback = false;
+  plan->skins = ChooseSkins(model, in_scene, &fallback);
   std::string what;
-  if (plan->skin >= 0) {
-    const tinygltf::Skin& skin = model.skins[plan->skin];
-    what = "skin " + std::to_string(plan->skin);
-    if (skin.joints.empty()) return FileError(path, what, "has no joints");
+  for (int skin_index : plan->skins) {
+    const tinygltf::Skin& skin = model.skins[skin_index];
+    const std::string skin_place = "skin " + std::to_string(skin_index);
+    what = plan->skins.size() > 1 ? "joints of the skins" : skin_place;
+    if (skin.joints.empty()) return FileError(path, skin_place, "has no joints");
+    std::set<int> seen;
     for (size_t j = 0; j < skin.joints.size(); ++j) {
       const int node = skin.joints[j];
       if (node < 0 || node >= n)
         return FileError(
-            path, what,
+            path, skin_place,
             "joint " + std::to_string(j) + " refers to node " + std::to_string(node) + ", which does not exist");
-      if (in[node]) return FileError(path, what, "lists " + NodeLabel(model, node) + " twice");
+      if (!seen.insert(node).second) return FileError(path, skin_place, "lists " + NodeLabel(model, node) + " twice");
+      if (!in_scene[node] && !fallback)
+        return FileError(path, skin_place,
+                         "joint " + std::to_string(j) + " (" + NodeLabel(model, node) +
+                             ") is not in the scene its mesh is in");
+      if (!in[node]) order_hint.push_back(node);  // the first skin's order, then the joints the others add
       in[node] = 1;
-      order_hint.push_back(node);
     }
     if (skin.skeleton < -1 || skin.skeleton >= n)
-      return FileError(path, what, "skeleton root " + std::to_string(skin.skeleton) + " does not exist");
-  } else {
+      return FileError(path, skin_place, "skeleton root " + std::to_string(skin.skeleton) + " does not exist");
+  }
+  if (plan->skins.empty()) {
     what = "animated nodes";
     for (int i = 0; i < n; ++i)
       if (animated[i]) in[i] = 1;
@@ -666,7 +707,7 @@ Status PlanSkeleton(const std::string& path, const Model& model, const std::vect
     for (int p = parent[i]; p >= 0 && !in[p]; p = parent[p]) in[p] = 1;
   }
   std::vector<int> stack{root};
-  if (plan->skin < 0) {
+  if (plan->skins.empty()) {
     // Without a skin the whole node tree under the root is the skeleton (leaves
     // are end points), in depth-first order.
     order_hint.clear();
@@ -703,8 +744,8 @@ Status PlanSkeleton(const std::string& path, const Model& model, const std::vect
   for (int a = parent[root]; a >= 0; a = parent[a]) plan->ancestors.push_back(a);
   std::reverse(plan->ancestors.begin(), plan->ancestors.end());
   plan->in_skin.assign(plan->nodes.size(), 0);
-  if (plan->skin >= 0)
-    for (int node : model.skins[plan->skin].joints) plan->in_skin[index[node]] = 1;
+  for (int skin : plan->skins)
+    for (int node : model.skins[skin].joints) plan->in_skin[index[node]] = 1;
   return Status::Ok();
 }
 
@@ -1114,11 +1155,11 @@ Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info, const G
     }
   }
 
-  // Skinned meshes of the chosen skin, and of skins over the same joints (our
-  // writer gives each mesh its own skin when their inverse bind matrices differ).
-  if (plan.skin >= 0) {
+  // Skinned meshes: every skinned mesh node of the scene (their skins' joints
+  // are all in the skeleton, PlanSkeleton).
+  if (!plan.skins.empty()) {
     if (num_joints > 65536)
-      return FileError(path, "skin " + std::to_string(plan.skin),
+      return FileError(path, "skin " + std::to_string(plan.skins.front()),
                        std::to_string(num_joints) + " joints: more than 16-bit joint indices hold");
     struct SkinData {
       std::vector<int> skin_to_joint;
@@ -1152,16 +1193,17 @@ Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info, const G
         m.topRows<3>() *= world_scale[data->skin_to_joint[k]];
         data->inverse_bind[data->skin_to_joint[k]] = m;
       }
-      data->move = CommonBindTransform(result.skeleton, data->inverse_bind, plan.in_skin, &data->bind_to_world);
+      std::vector<char> member(num_joints, 0);
+      for (int j : data->skin_to_joint) member[j] = 1;
+      data->move = CommonBindTransform(result.skeleton, data->inverse_bind, member, &data->bind_to_world);
       return Status::Ok();
     };
-    const std::vector<int>& chosen_joints = model.skins[plan.skin].joints;
     for (int ni = 0; ni < num_nodes; ++ni) {
       const tinygltf::Node& node = model.nodes[ni];
       if (node.mesh < 0 || node.skin < 0) continue;
       if (node.skin >= static_cast<int>(model.skins.size()))
         return FileError(path, NodeLabel(model, ni), "skin " + std::to_string(node.skin) + " does not exist");
-      if (node.skin != plan.skin && model.skins[node.skin].joints != chosen_joints) continue;
+      if (!plan.in_scene[ni] || !std::binary_search(plan.skins.begin(), plan.skins.end(), node.skin)) continue;
       if (node.mesh >= static_cast<int>(model.meshes.size()))
         return FileError(path, NodeLabel(model, ni), "mesh " + std::to_string(node.mesh) + " does not exist");
       auto found = skins.find(node.skin);
@@ -1187,6 +1229,15 @@ Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info, const G
       }
     }
   }
+
+  // A leaf joint that moves vertices is a joint, not an end site, even where the
+  // animation has no keys for it (exporters drop constant channels).
+  for (const SkinnedMesh& mesh : result.meshes)
+    for (int v = 0; v < mesh.num_vertices(); ++v)
+      for (int k = 0; k < 4; ++k) {
+        Joint& joint = result.skeleton.joints[mesh.joints[v][k]];
+        if (mesh.weights[v][k] > 0 && joint.type == JointType::kFixed) joint.type = JointType::kBall;
+      }
 
   if (Status s = result.Validate(); !s.ok()) return FileError(path, "", s.message());
   *out = std::move(result);

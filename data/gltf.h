@@ -1,13 +1,20 @@
 // glTF 2.0 (.gltf / .glb) through tinygltf: skinned characters and their animations.
 // glTF is metres and Y up, as we are; nothing converts but the node hierarchy.
 //
-// Reading builds a rigid Skeleton from the node tree:
-// - With a skin (that of the first skinned mesh node, else skin 0): its joints,
+// Reading builds a rigid Skeleton from the node tree of the scene shown (the
+// default scene, else scene 0):
+// - With skins (those of the scene's skinned mesh nodes, else skin 0): the union
+//   of their joints (several meshes, primitives and skins share one skeleton),
 //   plus the nodes between a joint and its nearest joint ancestor (so world
 //   positions stay right; kFixed unless animated), rooted at the joints' lowest
-//   common ancestor, or higher where an ancestor is animated. Without a skin:
-//   the subtree under the lowest common ancestor of the animated nodes.
-// - Parents precede children; otherwise the skin's joint order is kept. Names
+//   common ancestor, or higher where an ancestor is animated. A skin with a joint
+//   outside the scene, or skins with no common ancestor, are refused. Without a
+//   skin: the subtree under the lowest common ancestor of the animated nodes.
+// - Joint types: the root kFree; a joint that is animated, has joint children,
+//   or moves vertices (a weight > 0 in some mesh) kBall, even a leaf without
+//   keys; skin leaves that neither move vertices nor have keys (where the file
+//   animates something) and unanimated in-between nodes kFixed.
+// - Parents precede children; otherwise the skins' joint order is kept. Names
 //   are made unique ("name_<node>") and non-empty ("node_<index>").
 // - The root's non-joint ancestors (e.g. CesiumMan's "Z_UP" and "Armature"
 //   matrices) are baked into the root's rest transform and into every frame's
@@ -23,8 +30,7 @@
 // CUBICSPLINE (Hermite, tangents times the key interval) samplers; rotations are
 // normalized after sampling and stored with w >= 0. Absent channels take the node's
 // rest TRS. No animation: one frame of the rest pose.
-// Meshes: the TRIANGLES primitives of nodes skinned with the chosen skin (or a
-// skin over the same joints), one SkinnedMesh each: POSITION, NORMAL, TEXCOORD_0 (float or normalized u8/u16),
+// Meshes: the TRIANGLES primitives of the scene's skinned mesh nodes, one SkinnedMesh each: POSITION, NORMAL, TEXCOORD_0 (float or normalized u8/u16),
 // JOINTS_0 (u8/u16, remapped to skeleton indices), WEIGHTS_0 (float or normalized
 // u8/u16; renormalized to sum 1), indices (u8/u16/u32, or none), the base colour
 // factor and texture bytes (bufferView, data URI or file beside the .gltf).
