@@ -509,6 +509,152 @@ TEST(GltfRead, RiggedFigureSkinningMatchesRawGltf) {
 }
 
 // ---------------------------------------------------------------------------
+// Characters as third-party exporters write them (tests/data/characters/, made
+// by tests/tools/make_test_characters.py from RiggedFigure)
+
+std::string Character(const std::string& name) { return SourceFile("tests/data/characters/" + name + ".glb"); }
+
+// Every skinned mesh node's primitives, skinned the glTF way with that node's own
+// skin (raw bytes, raw node tree with its scales) against ours, at rest and at
+// the given key times (none: rest only). Joint world positions against the raw
+// node tree too.
+void CheckCharacter(const std::string& path, const std::vector<int>& keys) {
+  Animation a;
+  GltfInfo info;
+  const Status status = ReadGltf(path, &a, &info);
+  ASSERT_TRUE(status.ok()) << status.message();
+  RawGltf raw;
+  ASSERT_TRUE(raw.Load(path));
+  std::vector<double> times = {-1.0};  // the rest pose
+  std::vector<int> frames = {0};
+  if (!raw.model.animations.empty()) {
+    const std::vector<double> key_times = raw.DensestKeyTimes();
+    for (int k : keys) {
+      times.push_back(key_times[k]);
+      frames.push_back(static_cast<int>(std::lround((key_times[k] - info.start_time) * a.motion.frame_rate)));
+    }
+  }
+  size_t mesh_index = 0;
+  for (size_t n = 0; n < raw.model.nodes.size(); ++n) {
+    const tinygltf::Node& node = raw.model.nodes[n];
+    if (node.mesh < 0 || node.skin < 0) continue;
+    const tinygltf::Skin& skin = raw.model.skins[node.skin];
+    const std::vector<double> ibm = raw.Values(skin.inverseBindMatrices);
+    for (const tinygltf::Primitive& prim : raw.model.meshes[node.mesh].primitives) {
+      ASSERT_LT(mesh_index, a.meshes.size()) << path << ": a primitive was not read";
+      const SkinnedMesh& mesh = a.meshes[mesh_index++];
+      const std::vector<double> pos = raw.Values(prim.attributes.at("POSITION"));
+      const std::vector<double> joints = raw.Values(prim.attributes.at("JOINTS_0"));
+      const std::vector<double> weights = raw.Values(prim.attributes.at("WEIGHTS_0"), true);
+      ASSERT_EQ(pos.size(), 3u * mesh.num_vertices());
+      for (size_t i = 0; i < times.size(); ++i) {
+        std::vector<Rigid3d> world;
+        if (times[i] < 0) RestPose(a.skeleton, &world);
+        else ForwardKinematics(a.skeleton, a.motion, frames[i], &world);
+        double worst = 0;
+        for (int v = 0; v < mesh.num_vertices(); ++v) {
+          Eigen::Vector4d ours = Eigen::Vector4d::Zero(), truth = Eigen::Vector4d::Zero();
+          double sum = 0;
+          for (int k = 0; k < 4; ++k) sum += weights[4 * v + k];
+          for (int k = 0; k < 4; ++k) {
+            ours += mesh.weights[v][k] * (world[mesh.joints[v][k]].Matrix() * mesh.inverse_bind[mesh.joints[v][k]] *
+                                          mesh.positions[v].cast<double>().homogeneous());
+            const double w = weights[4 * v + k] / sum;
+            if (w == 0) continue;
+            const int sj = static_cast<int>(joints[4 * v + k]);
+            truth += w * raw.World(skin.joints[sj], times[i]) * Eigen::Map<const Eigen::Matrix4d>(&ibm[16 * sj]) *
+                     Eigen::Vector3d(&pos[3 * v]).homogeneous();
+          }
+          worst = std::max(worst, (ours - truth).head<3>().norm());
+        }
+        EXPECT_LT(worst, 1e-4) << path << " mesh " << mesh.name << " at t = " << times[i];
+      }
+    }
+  }
+  EXPECT_EQ(mesh_index, a.meshes.size());
+  for (size_t i = 0; i < times.size(); ++i) {
+    std::vector<Rigid3d> world;
+    if (times[i] < 0) RestPose(a.skeleton, &world);
+    else ForwardKinematics(a.skeleton, a.motion, frames[i], &world);
+    double worst = 0;
+    for (int j = 0; j < a.skeleton.num_joints(); ++j) {
+      const int node = raw.FindNode(a.skeleton.joints[j].name);
+      ASSERT_GE(node, 0) << a.skeleton.joints[j].name;
+      worst = std::max(worst, (world[j].translation - raw.World(node, times[i]).topRightCorner<3, 1>()).norm());
+    }
+    EXPECT_LT(worst, 1e-5) << path << " joints at t = " << times[i];
+  }
+}
+
+// The joints' world positions at `frame`, by name (m).
+std::map<std::string, Eigen::Vector3d> ByName(const Animation& a, int frame) {
+  std::map<std::string, Eigen::Vector3d> out;
+  const std::vector<Eigen::Vector3d> world = WorldPositions(a, frame);
+  for (int j = 0; j < a.skeleton.num_joints(); ++j) out[a.skeleton.joints[j].name] = world[j];
+  return out;
+}
+
+TEST(GltfCharacters, ArmatureScaledByAHundredthReadsInMetres) {
+  const std::string path = Character("scaled_armature");
+  CheckCharacter(path, {0, 9, 30});
+  Animation a, original;
+  ASSERT_TRUE(ReadGltf(path, &a).ok());
+  MOCAP_REAL_FILE(rf, kRiggedFigure);
+  ASSERT_TRUE(ReadGltf(rf, &original).ok());
+  ASSERT_EQ(a.skeleton.num_joints(), 19);
+  // The same figure and walk as the unscaled RiggedFigure, joint for joint (float32 cm -> m).
+  ASSERT_EQ(a.motion.num_frames, original.motion.num_frames);
+  for (int f : {0, 10, 30}) {
+    const auto ours = ByName(a, f), truth = ByName(original, f);
+    for (const auto& [name, p] : truth) {
+      ASSERT_TRUE(ours.count(name)) << name;
+      EXPECT_LT((ours.at(name) - p).norm(), 1e-5) << name << " frame " << f;
+    }
+  }
+}
+
+TEST(GltfCharacters, TwoSkinsShareOneSkeleton) {
+  const std::string path = Character("two_skins");
+  CheckCharacter(path, {});
+  Animation a;
+  GltfInfo info;
+  ASSERT_TRUE(ReadGltf(path, &a, &info).ok());
+  EXPECT_EQ(info.num_skins, 2);
+  EXPECT_EQ(a.skeleton.num_joints(), 19);  // the union: upper body 11 + lower body 9, the root in both
+  ASSERT_EQ(a.meshes.size(), 2u);
+  for (const Joint& j : a.skeleton.joints) EXPECT_NE(j.type, JointType::kFixed) << j.name;
+}
+
+TEST(GltfCharacters, NodesBetweenJointsAreFixedPassThroughJoints) {
+  const std::string path = Character("extra_nodes");
+  CheckCharacter(path, {});
+  Animation a;
+  ASSERT_TRUE(ReadGltf(path, &a).ok());
+  EXPECT_EQ(a.skeleton.num_joints(), 23);
+  for (const std::string name : {"arm_joint_L_1", "arm_joint_R_1", "leg_joint_L_2", "leg_joint_R_2"}) {
+    const int socket = a.skeleton.FindJoint(name + "_socket");
+    ASSERT_GE(socket, 0) << name;
+    EXPECT_EQ(a.skeleton.joints[socket].type, JointType::kFixed);
+    EXPECT_EQ(a.skeleton.joints[a.skeleton.FindJoint(name)].parent, socket);
+  }
+}
+
+TEST(GltfCharacters, WeightedLeavesWithoutKeysAreJoints) {
+  const std::string path = Character("leaf_joints");
+  CheckCharacter(path, {0, 13, 30});
+  Animation a;
+  ASSERT_TRUE(ReadGltf(path, &a).ok());
+  ASSERT_EQ(a.skeleton.num_joints(), 21);
+  // toe_L and arm_joint_L_3 have no channels (dropped), toe_R has; all three carry weights.
+  for (const std::string name : {"toe_L", "toe_R", "arm_joint_L_3"}) {
+    const int j = a.skeleton.FindJoint(name);
+    ASSERT_GE(j, 0) << name;
+    EXPECT_TRUE(a.skeleton.Children(j).empty()) << name;
+    EXPECT_EQ(a.skeleton.joints[j].type, JointType::kBall) << name;
+  }
+}
+
+// ---------------------------------------------------------------------------
 // Sampling: hand-written files, expected values worked by hand
 
 // Two nodes, no skin: the animated node tree is the skeleton.
@@ -1074,6 +1220,24 @@ TEST(GltfBadInput, SkinReferencingMissingNode) {
   WriteText(path, text);
   Animation a;
   ExpectRefused(ReadGltf(path, &a), path, "refers to node 9, which does not exist");
+}
+
+// The skin's joint "b" hangs in a second tree that the scene does not show.
+TEST(GltfBadInput, SkinJointOutsideTheScene) {
+  GltfText g;
+  const int pos = g.Floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3, true);
+  const int joints = g.U16({0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0}, "VEC4", 4);
+  const int weights = g.Floats({1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0}, "VEC4", 4);
+  const std::string path = TempDir() + "/outside.gltf";
+  WriteText(path, g.Document("\"scene\": 0, \"scenes\": [{\"nodes\": [0, 1]}],\n"
+                             "\"nodes\": [{\"name\": \"a\"}, {\"name\": \"body\", \"mesh\": 0, \"skin\": 0},\n"
+                             "  {\"name\": \"b\", \"translation\": [0, 1, 0]}],\n"
+                             "\"skins\": [{\"joints\": [0, 2]}],\n"
+                             "\"meshes\": [{\"primitives\": [{\"attributes\": {\"POSITION\": " +
+                             std::to_string(pos) + ", \"JOINTS_0\": " + std::to_string(joints) +
+                             ", \"WEIGHTS_0\": " + std::to_string(weights) + "}}]}]"));
+  Animation a;
+  ExpectRefused(ReadGltf(path, &a), path, "node 2 'b') is not in the scene");
 }
 
 TEST(GltfBadInput, NodeCycle) {
