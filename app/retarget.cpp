@@ -3,6 +3,8 @@
 // rig's own mesh and skin with the new animation (GLB/glTF, or BVH by
 // extension) and the stage "retarget" of report.json beside the output.
 // Exit 1 when the result misses its gate (skate > 3 mm or penetration > 1 mm).
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -11,6 +13,7 @@
 #include "app/report.h"
 #include "data/formats.h"
 #include "data/io.h"
+#include "retarget/joint_mapping.h"
 #include "retarget/retarget.h"
 
 namespace mocap::app {
@@ -33,6 +36,23 @@ Status ReadJointMapJson(const std::string& path, std::vector<std::pair<std::stri
   return Status::Ok();
 }
 
+// The map used, one line per mapped target joint, with the body part the
+// automatic map saw in it: "  leg_joint_L_1 <- LeftHip  (hip_l)".
+void PrintJointMap(const Skeleton& target, const RetargetSummary& summary) {
+  const std::vector<BodyRole> roles = ClassifyJoints(target);
+  size_t width = 0;
+  for (const auto& [t, s] : summary.joint_map) width = std::max(width, t.size());
+  std::printf("joint map (target <- source), %d of %d target joints mapped:\n", summary.num_mapped,
+              target.num_joints());
+  for (const auto& [t, s] : summary.joint_map) {
+    if (s.empty()) continue;
+    const int j = target.FindJoint(t);
+    const char* role = j >= 0 ? BodyRoleName(roles[j]) : "";
+    std::printf("  %-*s <- %s%s%s%s\n", static_cast<int>(width), t.c_str(), s.c_str(), *role ? "  (" : "", role,
+                *role ? ")" : "");
+  }
+}
+
 }  // namespace
 
 void RegisterRetarget(CLI::App& app, int* exit_code) {
@@ -44,7 +64,10 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
   auto no_ik = std::make_shared<bool>(false);
   cmd->add_option("MOTION", *motion_path, "The clip (.bvh, .glb, .gltf)")->required();
   cmd->add_option("--to", *rig_path, "The target rig: a skinned .glb/.gltf (e.g. from `mocap rig`)")->required();
-  cmd->add_option("--map", *map_path, "JSON {\"target joint\": \"source joint\" | null} overriding the automatic map");
+  cmd->add_option("--map", *map_path,
+                  "JSON object {\"TARGET joint\": \"SOURCE joint\" | null}, keys the rig's joints, values the "
+                  "motion's (null: leave that joint at rest); it overrides the automatic map for the joints it names. "
+                  "The map used is printed");
   cmd->add_option("--out", *out, "Output .glb/.gltf/.bvh (default: retargeted.glb beside the motion)");
   cmd->add_flag("--no-ik", *no_ik, "Rotation transfer and root scaling only (no foot locking)");
   cmd->callback([=]() {
@@ -103,6 +126,7 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     entry["root_speed_ratio"] = summary.root_speed_ratio;
     const std::string report = (std::filesystem::path(path).parent_path() / "report.json").string();
     if (Status s = UpdateReportStage(report, entry); !s.ok()) return fail(s);
+    PrintJointMap(rig.skeleton, summary);
     std::printf("%s -> %s\n", summary.OneLine().c_str(), path.c_str());
     if (!gate) {
       std::fprintf(stderr, "retarget: quality gate failed: max skate %.2f mm (<= 3), penetration %.2f mm (<= 1)\n",

@@ -209,7 +209,8 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
   const std::vector<int> leg_a = leg(foot_a), leg_b = leg(foot_b);
   if (leg_a.size() < 3 || leg_b.size() < 3) return roles;
   Eigen::Vector3d forward = Eigen::Vector3d::Zero();
-  for (const std::vector<int>* l : {&leg_a, &leg_b}) forward += p[l->back()] - p[(*l)[2]];
+  // Along the foot: ankle (l[1] or l[2]) to the toe, not to whatever leaf hangs below it.
+  for (const std::vector<int>* l : {&leg_a, &leg_b}) forward += p[(*l)[std::min<size_t>(3, l->size() - 1)]] - p[(*l)[2]];
   forward.y() = 0;
   if (forward.norm() < 1e-9) forward = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d left = Eigen::Vector3d::UnitY().cross(forward.normalized());

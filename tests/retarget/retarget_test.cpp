@@ -124,6 +124,11 @@ RigNames NamesFromRoles(const Skeleton& s) {
 
 double Deg(double rad) { return rad * 180.0 / M_PI; }
 
+// The RiggedFigure variants of tests/data/characters/ (tests/tools/make_test_characters.py).
+bool IsCharacter(const std::string& name) {
+  return name == "scaled_armature" || name == "two_skins" || name == "extra_nodes" || name == "leaf_joints";
+}
+
 // Planted runs of one CMU foot, by this test's own rule.
 std::vector<std::pair<int, int>> PlantedRuns(const std::vector<std::vector<Rigid3d>>& w, int ankle, int toe, double rate) {
   const int n = static_cast<int>(w.size());
@@ -239,11 +244,16 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
     // Blender's re-export stands it along +Z in glTF's Y-up world (lying on its back).
     MOCAP_REAL_FILE(path, "gltf/RiggedFigure_blender_reexport.glb");
     ASSERT_TRUE(ReadAnimationFile(path, &rig).ok());
+  } else if (IsCharacter(rig_name)) {
+    const Status s = ReadAnimationFile(SourceFile("tests/data/characters/" + rig_name + ".glb"), &rig);
+    ASSERT_TRUE(s.ok()) << s.message();
   } else {
     ASSERT_TRUE(BuildRigPreset(rig_name, 0, &rig).ok());
   }
   const Skeleton& ts = rig.skeleton;
-  const RigNames names = rig_name == "pman" ? NamesFromRoles(ts) : NamesFor(rig_name);
+  const RigNames names = rig_name == "pman"       ? NamesFromRoles(ts)
+                         : IsCharacter(rig_name) ? NamesFor("riggedfigure")
+                                                 : NamesFor(rig_name);
   const Animation& src = CmuWalk();
   const Skeleton& ss = src.skeleton;
   Motion out;
@@ -277,6 +287,9 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
   ASSERT_GT(skate_n, 0);
   EXPECT_LE(skate_sum / skate_n, 1.0) << rig_name << " mean skate (mm)";
   EXPECT_LE(skate_max, 3.0) << rig_name << " max skate (mm)";
+  if (IsCharacter(rig_name)) {
+    EXPECT_LE(skate_max, 2.0) << rig_name << " max skate (mm), issue 27's bound";
+  }
 
   // The character stands: its head above its pelvis by most of the rest
   // distance between them, every frame (a rig exported Z up is stood upright).
@@ -375,6 +388,9 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
 
 INSTANTIATE_TEST_SUITE_P(Rigs, RetargetOntoRig, ::testing::Values("tall", "child", "stocky", "longarms", "pman", "cesium",
                                                                   "riggedfigure"));
+// RiggedFigure as third-party exporters write characters (tests/data/characters/README.md).
+INSTANTIATE_TEST_SUITE_P(Characters, RetargetOntoRig,
+                         ::testing::Values("scaled_armature", "two_skins", "extra_nodes", "leaf_joints"));
 
 // A rig exported Z up, lying face down, on its side or upside down (its roots
 // turned) is stood upright first: the result is the upright rig's, whether the

@@ -10,8 +10,8 @@
 #   extra_nodes.glb      non-joint nodes between joints (a socket node with its own
 #                        rotation, translation and uniform scale 0.5 above each
 #                        upper arm and each shin; the children compensate);
-#   leaf_joints.glb      toe bones added in Blender below each foot, weighted to the
-#                        front of the foot; the walk kept, and the channels of the
+#   leaf_joints.glb      toe bones added in Blender beyond each foot joint (on the
+#                        ankle-to-foot line), weighted to the front of the foot; the walk kept, and the channels of the
 #                        left toe and left hand dropped (exporters that skip
 #                        constant channels), so weighted leaves without keys remain.
 # Run once, by hand, when they need to change (about 5 s):
@@ -123,27 +123,27 @@ def leaf_bones(path):
     arm, meshes = load()
     bones = edit(arm)
     for side in "LR":
-        foot = bones["leg_joint_%s_5" % side]
+        # The toe continues the ankle-to-foot line, beyond the foot joint.
+        foot, ankle = bones["leg_joint_%s_5" % side], bones["leg_joint_%s_3" % side]
+        along = foot.head - ankle.head
         toe = bones.new("toe_%s" % side)
-        toe.head = foot.tail
-        toe.tail = foot.tail + (foot.tail - foot.head) * 0.5
+        toe.head = foot.head + 0.4 * along
+        toe.tail = toe.head + 0.3 * along
         toe.parent = foot
-        toe.use_connect = True
     bpy.ops.object.mode_set(mode="OBJECT")
     m = meshes[0]
     for side in "LR":
         foot = arm.data.bones["leg_joint_%s_5" % side]
+        ankle = arm.data.bones["leg_joint_%s_3" % side]
         head = arm.matrix_world @ foot.head_local
-        tail = arm.matrix_world @ foot.tail_local
-        along = tail - head
+        along = head - arm.matrix_world @ ankle.head_local
         group = m.vertex_groups.new(name="toe_%s" % side)
         foot_group = m.vertex_groups.get("leg_joint_%s_5" % side)
         for v in m.data.vertices:
             p = m.matrix_world @ v.co
             if foot_group is None or not any(g.group == foot_group.index and g.weight > 0 for g in v.groups):
                 continue
-            s = (p - head).dot(along) / along.length_squared
-            if s > 0.6:  # the front of the foot
+            if (p - head).dot(along) / along.length_squared > 0.2:  # the front of the foot
                 group.add([v.index], 1.0, "REPLACE")
                 foot_group.add([v.index], 0.0, "REPLACE")
     export(path, animations=True)
