@@ -195,6 +195,10 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
   auto lateral = [&](int j) { return std::hypot(p[j].x() - p[pelvis].x(), p[j].z() - p[pelvis].z()); };
   std::sort(rest_leaves.begin(), rest_leaves.end(), [&](int a, int b) { return lateral(a) > lateral(b); });
   const int hand_a = rest_leaves[0], hand_b = rest_leaves[1];
+  // A humanoid's hands hang above its knees; a quadruped's other two feet stand on the floor.
+  const double foot_level = std::max(p[foot_a].y(), p[foot_b].y());
+  const double knee_level = foot_level + 0.5 * (p[pelvis].y() - foot_level);
+  if (p[hand_a].y() < knee_level || p[hand_b].y() < knee_level) return roles;
   // Leg: skip short offset bones below the pelvis, then thigh, shin, foot, toe.
   auto leg = [&](int leaf) {
     std::vector<int> path = BetweenMoving(s, pelvis, leaf);
@@ -484,6 +488,13 @@ Status MapJoints(const Skeleton& source, const Skeleton& target,
     if (it != by_key.end()) take(t, it->second);
   }
   const int pelvis = FindRole(rt, BodyRole::kPelvis);
+  std::string missing;
+  for (BodyRole role : {BodyRole::kPelvis, BodyRole::kThighL, BodyRole::kShinL, BodyRole::kFootL, BodyRole::kThighR,
+                        BodyRole::kShinR, BodyRole::kFootR})
+    if (FindRole(rt, role) < 0) missing += std::string(missing.empty() ? "" : ", ") + BodyRoleName(role);
+  if (!missing.empty())
+    return Status::Error("joint map: no humanoid chain found in the target (no " + missing +
+                         " by name or by shape): it needs a pelvis and two legs");
   const int anchor = pelvis >= 0 ? pelvis : 0;
   if (nt == 0 || map[anchor] < 0)
     return Status::Error("joint map: no source joint matches the target's pelvis '" +

@@ -60,7 +60,9 @@ Eigen::Quaterniond UprightRotation(const Skeleton& skeleton, const std::vector<B
 // For every target joint, the source joint that drives it, or -1. `overrides`
 // (target name, source name; exact names) replace the automatic choice; an
 // empty source name unmaps. Fails when an override names a joint that does not
-// exist, or when the target's pelvis (or root) finds no source joint.
+// exist, when the target has no humanoid chain (a pelvis and both legs, by name
+// or by shape; a quadruped's or a single bone's rest has none), or when the
+// target's pelvis finds no source joint.
 Status MapJoints(const Skeleton& source, const Skeleton& target,
                  const std::vector<std::pair<std::string, std::string>>& overrides,
                  std::vector<int>* source_of_target);

@@ -2,7 +2,8 @@
 # registered in ctest as <module>/<Suite>.<Name>. Shared helpers: tests/support/.
 include(GoogleTest)
 
-add_library(mocap_test_support STATIC support/test_paths.cpp support/cli_runner.cpp support/unlabelled_export.cpp)
+add_library(mocap_test_support STATIC support/test_paths.cpp support/cli_runner.cpp support/unlabelled_export.cpp
+  support/foot_plants.cpp)
 target_include_directories(mocap_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(mocap_test_support PRIVATE
   MOCAP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data/real"

@@ -21,11 +21,13 @@
 #include "retarget/joint_mapping.h"
 #include "retarget/retarget.h"
 #include "retarget/rig_presets.h"
+#include "tests/support/foot_plants.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
 namespace {
 
+using testing::PlantedRuns;
 using testing::RealFile;
 using testing::SourceFile;
 
@@ -129,35 +131,6 @@ bool IsCharacter(const std::string& name) {
   return name == "scaled_armature" || name == "two_skins" || name == "extra_nodes" || name == "leaf_joints";
 }
 
-// Planted runs of one CMU foot, by this test's own rule.
-std::vector<std::pair<int, int>> PlantedRuns(const std::vector<std::vector<Rigid3d>>& w, int ankle, int toe, double rate) {
-  const int n = static_cast<int>(w.size());
-  // Each joint's "floor": the 10th percentile of its height over the clip.
-  auto level = [&](int j) {
-    std::vector<double> y;
-    for (int f = 0; f < n; ++f) y.push_back(w[f][j].translation.y());
-    std::sort(y.begin(), y.end());
-    return y[n / 10];
-  };
-  const double lo_a = level(ankle), lo_t = level(toe);
-  std::vector<std::pair<int, int>> runs;
-  int start = -1;
-  for (int f = 0; f <= n; ++f) {
-    bool planted = false;
-    if (f > 0 && f + 1 < n) {
-      const double va = (w[f + 1][ankle].translation - w[f - 1][ankle].translation).norm() * rate / 2;
-      const double vt = (w[f + 1][toe].translation - w[f - 1][toe].translation).norm() * rate / 2;
-      planted = va < 0.15 && vt < 0.15 && w[f][ankle].translation.y() < lo_a + 0.03 && w[f][toe].translation.y() < lo_t + 0.03;
-    }
-    if (planted && start < 0) start = f;
-    if (!planted && start >= 0) {
-      if (f - start >= 5) runs.emplace_back(start, f - 1);
-      start = -1;
-    }
-  }
-  return runs;
-}
-
 TEST(Retarget, RefusesInvalidOptionsAndInputs) {
   const Animation& src = CmuWalk();
   Motion out;
@@ -193,6 +166,52 @@ TEST(Retarget, RefusesInvalidOptionsAndInputs) {
   o = RetargetOptions();
   o.joint_map = {{"no_such_joint", "Hips"}};
   EXPECT_FALSE(RetargetMotion(src.skeleton, src.motion, rig.skeleton, o, &out).ok());
+}
+
+// A four-legged rig with names that say nothing (bone_N): hips, spine, chest,
+// neck, head and a tail, a hind leg on each side of the hips and a foreleg on
+// each side of the chest, every paw on the floor (m, Y up, facing +Z).
+Skeleton Quadruped() {
+  Skeleton s;
+  auto add = [&](int parent, const Eigen::Vector3d& world) {
+    Joint j;
+    j.name = "bone_" + std::to_string(s.joints.size());
+    j.parent = parent;
+    j.type = parent < 0 ? JointType::kFree : JointType::kBall;
+    Eigen::Vector3d at = Eigen::Vector3d::Zero();
+    for (int p = parent; p >= 0; p = s.joints[p].parent) at += s.joints[p].rest_translation;
+    j.rest_translation = world - at;
+    s.joints.push_back(j);
+    return static_cast<int>(s.joints.size()) - 1;
+  };
+  const int hips = add(-1, {0, 0.6, -0.4});
+  const int chest = add(add(hips, {0, 0.62, 0.0}), {0, 0.62, 0.4});
+  add(add(chest, {0, 0.75, 0.55}), {0, 0.85, 0.7});
+  add(hips, {0, 0.6, -0.8});
+  for (double x : {0.15, -0.15})
+    for (int top : {hips, chest}) {
+      const double z = s.joints[top].parent < 0 ? -0.4 : 0.4;
+      add(add(add(add(top, {x, 0.55, z}), {x, 0.3, z + 0.03}), {x, 0.05, z}), {x, 0.0, z + 0.06});
+    }
+  return s;
+}
+
+TEST(Retarget, RefusesRigsWithoutAHumanoidChain) {
+  const Animation& src = CmuWalk();
+  Motion out;
+  const Skeleton quadruped = Quadruped();
+  ASSERT_TRUE(quadruped.Validate().ok()) << quadruped.Validate().message();
+  Status s = RetargetMotion(src.skeleton, src.motion, quadruped, RetargetOptions(), &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("no humanoid chain"), std::string::npos) << s.message();
+  Skeleton bone;
+  bone.joints.resize(1);
+  bone.joints[0].name = "Hips";
+  bone.joints[0].type = JointType::kFree;
+  s = RetargetMotion(src.skeleton, src.motion, bone, RetargetOptions(), &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("no humanoid chain"), std::string::npos) << s.message();
+  EXPECT_EQ(s.message().find('\n'), std::string::npos);
 }
 
 void CheckOntoItsOwnRig(bool ik) {
