@@ -1123,8 +1123,10 @@ Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info, const G
     rate = kDefaultFrameRate;
     if (densest != nullptr && most_keys >= 2 && densest->times.back() > densest->times.front()) {
       rate = (most_keys - 1) / (densest->times.back() - densest->times.front());
-      // Key times are float32: snap to a whole rate they were clearly made from.
-      if (std::abs(rate - std::round(rate)) < 1e-5 * rate) rate = std::round(rate);
+      // Key times are float32 (each within 6e-8 of its value, relative): snap to a
+      // whole rate they were clearly made from, but keep a rate that float32 keys
+      // do tell apart from it (CMU's 120.00048 Hz differs from 120 by 4e-6).
+      if (std::abs(rate - std::round(rate)) < 1e-6 * rate) rate = std::round(rate);
     }
   }
   const double frames_exact = (end - start) * rate;

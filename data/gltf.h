@@ -26,7 +26,7 @@
 // Motion: frame 0 at the first key of the skeleton's channels (GltfInfo::start_time),
 // frame f at start + f / rate, clamped to the last key; rate = options.frame_rate,
 // or the spacing of the sampler with the most keys (snapped to a whole rate within
-// 1e-5), or 30 Hz with a single key. LINEAR (slerp for rotations), STEP and
+// 1e-6, relative), or 30 Hz with a single key. LINEAR (slerp for rotations), STEP and
 // CUBICSPLINE (Hermite, tangents times the key interval) samplers; rotations are
 // normalized after sampling and stored with w >= 0. Absent channels take the node's
 // rest TRS. No animation: one frame of the rest pose.

@@ -33,8 +33,9 @@ if(TARGET playback_tests)
   target_link_libraries(playback_tests PRIVATE apriltag::apriltag apriltag::apriltag-utils ${OpenCV_LIBS})
 endif()
 # The interruption tests count the frames of the videos a stopped command left (interrupt_test.cpp).
+# The character tests retarget in-process too, to compare with what the CLI wrote (retarget_cli_test.cpp).
 if(TARGET app_tests)
-  target_link_libraries(app_tests PRIVATE ${OpenCV_LIBS})
+  target_link_libraries(app_tests PRIVATE mocap_retarget ${OpenCV_LIBS})
 endif()
 # capture tests write videos and PNGs with OpenCV, render studio calibration footage (calibration_test.cpp) and
 # fill round-trip gaps from the solved skeleton (roundtrip_test.cpp: solve/model_fill.h).

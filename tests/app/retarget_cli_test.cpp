@@ -19,7 +19,9 @@
 #include "data/gltf.h"
 #include "data/kinematics.h"
 #include "data/procedural_body.h"
+#include "retarget/retarget.h"
 #include "tests/support/cli_runner.h"
+#include "tests/support/foot_plants.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
@@ -171,6 +173,102 @@ TEST(RetargetCli, WalkOntoPresetWritesMeshAnimationAndReport) {
   Animation bvh;
   ASSERT_TRUE(ReadAnimationFile(dir + "/walk.bvh", &bvh).ok());
   EXPECT_EQ(bvh.motion.num_frames, 994);
+}
+
+// Issue 27's characters (tests/data/characters/: RiggedFigure as Mixamo, multi-skin,
+// socket-node and leaf-bone exports write it) through `mocap retarget`, each
+// figure measured on the written file: the source's planted runs found by the
+// tests' own rule (tests/support/foot_plants.h), the target's ankle and toe
+// drift over them <= 2 mm; no joint and no skinned vertex below the floor by
+// more than 5 mm; the head above the hips in every frame; the file re-read by
+// our reader puts every joint where our FK of the in-process retarget does
+// (1e-4 m); every mesh of the character in the output; 0 validator errors.
+TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
+  const std::string dir = TempDir();
+  Animation clip;
+  ASSERT_TRUE(ReadAnimationFile(Clip(), &clip).ok());
+  auto fk = [](const Animation& a) {
+    std::vector<std::vector<Rigid3d>> w(a.motion.num_frames);
+    for (int f = 0; f < a.motion.num_frames; ++f) ForwardKinematics(a.skeleton, a.motion, f, &w[f]);
+    return w;
+  };
+  const auto ws = fk(clip);
+  const double rate = clip.motion.frame_rate;
+  for (const std::string name : {"scaled_armature", "two_skins", "extra_nodes", "leaf_joints"}) {
+    SCOPED_TRACE(name);
+    const std::string rig_path = SourceFile("tests/data/characters/" + name + ".glb");
+    const std::string out_path = dir + "/" + name + "_walk.glb";
+    const auto r = RunMocap({"retarget", Clip(), "--to", rig_path, "--out", out_path});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find("joint map (target <- source)"), std::string::npos) << r.out;
+    EXPECT_TRUE(std::regex_search(r.out, std::regex("\n  leg_joint_L_1 +<- LeftHip  \\(hip_l\\)\n"))) << r.out;
+    Animation rig, out;
+    ASSERT_TRUE(ReadAnimationFile(rig_path, &rig).ok());
+    const Status read = ReadGltf(out_path, &out);
+    ASSERT_TRUE(read.ok()) << read.message();
+    ASSERT_EQ(out.meshes.size(), rig.meshes.size());
+    ASSERT_EQ(out.motion.num_frames, clip.motion.num_frames);
+    Animation expected = rig;
+    ASSERT_TRUE(RetargetMotion(clip.skeleton, clip.motion, rig.skeleton, RetargetOptions(), &expected.motion).ok());
+    const auto wt = fk(out), we = fk(expected);
+
+    double worst_readback = 0, lowest_joint = 1e9, least_upright = 1e9;
+    const int head = out.skeleton.FindJoint("neck_joint_2"), hips = out.skeleton.FindJoint("torso_joint_1");
+    ASSERT_GE(head, 0);
+    ASSERT_GE(hips, 0);
+    for (int f = 0; f < out.motion.num_frames; ++f) {
+      for (int j = 0; j < out.skeleton.num_joints(); ++j) {
+        const int e = expected.skeleton.FindJoint(out.skeleton.joints[j].name);
+        ASSERT_GE(e, 0) << out.skeleton.joints[j].name;
+        const double d = (wt[f][j].translation - we[f][e].translation).norm();
+        worst_readback = std::max(worst_readback, d);
+        lowest_joint = std::min(lowest_joint, wt[f][j].translation.y());
+      }
+      least_upright = std::min(least_upright, wt[f][head].translation.y() - wt[f][hips].translation.y());
+    }
+    EXPECT_LT(worst_readback, 1e-4) << "joints of the re-read file vs our FK (m)";
+    EXPECT_GT(lowest_joint, -0.005) << "lowest joint (m)";
+    EXPECT_GT(least_upright, 0.0) << "head above the hips (m)";
+    // Skinned vertices (linear blend skinning of the output's own meshes), every 5th frame.
+    double lowest_vertex = 1e9;
+    for (int f = 0; f < out.motion.num_frames; f += 5)
+      for (const SkinnedMesh& mesh : out.meshes)
+        for (int v = 0; v < mesh.num_vertices(); ++v) {
+          Eigen::Vector4d p = Eigen::Vector4d::Zero();
+          for (int k = 0; k < 4; ++k)
+            p += mesh.weights[v][k] * (wt[f][mesh.joints[v][k]].Matrix() * mesh.inverse_bind[mesh.joints[v][k]] *
+                                       mesh.positions[v].cast<double>().homogeneous());
+          lowest_vertex = std::min(lowest_vertex, p.y());
+        }
+    EXPECT_GT(lowest_vertex, -0.005) << "lowest skinned vertex (m)";
+    // Planted feet.
+    double drift = 0;
+    int planted = 0;
+    const char* source_feet[2][2] = {{"LeftAnkle", "LeftToe"}, {"RightAnkle", "RightToe"}};
+    const char* target_feet[2][2] = {{"leg_joint_L_3", "leg_joint_L_5"}, {"leg_joint_R_3", "leg_joint_R_5"}};
+    for (int side = 0; side < 2; ++side) {
+      const int sa = clip.skeleton.FindJoint(source_feet[side][0]), st = clip.skeleton.FindJoint(source_feet[side][1]);
+      for (auto [a, b] : testing::PlantedRuns(ws, sa, st, rate)) {
+        planted += b - a + 1;
+        for (const char* joint : target_feet[side]) {
+          const int j = out.skeleton.FindJoint(joint);
+          for (int f = a; f <= b; ++f) drift = std::max(drift, (wt[f][j].translation - wt[a][j].translation).norm());
+        }
+      }
+    }
+    EXPECT_GT(planted, 300);
+    EXPECT_LE(drift, 0.002) << "planted-foot drift (m)";
+    int errors = -1, warnings = -1;
+    std::string report;
+    if (HaveValidator()) {
+      EXPECT_EQ(Validate(out_path, &errors, &warnings, &report), 0) << report;
+      EXPECT_EQ(errors, 0) << report;
+    }
+    std::printf("[%s] drift %.3f mm over %d planted frames, lowest joint %.1f mm, lowest vertex %.1f mm, head-hips "
+                "min %.3f m, read-back %.2g m, validator errors %d\n",
+                name.c_str(), 1000 * drift, planted, 1000 * lowest_joint, 1000 * lowest_vertex, least_upright,
+                worst_readback, errors);
+  }
 }
 
 // Blender (Debian's 3.4, its own glTF importer) opens the CMU walk retargeted
