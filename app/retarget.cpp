@@ -93,6 +93,8 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     result.skeleton = rig.skeleton;
     result.meshes = rig.meshes;
     result.source_units = "m";
+    // The rig stands on its skin's soles, which may sit well below its foot joints.
+    TargetSolesFromMeshes(rig.skeleton, rig.meshes, &options.target_floor_height, &options.target_soles);
     RetargetSummary summary;
     if (Status s = RetargetMotion(clip.skeleton, clip.motion, rig.skeleton, options, &result.motion, &summary); !s.ok())
       return fail(Status::Error(*rig_path + ": " + s.message()));

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <sstream>
 
 #include "data/kinematics.h"
@@ -24,12 +25,24 @@ bool IsAncestor(const Skeleton& s, int ancestor, int joint) {
 }
 
 // The leg of one side: hip (thigh), knee (shin), ankle (foot) joints and the
-// points of the foot (the ankle and every joint below it).
+// points of the foot (the ankle and every joint below it), and the sole points
+// the caller gave (RetargetOptions::target_soles) on those joints.
 struct Leg {
   int thigh = -1, shin = -1, foot = -1;
   std::vector<int> points;
+  std::vector<std::pair<int, Eigen::Vector3d>> soles;  // index into points, offset in that joint's frame (m)
   bool ok() const { return thigh >= 0 && shin >= 0 && foot >= 0; }
 };
+
+// Attaches the sole points that lie on a joint of the leg's foot.
+void AttachSoles(const Skeleton& s, const std::vector<RetargetOptions::SolePoint>& soles, Leg* leg) {
+  for (const RetargetOptions::SolePoint& sole : soles) {
+    const int j = s.FindJoint(sole.joint);
+    const auto it = std::find(leg->points.begin(), leg->points.end(), j);
+    if (j >= 0 && it != leg->points.end())
+      leg->soles.emplace_back(static_cast<int>(it - leg->points.begin()), sole.in_joint);
+  }
+}
 
 Leg FindLeg(const Skeleton& s, const std::vector<BodyRole>& roles, bool left) {
   Leg leg;
@@ -107,11 +120,80 @@ bool RetargetOptions::IsValid(std::string* error) const {
     if (error) *error = "blend_frames must be in [0, 1000]";
     return false;
   }
+  if (!std::isnan(target_floor_height) && !(std::abs(target_floor_height) < 1e3)) {
+    if (error) *error = "target_floor_height must be NaN (unknown) or finite, |h| < 1000 m";
+    return false;
+  }
   if (!std::isfinite(horizontal_scale) || !std::isfinite(vertical_scale) || horizontal_scale > 1e3 ||
       vertical_scale > 1e3) {
     if (error) *error = "root scales must be finite and <= 1000 (<= 0: automatic)";
     return false;
   }
+  return true;
+}
+
+bool TargetSolesFromMeshes(const Skeleton& rig, const std::vector<SkinnedMesh>& meshes, double* floor_height,
+                           std::vector<RetargetOptions::SolePoint>* soles) {
+  const std::vector<BodyRole> roles = ClassifyJoints(rig);
+  const Quat upright = UprightRotation(rig, roles);
+  const int n = rig.num_joints();
+  std::vector<char> in_foot(n, 0);
+  for (int j = 0; j < n; ++j) {
+    const int p = rig.joints[j].parent;
+    in_foot[j] = roles[j] == BodyRole::kFootL || roles[j] == BodyRole::kFootR || (p >= 0 && in_foot[p]);
+  }
+  std::vector<Rigid3d> rest;
+  RestPose(rig, &rest);
+  struct Candidate {
+    Vec3 upright;  // rest position, upright frame
+    Vec3 world;    // rest position, the rig's own frame
+    int joint;     // carries most of it
+  };
+  std::vector<Candidate> feet;
+  for (const SkinnedMesh& mesh : meshes) {
+    if (static_cast<int>(mesh.inverse_bind.size()) != n) continue;
+    for (int v = 0; v < mesh.num_vertices(); ++v) {
+      double carried = 0, most = -1;
+      int joint = -1;
+      Eigen::Vector4d p = Eigen::Vector4d::Zero();
+      for (int k = 0; k < 4; ++k) {
+        const int j = mesh.joints[v][k];
+        const double w = mesh.weights[v][k];
+        if (j >= n || !(w > 0)) continue;
+        if (in_foot[j]) carried += w;
+        if (in_foot[j] && w > most) most = w, joint = j;
+        p += w * (rest[j].Matrix() * mesh.inverse_bind[j] * mesh.positions[v].cast<double>().homogeneous());
+      }
+      if (carried < 0.5 || joint < 0 || !p.allFinite()) continue;
+      feet.push_back({upright * Vec3(p.head<3>()), Vec3(p.head<3>()), joint});
+    }
+  }
+  if (feet.empty()) return false;
+  // Any part of the foot can meet the floor (the toes' top edge when they bend
+  // at toe-off): the whole foot, thinned to the lowest vertex per cell of an
+  // 8 x 8 x 8 grid over its extent.
+  double lowest = feet[0].upright.y();
+  Vec3 lo = feet[0].upright, hi = feet[0].upright;
+  for (const Candidate& c : feet) {
+    lowest = std::min(lowest, c.upright.y());
+    lo = lo.cwiseMin(c.upright);
+    hi = hi.cwiseMax(c.upright);
+  }
+  constexpr int kCells = 8;
+  std::map<int, const Candidate*> cell_lowest;
+  const Vec3 size = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
+  for (const Candidate& c : feet) {
+    int cell = 0;
+    for (int axis = 0; axis < 3; ++axis)
+      cell = cell * kCells +
+             std::min(kCells - 1, static_cast<int>(kCells * (c.upright[axis] - lo[axis]) / size[axis]));
+    const Candidate*& best = cell_lowest[cell];
+    if (best == nullptr || c.upright.y() < best->upright.y()) best = &c;
+  }
+  soles->clear();
+  for (const auto& [cell, c] : cell_lowest)
+    soles->push_back({rig.joints[c->joint].name, rest[c->joint].Inverse() * c->world});
+  *floor_height = lowest;
   return true;
 }
 
@@ -138,6 +220,8 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
     if (j.parent < 0) {
       j.rest_rotation = (upright * j.rest_rotation).normalized();
       j.rest_translation = upright * j.rest_translation;
+      // A known floor (the skin's soles) becomes y = 0 of the rest pose.
+      if (!std::isnan(options.target_floor_height)) j.rest_translation.y() -= options.target_floor_height;
     }
   if (Status s = source_motion.Validate(source); !s.ok()) return Status::Error("retarget: source motion: " + s.message());
   if (source_motion.num_frames < 1) return Status::Error("retarget: source motion has no frames");
@@ -152,6 +236,7 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
   RestPose(target, &tgt_rest);
 
   Leg tgt_leg[2] = {FindLeg(target, rt, true), FindLeg(target, rt, false)};
+  for (Leg& leg : tgt_leg) AttachSoles(target, options.target_soles, &leg);
   Leg src_leg[2];
   for (int side = 0; side < 2; ++side) {
     const Leg& t = tgt_leg[side];
@@ -222,8 +307,10 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
           DetectFootContacts(options.source_ground, source_motion.frame_rate, pts, options.contacts, &track[side]));
       a_s += 0.5 * track[side].point_floor_levels[0];
       for (int j : tgt_leg[side].points) lowest_rest = std::min(lowest_rest, tgt_rest[j].translation.y());
+      for (const auto& [i, o] : tgt_leg[side].soles)
+        lowest_rest = std::min(lowest_rest, (tgt_rest[tgt_leg[side].points[i]] * o).y());
     }
-    target_on_floor = lowest_rest > -1e-3 && lowest_rest < 0.25;
+    target_on_floor = !std::isnan(options.target_floor_height) || (lowest_rest > -1e-3 && lowest_rest < 0.25);
     floor_clear = target_on_floor ? std::max(0.0, lowest_rest) : 0.0;
   }
 
@@ -311,6 +398,8 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
       const Rigid3d& foot = tgt_world[f][tl.foot];
       std::vector<Vec3> o;
       for (int j : tl.points) o.push_back(foot.rotation.conjugate() * (tgt_world[f][j].translation - foot.translation));
+      for (const auto& [i, in_joint] : tl.soles)
+        o.push_back(foot.rotation.conjugate() * (tgt_world[f][tl.points[i]] * in_joint - foot.translation));
       return o;
     };
     auto lowest_height = [&](const std::vector<Vec3>& offsets, const Vec3& ankle, const Quat& q) {
@@ -411,6 +500,7 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
         rel[i] = rel[pi] * Rigid3d(local, out.translation(f, j));
         offsets[i] = rel[i].translation;
       }
+      for (const auto& [i, in_joint] : tl.soles) offsets.push_back(rel[i] * in_joint);
       if (k >= 0 && w > 0) {
         *pos = (1 - w) * fk.translation + w * s.lock_pos[k];
         *rot = Slerp(fk.rotation, s.lock_rot[k], w);
@@ -574,9 +664,14 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
       for (int j = 0; j < nt; ++j) in_leg[j] = in_leg[j] || IsAncestor(target, tgt_leg[side].thigh, j);
   double src_path = 0, tgt_path = 0;
   for (int f = 0; f < frames; ++f) {
-    for (int side = 0; side < 2; ++side)
+    for (int side = 0; side < 2; ++side) {
       for (int j : tgt_leg[side].points)
         sum.max_penetration_mm = std::max(sum.max_penetration_mm, -1000 * options.ground.HeightAbove(final_world[f][j].translation));
+      for (const auto& [i, in_joint] : tgt_leg[side].soles)
+        sum.max_penetration_mm = std::max(
+            sum.max_penetration_mm,
+            -1000 * options.ground.HeightAbove(final_world[f][tgt_leg[side].points[i]] * in_joint));
+    }
     for (int j = 0; j < nt; ++j) {
       if (m[j] < 0 || in_leg[j] || target.joints[j].type == JointType::kFixed) continue;
       const Quat dt = final_world[f][j].rotation * final_world[0][j].rotation.conjugate();

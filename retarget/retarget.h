@@ -52,6 +52,7 @@
 // the contact's first frame, 3D).
 #pragma once
 
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -59,6 +60,7 @@
 #include "data/ground_surface.h"
 #include "data/motion.h"
 #include "data/skeleton.h"
+#include "data/skinned_mesh.h"
 #include "data/status.h"
 #include "retarget/foot_contacts.h"
 
@@ -74,6 +76,20 @@ struct RetargetOptions {
   // ratio vertically).
   double horizontal_scale = 0.0;
   double vertical_scale = 0.0;
+  // The floor the target stands on at rest, as a height in its upright rest frame
+  // (after step 0's turn; m), where it is known: its skin's soles
+  // (TargetFloorFromMeshes), which may sit well below its foot joints. NaN:
+  // unknown; then y = 0 where the rig's foot joints rest on or just above it,
+  // else the ankles are put at the source's ankle height, scaled.
+  double target_floor_height = std::numeric_limits<double>::quiet_NaN();
+  // Points of the target's soles (its skin under the feet), each fixed in a joint
+  // of a foot (the kFoot joint or below it): kept above the floor like the foot
+  // joints themselves (locks, lifts, penetration). Empty: the joints alone.
+  struct SolePoint {
+    std::string joint;
+    Eigen::Vector3d in_joint = Eigen::Vector3d::Zero();  // m, in the joint's frame
+  };
+  std::vector<SolePoint> target_soles;
   // Explicit target->source joint names (overrides the automatic map for the
   // listed targets; a source name "" unmaps the target joint).
   std::vector<std::pair<std::string, std::string>> joint_map;
@@ -99,6 +115,15 @@ struct RetargetSummary {
   double upright_turn_deg = 0;             // turn that stood the target's rest upright (90: a Z-up export)
   std::string OneLine() const;
 };
+
+// `rig`'s soles from its skin: the rest vertices that the feet (the kFoot joints
+// and below) carry at least half of (any of them can meet the floor: the toes'
+// top edge when they bend), thinned to the lowest per cell of an 8 x 8 x 8 grid
+// over their extent in the upright rest frame (UprightRotation), each fixed in
+// the foot joint that carries most of it. *floor_height: the lowest one's
+// height there. False when no vertex is carried by the feet (nothing written).
+bool TargetSolesFromMeshes(const Skeleton& rig, const std::vector<SkinnedMesh>& meshes, double* floor_height,
+                           std::vector<RetargetOptions::SolePoint>* soles);
 
 Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const Skeleton& target,
                       const RetargetOptions& options, Motion* target_motion, RetargetSummary* summary = nullptr);

@@ -209,7 +209,9 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
     ASSERT_EQ(out.meshes.size(), rig.meshes.size());
     ASSERT_EQ(out.motion.num_frames, clip.motion.num_frames);
     Animation expected = rig;
-    ASSERT_TRUE(RetargetMotion(clip.skeleton, clip.motion, rig.skeleton, RetargetOptions(), &expected.motion).ok());
+    RetargetOptions options;  // as the CLI sets them: the rig stands on its skin's soles
+    ASSERT_TRUE(TargetSolesFromMeshes(rig.skeleton, rig.meshes, &options.target_floor_height, &options.target_soles));
+    ASSERT_TRUE(RetargetMotion(clip.skeleton, clip.motion, rig.skeleton, options, &expected.motion).ok());
     const auto wt = fk(out), we = fk(expected);
 
     double worst_readback = 0, lowest_joint = 1e9, least_upright = 1e9;
@@ -308,13 +310,17 @@ TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
   // The action spans the clip: 993 frames at 120 fps is 8.275 s.
   EXPECT_NEAR((b["actions"][0]["range"][1].get<double>() - b["actions"][0]["range"][0].get<double>()) / fps,
               (ours.motion.num_frames - 1) / rate, 1.5 / fps);
+  // Our reader samples the file at Blender's frames (t = frame / fps): the clip's
+  // rate is CMU's 120.00048 Hz, so they fall between its keys.
+  Animation at_fps;
+  GltfReadOptions read_options;
+  read_options.frame_rate = fps;
+  ASSERT_TRUE(ReadGltf(dir + "/walk.glb", &at_fps, nullptr, read_options).ok());
   double worst = 0, lowest_foot = 1e9, least_upright = 1e9;
   for (int f : frames) {
-    const double t = f / fps;
-    const int k = static_cast<int>(std::lround(t * rate));
-    ASSERT_NEAR(k / rate, t, 1e-9) << "a Blender frame falls on a key";
+    ASSERT_LT(f, at_fps.motion.num_frames);
     std::vector<Rigid3d> w;
-    ForwardKinematics(ours.skeleton, ours.motion, k, &w);
+    ForwardKinematics(at_fps.skeleton, at_fps.motion, f, &w);
     const nlohmann::json& heads = b["heads"][std::to_string(f)];
     for (int j = 0; j < ours.skeleton.num_joints(); ++j) {
       const std::string& name = ours.skeleton.joints[j].name;
