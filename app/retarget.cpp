@@ -3,6 +3,8 @@
 // rig's own mesh and skin with the new animation (GLB/glTF, or BVH by
 // extension) and the stage "retarget" of report.json beside the output.
 // Exit 1 when the result misses its gate (skate > 3 mm or penetration > 1 mm).
+#include "retarget/retarget.h"
+
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -14,7 +16,6 @@
 #include "data/formats.h"
 #include "data/io.h"
 #include "retarget/joint_mapping.h"
-#include "retarget/retarget.h"
 
 namespace mocap::app {
 namespace {

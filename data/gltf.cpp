@@ -674,9 +674,9 @@ Status PlanSkeleton(const std::string& path, const Model& model, const std::vect
             "joint " + std::to_string(j) + " refers to node " + std::to_string(node) + ", which does not exist");
       if (!seen.insert(node).second) return FileError(path, skin_place, "lists " + NodeLabel(model, node) + " twice");
       if (!in_scene[node] && !fallback)
-        return FileError(path, skin_place,
-                         "joint " + std::to_string(j) + " (" + NodeLabel(model, node) +
-                             ") is not in the scene its mesh is in");
+        return FileError(
+            path, skin_place,
+            "joint " + std::to_string(j) + " (" + NodeLabel(model, node) + ") is not in the scene its mesh is in");
       if (!in[node]) order_hint.push_back(node);  // the first skin's order, then the joints the others add
       in[node] = 1;
     }
@@ -775,19 +775,25 @@ std::string SniffMime(const std::vector<unsigned char>& bytes) {
   return "";
 }
 
-Status ReadBaseColor(const std::string& path, const Model& model, const ImageBytes& images, int material,
-                     SkinnedMesh* mesh) {
-  if (material < 0) return Status::Ok();
-  const std::string place = "material " + std::to_string(material);
-  if (material >= static_cast<int>(model.materials.size())) return FileError(path, place, "does not exist");
-  const tinygltf::PbrMetallicRoughness& pbr = model.materials[material].pbrMetallicRoughness;
-  if (pbr.baseColorFactor.size() == 4)
-    for (int c = 0; c < 4; ++c) mesh->base_color_factor[c] = static_cast<float>(pbr.baseColorFactor[c]);
-  const int texture = pbr.baseColorTexture.index;
-  if (texture < 0) return Status::Ok();
-  if (texture >= static_cast<int>(model.textures.size()))
-    return FileError(path, place, "base colour texture " + std::to_string(texture) + " does not exist");
-  const int source = model.textures[texture].source;
+// The encoded bytes and sampler of texture `texture` (a bufferView image, a
+// data URI or a file beside the .gltf). An image tinygltf could not open, or
+// one only an extension names, leaves out->image empty.
+Status ReadTexture(const std::string& path, const Model& model, const ImageBytes& images, int texture,
+                   const std::string& place, SkinnedMesh::Texture* out) {
+  if (texture < 0 || texture >= static_cast<int>(model.textures.size()))
+    return FileError(path, place, "texture " + std::to_string(texture) + " does not exist");
+  const tinygltf::Texture& tex = model.textures[texture];
+  if (tex.sampler >= 0) {
+    if (tex.sampler >= static_cast<int>(model.samplers.size()))
+      return FileError(path, "texture " + std::to_string(texture),
+                       "sampler " + std::to_string(tex.sampler) + " does not exist");
+    const tinygltf::Sampler& sampler = model.samplers[tex.sampler];
+    out->mag_filter = sampler.magFilter;
+    out->min_filter = sampler.minFilter;
+    out->wrap_s = sampler.wrapS;
+    out->wrap_t = sampler.wrapT;
+  }
+  const int source = tex.source;
   if (source < 0) return Status::Ok();  // e.g. only an extension's image
   if (source >= static_cast<int>(model.images.size()))
     return FileError(path, "texture " + std::to_string(texture), "image " + std::to_string(source) + " does not exist");
@@ -803,13 +809,100 @@ Status ReadBaseColor(const std::string& path, const Model& model, const ImageByt
     if (view.byteOffset > buffer.size() || view.byteLength > buffer.size() - view.byteOffset)
       return FileError(path, image_place,
                        "bufferView " + std::to_string(image.bufferView) + " runs past the end of its buffer");
-    mesh->base_color_image.assign(buffer.begin() + view.byteOffset, buffer.begin() + view.byteOffset + view.byteLength);
+    out->image.assign(buffer.begin() + view.byteOffset, buffer.begin() + view.byteOffset + view.byteLength);
   } else if (auto it = images.find(source); it != images.end()) {
-    mesh->base_color_image = it->second;
+    out->image = it->second;
   } else {
-    return Status::Ok();  // an external image tinygltf could not open: the mesh stays untextured
+    return Status::Ok();  // an external image tinygltf could not open: no texture
   }
-  mesh->base_color_mime = image.mimeType.empty() ? SniffMime(mesh->base_color_image) : image.mimeType;
+  out->mime = image.mimeType.empty() ? SniffMime(out->image) : image.mimeType;
+  return Status::Ok();
+}
+
+// The material of a primitive, whole: base colour (factor, texture), metallic
+// and roughness, normal, occlusion and emissive maps, alpha mode, double-sided.
+// Textures on another texture coordinate set than 0 are dropped (only
+// TEXCOORD_0 is read).
+Status ReadMaterial(const std::string& path, const Model& model, const ImageBytes& images, int material,
+                    SkinnedMesh* mesh) {
+  if (material < 0) return Status::Ok();
+  const std::string place = "material " + std::to_string(material);
+  if (material >= static_cast<int>(model.materials.size())) return FileError(path, place, "does not exist");
+  const tinygltf::Material& m = model.materials[material];
+  const tinygltf::PbrMetallicRoughness& pbr = m.pbrMetallicRoughness;
+  mesh->material_name = m.name;
+  if (pbr.baseColorFactor.size() == 4)
+    for (int c = 0; c < 4; ++c) mesh->base_color_factor[c] = static_cast<float>(pbr.baseColorFactor[c]);
+  mesh->metallic_factor = static_cast<float>(pbr.metallicFactor);
+  mesh->roughness_factor = static_cast<float>(pbr.roughnessFactor);
+  if (m.emissiveFactor.size() == 3)
+    for (int c = 0; c < 3; ++c) mesh->emissive_factor[c] = static_cast<float>(m.emissiveFactor[c]);
+  mesh->alpha_mode = m.alphaMode.empty() ? "OPAQUE" : m.alphaMode;
+  mesh->alpha_cutoff = static_cast<float>(m.alphaCutoff);
+  mesh->double_sided = m.doubleSided;
+  auto read = [&](int index, int texcoord, const char* what, SkinnedMesh::Texture* out) -> Status {
+    if (index < 0 || texcoord != 0) return Status::Ok();
+    return ReadTexture(path, model, images, index, place + " " + what, out);
+  };
+  SkinnedMesh::Texture base;
+  MOCAP_RETURN_IF_ERROR(read(pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord, "base colour", &base));
+  mesh->base_color_image = std::move(base.image);
+  mesh->base_color_mime = std::move(base.mime);
+  base.image.clear();
+  base.mime.clear();
+  mesh->base_color_sampler = std::move(base);
+  MOCAP_RETURN_IF_ERROR(read(pbr.metallicRoughnessTexture.index, pbr.metallicRoughnessTexture.texCoord,
+                             "metallic-roughness", &mesh->metallic_roughness));
+  MOCAP_RETURN_IF_ERROR(read(m.normalTexture.index, m.normalTexture.texCoord, "normal", &mesh->normal));
+  mesh->normal.scale = static_cast<float>(m.normalTexture.scale);
+  MOCAP_RETURN_IF_ERROR(read(m.occlusionTexture.index, m.occlusionTexture.texCoord, "occlusion", &mesh->occlusion));
+  mesh->occlusion.scale = static_cast<float>(m.occlusionTexture.strength);
+  MOCAP_RETURN_IF_ERROR(read(m.emissiveTexture.index, m.emissiveTexture.texCoord, "emissive", &mesh->emissive));
+  return Status::Ok();
+}
+
+// Morph targets of a primitive: POSITION deltas (required by us when a target
+// exists) and NORMAL deltas; names from the mesh's extras.targetNames, weights
+// from the mesh's default weights.
+Status ReadMorphTargets(const std::string& path, const Model& model, const tinygltf::Mesh& gltf_mesh,
+                        const tinygltf::Primitive& prim, const std::string& place, SkinnedMesh* mesh) {
+  const size_t n = mesh->positions.size();
+  std::vector<std::string> names;
+  if (gltf_mesh.extras.Has("targetNames") && gltf_mesh.extras.Get("targetNames").IsArray()) {
+    const tinygltf::Value& list = gltf_mesh.extras.Get("targetNames");
+    for (size_t i = 0; i < list.ArrayLen(); ++i)
+      names.push_back(list.Get(static_cast<int>(i)).IsString() ? list.Get(static_cast<int>(i)).Get<std::string>()
+                                                               : std::string());
+  }
+  for (size_t t = 0; t < prim.targets.size(); ++t) {
+    const std::string target_place = place + " morph target " + std::to_string(t);
+    SkinnedMesh::MorphTarget target;
+    target.name = t < names.size() ? names[t] : "target_" + std::to_string(t);
+    auto delta = [&](const char* attribute, std::vector<Eigen::Vector3f>* out) -> Status {
+      auto it = prim.targets[t].find(attribute);
+      if (it == prim.targets[t].end()) return Status::Ok();
+      AccessorData data;
+      MOCAP_RETURN_IF_ERROR(ReadAccessor(path, model, it->second, target_place + " " + attribute, TINYGLTF_TYPE_VEC3,
+                                         {TINYGLTF_COMPONENT_TYPE_FLOAT}, Ints::kRaw, &data));
+      if (data.count != n)
+        return FileError(
+            path, target_place,
+            std::string(attribute) + " has " + std::to_string(data.count) + " elements, POSITION " + std::to_string(n));
+      out->resize(n);
+      for (size_t v = 0; v < n; ++v) {
+        (*out)[v] = Eigen::Vector3d(data.at(v)).cast<float>();
+        if (!(*out)[v].allFinite())
+          return FileError(path, target_place, std::string(attribute) + " " + std::to_string(v) + " is not finite");
+      }
+      return Status::Ok();
+    };
+    MOCAP_RETURN_IF_ERROR(delta("POSITION", &target.position_deltas));
+    MOCAP_RETURN_IF_ERROR(delta("NORMAL", &target.normal_deltas));
+    if (target.position_deltas.empty()) target.position_deltas.assign(n, Eigen::Vector3f::Zero());
+    mesh->morph_targets.push_back(std::move(target));
+  }
+  if (!prim.targets.empty() && gltf_mesh.weights.size() == prim.targets.size())
+    for (double w : gltf_mesh.weights) mesh->morph_weights.push_back(static_cast<float>(w));
   return Status::Ok();
 }
 
@@ -866,6 +959,14 @@ Status ReadPrimitive(const std::string& path, const Model& model, const ImageByt
     mesh->normals.resize(n);
     for (size_t v = 0; v < n; ++v) mesh->normals[v] = Eigen::Vector3d(normals.at(v)).cast<float>();
   }
+  if (attribute("TANGENT") >= 0) {
+    AccessorData tangents;
+    MOCAP_RETURN_IF_ERROR(ReadAccessor(path, model, attribute("TANGENT"), place + " TANGENT", TINYGLTF_TYPE_VEC4,
+                                       kFloat, Ints::kRaw, &tangents));
+    MOCAP_RETURN_IF_ERROR(same_count(tangents, "TANGENT"));
+    mesh->tangents.resize(n);
+    for (size_t v = 0; v < n; ++v) mesh->tangents[v] = Eigen::Vector4d(tangents.at(v)).cast<float>();
+  }
   if (uvs.count) {
     mesh->texcoords.resize(n);
     for (size_t v = 0; v < n; ++v) mesh->texcoords[v] = Eigen::Vector2d(uvs.at(v)).cast<float>();
@@ -913,7 +1014,7 @@ Status ReadPrimitive(const std::string& path, const Model& model, const ImageByt
   }
   if (mesh->indices.size() % 3 != 0)
     return FileError(path, place, std::to_string(mesh->indices.size()) + " indices do not make whole triangles");
-  return ReadBaseColor(path, model, images, prim.material, mesh);
+  return ReadMaterial(path, model, images, prim.material, mesh);
 }
 
 // glTF leaves the space of the vertices to the inverse bind matrices, and many
@@ -950,6 +1051,16 @@ void MoveMesh(const Eigen::Matrix4d& c, SkinnedMesh* mesh) {
   for (Eigen::Vector3f& n : mesh->normals) {
     const Eigen::Vector3d m = normal_from_bind * n.cast<double>();
     if (m.norm() > 0) n = m.normalized().cast<float>();
+  }
+  // Tangents lie in the surface: the linear part moves them (the sign stays).
+  for (Eigen::Vector4f& t : mesh->tangents) {
+    const Eigen::Vector3d m = c.topLeftCorner<3, 3>() * t.head<3>().cast<double>();
+    if (m.norm() > 0) t.head<3>() = m.normalized().cast<float>();
+  }
+  // Deltas are directions: the linear part moves them (normals' by the normal matrix).
+  for (SkinnedMesh::MorphTarget& t : mesh->morph_targets) {
+    for (Eigen::Vector3f& d : t.position_deltas) d = (c.topLeftCorner<3, 3>() * d.cast<double>()).cast<float>();
+    for (Eigen::Vector3f& d : t.normal_deltas) d = (normal_from_bind * d.cast<double>()).cast<float>();
   }
   const Eigen::Matrix4d c_inverse = c.inverse();
   for (Eigen::Matrix4d& m : mesh->inverse_bind) m = m * c_inverse;
@@ -1225,6 +1336,7 @@ Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info, const G
         const std::string place =
             "mesh " + std::to_string(node.mesh) + " '" + mesh_name + "', primitive " + std::to_string(p);
         MOCAP_RETURN_IF_ERROR(ReadPrimitive(path, model, images, prim, place, skin.skin_to_joint, &out_mesh));
+        MOCAP_RETURN_IF_ERROR(ReadMorphTargets(path, model, mesh, prim, place, &out_mesh));
         out_mesh.inverse_bind = skin.inverse_bind;
         if (skin.move) MoveMesh(skin.bind_to_world, &out_mesh);
         result.meshes.push_back(std::move(out_mesh));
@@ -1329,8 +1441,56 @@ void CleanInfluences(const std::array<uint16_t, 4>& joints_in, const std::array<
   *joints_out = j;
 }
 
+// Images, samplers and textures, each written once however many meshes use it.
+class TextureWriter {
+ public:
+  TextureWriter(ModelBuilder* builder, Model* model) : builder_(builder), model_(model) {}
+
+  // The texture index of `texture`, or -1 when it has no PNG/JPEG image.
+  int Add(const SkinnedMesh::Texture& texture) {
+    if (texture.image.empty() || (texture.mime != "image/png" && texture.mime != "image/jpeg")) return -1;
+    auto [image_it, new_image] = images_.try_emplace(texture.image, static_cast<int>(model_->images.size()));
+    if (new_image) {
+      tinygltf::Image image;
+      image.mimeType = texture.mime;
+      image.bufferView = builder_->AddView(texture.image.data(), texture.image.size(), 0);
+      model_->images.push_back(image);
+    }
+    // Filters default to linear (mipmapped) as our writer always wrote them.
+    const std::array<int, 4> key = {
+        texture.mag_filter < 0 ? TINYGLTF_TEXTURE_FILTER_LINEAR : texture.mag_filter,
+        texture.min_filter < 0 ? TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR : texture.min_filter, texture.wrap_s,
+        texture.wrap_t};
+    auto [sampler_it, new_sampler] = samplers_.try_emplace(key, static_cast<int>(model_->samplers.size()));
+    if (new_sampler) {
+      tinygltf::Sampler sampler;
+      sampler.magFilter = key[0];
+      sampler.minFilter = key[1];
+      sampler.wrapS = key[2];
+      sampler.wrapT = key[3];
+      model_->samplers.push_back(sampler);
+    }
+    auto [texture_it, new_texture] =
+        textures_.try_emplace({image_it->second, sampler_it->second}, static_cast<int>(model_->textures.size()));
+    if (new_texture) {
+      tinygltf::Texture out;
+      out.source = image_it->second;
+      out.sampler = sampler_it->second;
+      model_->textures.push_back(out);
+    }
+    return texture_it->second;
+  }
+
+ private:
+  ModelBuilder* builder_;
+  Model* model_;
+  std::map<std::vector<unsigned char>, int> images_;
+  std::map<std::array<int, 4>, int> samplers_;
+  std::map<std::pair<int, int>, int> textures_;
+};
+
 // skin_matrices: the float inverse bind matrices of each skin written so far.
-void AddMesh(const SkinnedMesh& mesh, int num_joints, ModelBuilder* builder, Model* model,
+void AddMesh(const SkinnedMesh& mesh, int num_joints, ModelBuilder* builder, TextureWriter* textures, Model* model,
              std::vector<std::vector<float>>* skin_matrices) {
   const size_t n = mesh.positions.size();
   tinygltf::Primitive prim;
@@ -1350,6 +1510,18 @@ void AddMesh(const SkinnedMesh& mesh, int num_joints, ModelBuilder* builder, Mod
     }
     prim.attributes["NORMAL"] = builder->AddAccessor(normals, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
                                                      TINYGLTF_TARGET_ARRAY_BUFFER);
+  }
+  if (!mesh.tangents.empty() && !mesh.normals.empty()) {
+    // Unit xyz (the validator checks it), w exactly +-1.
+    std::vector<float> tangents(4 * n);
+    for (size_t v = 0; v < n; ++v) {
+      Eigen::Vector3f u = mesh.tangents[v].head<3>();
+      u = u.allFinite() && u.norm() > 1e-12f ? Eigen::Vector3f(u.normalized()) : Eigen::Vector3f::UnitX();
+      for (int c = 0; c < 3; ++c) tangents[4 * v + c] = u[c];
+      tangents[4 * v + 3] = mesh.tangents[v][3] < 0 ? -1.0f : 1.0f;
+    }
+    prim.attributes["TANGENT"] = builder->AddAccessor(tangents, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4,
+                                                      TINYGLTF_TARGET_ARRAY_BUFFER);
   }
   if (!mesh.texcoords.empty()) {
     std::vector<float> uvs(2 * n);
@@ -1377,31 +1549,58 @@ void AddMesh(const SkinnedMesh& mesh, int num_joints, ModelBuilder* builder, Mod
                                       TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
 
   tinygltf::Material material;
-  material.name = mesh.name;
+  material.name = mesh.material_name.empty() ? mesh.name : mesh.material_name;
   material.pbrMetallicRoughness.baseColorFactor.assign(mesh.base_color_factor.begin(), mesh.base_color_factor.end());
-  material.pbrMetallicRoughness.metallicFactor = 0.0;  // skin and cloth, not metal
-  if (!mesh.base_color_image.empty() && (mesh.base_color_mime == "image/png" || mesh.base_color_mime == "image/jpeg")) {
-    tinygltf::Image image;
-    image.name = mesh.name;
-    image.mimeType = mesh.base_color_mime;
-    image.bufferView = builder->AddView(mesh.base_color_image.data(), mesh.base_color_image.size(), 0);
-    model->images.push_back(image);
-    tinygltf::Sampler sampler;
-    sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
-    sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR;
-    model->samplers.push_back(sampler);
-    tinygltf::Texture texture;
-    texture.source = static_cast<int>(model->images.size()) - 1;
-    texture.sampler = static_cast<int>(model->samplers.size()) - 1;
-    model->textures.push_back(texture);
-    material.pbrMetallicRoughness.baseColorTexture.index = static_cast<int>(model->textures.size()) - 1;
-  }
+  material.pbrMetallicRoughness.metallicFactor = mesh.metallic_factor;
+  material.pbrMetallicRoughness.roughnessFactor = mesh.roughness_factor;
+  if (mesh.emissive_factor != std::array<float, 3>{0, 0, 0})
+    material.emissiveFactor.assign(mesh.emissive_factor.begin(), mesh.emissive_factor.end());
+  material.alphaMode = mesh.alpha_mode.empty() ? "OPAQUE" : mesh.alpha_mode;
+  material.alphaCutoff = mesh.alpha_cutoff;
+  material.doubleSided = mesh.double_sided;
+  SkinnedMesh::Texture base = mesh.base_color_sampler;
+  base.image = mesh.base_color_image;
+  base.mime = mesh.base_color_mime;
+  material.pbrMetallicRoughness.baseColorTexture.index = textures->Add(base);
+  material.pbrMetallicRoughness.metallicRoughnessTexture.index = textures->Add(mesh.metallic_roughness);
+  material.normalTexture.index = textures->Add(mesh.normal);
+  if (material.normalTexture.index >= 0) material.normalTexture.scale = mesh.normal.scale;
+  material.occlusionTexture.index = textures->Add(mesh.occlusion);
+  if (material.occlusionTexture.index >= 0) material.occlusionTexture.strength = mesh.occlusion.scale;
+  material.emissiveTexture.index = textures->Add(mesh.emissive);
   model->materials.push_back(material);
   prim.material = static_cast<int>(model->materials.size()) - 1;
+
+  // Morph targets: deltas as float32; POSITION with min/max (the validator asks for them).
+  for (const SkinnedMesh::MorphTarget& t : mesh.morph_targets) {
+    std::map<std::string, int> target;
+    std::vector<float> deltas(3 * n);
+    for (size_t v = 0; v < n; ++v)
+      for (int c = 0; c < 3; ++c) deltas[3 * v + c] = t.position_deltas[v][c];
+    target["POSITION"] = builder->AddAccessor(deltas, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
+                                              TINYGLTF_TARGET_ARRAY_BUFFER, true);
+    if (!t.normal_deltas.empty() && !mesh.normals.empty()) {
+      for (size_t v = 0; v < n; ++v)
+        for (int c = 0; c < 3; ++c) deltas[3 * v + c] = t.normal_deltas[v][c];
+      target["NORMAL"] = builder->AddAccessor(deltas, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
+                                              TINYGLTF_TARGET_ARRAY_BUFFER);
+    }
+    prim.targets.push_back(target);
+  }
 
   tinygltf::Mesh out;
   out.name = mesh.name;
   out.primitives.push_back(prim);
+  if (!mesh.morph_targets.empty()) {
+    out.weights.assign(mesh.morph_targets.size(), 0.0);
+    for (size_t t = 0; t < mesh.morph_weights.size() && t < out.weights.size(); ++t)
+      out.weights[t] = mesh.morph_weights[t];
+    tinygltf::Value::Array names;
+    for (const SkinnedMesh::MorphTarget& t : mesh.morph_targets) names.emplace_back(t.name);
+    tinygltf::Value::Object extras;
+    extras["targetNames"] = tinygltf::Value(names);
+    out.extras = tinygltf::Value(extras);
+  }
   model->meshes.push_back(out);
 
   // joint_from_bind as float32, last row exactly 0 0 0 1 (the validator checks it).
@@ -1529,7 +1728,9 @@ Status WriteGltf(const std::string& path, const Animation& animation, const Gltf
   // A skin only means something to a mesh that uses it: one per distinct set of
   // inverse bind matrices (each SkinnedMesh carries its own).
   std::vector<std::vector<float>> skin_matrices;
-  for (const SkinnedMesh& mesh : animation.meshes) AddMesh(mesh, num_joints, &builder, &model, &skin_matrices);
+  TextureWriter textures(&builder, &model);
+  for (const SkinnedMesh& mesh : animation.meshes)
+    AddMesh(mesh, num_joints, &builder, &textures, &model, &skin_matrices);
 
   if (model.buffers[0].data.empty()) model.buffers.clear();  // glTF forbids empty buffers
 

@@ -30,10 +30,13 @@
 // CUBICSPLINE (Hermite, tangents times the key interval) samplers; rotations are
 // normalized after sampling and stored with w >= 0. Absent channels take the node's
 // rest TRS. No animation: one frame of the rest pose.
-// Meshes: the TRIANGLES primitives of the scene's skinned mesh nodes, one SkinnedMesh each: POSITION, NORMAL, TEXCOORD_0 (float or normalized u8/u16),
-// JOINTS_0 (u8/u16, remapped to skeleton indices), WEIGHTS_0 (float or normalized
-// u8/u16; renormalized to sum 1), indices (u8/u16/u32, or none), the base colour
-// factor and texture bytes (bufferView, data URI or file beside the .gltf).
+// Meshes: the TRIANGLES primitives of the scene's skinned mesh nodes, one SkinnedMesh each: POSITION, NORMAL,
+// TANGENT, TEXCOORD_0 (float or normalized u8/u16), JOINTS_0 (u8/u16, remapped to skeleton indices), WEIGHTS_0
+// (float or normalized u8/u16; renormalized to sum 1), indices (u8/u16/u32, or none); the whole material
+// (base colour, metallic-roughness, normal, occlusion and emissive maps on TEXCOORD_0 with their samplers and
+// image bytes from a bufferView, a data URI or a file beside the .gltf; factors, alpha mode and cutoff,
+// double-sided); morph targets (POSITION and NORMAL deltas, extras.targetNames, the mesh's default weights),
+// kept for the output and ignored by skinning and retargeting.
 // inverse_bind holds one matrix per skeleton joint (identity for joints not in
 // the skin). When every skin joint's rest world transform times its inverse bind
 // matrix is one transform C (the mesh bound in its node's space, as CesiumMan
@@ -79,9 +82,9 @@ struct GltfWriteOptions {
 // frame at t = frame / rate (rotation for every joint, translation for the root
 // and for joints whose translation leaves its rest value), and for each mesh a
 // top-level node with the mesh and a skin (all joints, skeleton root 0, its
-// inverse bind matrices; meshes bound alike share one) and a material with the base colour factor and, for
-// PNG/JPEG bytes, the texture. Accessors are float32 (JOINTS_0 u16, indices
-// u32); weights are renormalized in float32 and non-unit normals normalized. The
+// inverse bind matrices; meshes bound alike share one), its morph targets, and its material as read (PNG/JPEG
+// textures; each image, sampler and texture written once however many meshes use it). Accessors are float32
+// (JOINTS_0 u16, indices u32); weights are renormalized in float32 and non-unit normals normalized. The
 // output passes the Khronos glTF validator. Fails on an Animation that does not
 // Validate(); the file is written atomically (WriteFileAtomic).
 Status WriteGltf(const std::string& path, const Animation& animation, const GltfWriteOptions& options = {});

@@ -130,9 +130,7 @@ std::vector<int> Between(const Skeleton& s, int from, int to) {
 
 // A fixed joint with children is a node between joints (a glTF socket or
 // offset node that nothing animates): it carries a transform, not a body part.
-bool PassThrough(const Skeleton& s, int j) {
-  return s.joints[j].type == JointType::kFixed && !s.Children(j).empty();
-}
+bool PassThrough(const Skeleton& s, int j) { return s.joints[j].type == JointType::kFixed && !s.Children(j).empty(); }
 
 // Between(), without the pass-through joints.
 std::vector<int> BetweenMoving(const Skeleton& s, int from, int to) {
@@ -214,7 +212,8 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
   if (leg_a.size() < 3 || leg_b.size() < 3) return roles;
   Eigen::Vector3d forward = Eigen::Vector3d::Zero();
   // Along the foot: ankle (l[1] or l[2]) to the toe, not to whatever leaf hangs below it.
-  for (const std::vector<int>* l : {&leg_a, &leg_b}) forward += p[(*l)[std::min<size_t>(3, l->size() - 1)]] - p[(*l)[2]];
+  for (const std::vector<int>* l : {&leg_a, &leg_b})
+    forward += p[(*l)[std::min<size_t>(3, l->size() - 1)]] - p[(*l)[2]];
   forward.y() = 0;
   if (forward.norm() < 1e-9) forward = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d left = Eigen::Vector3d::UnitY().cross(forward.normalized());

@@ -185,8 +185,7 @@ bool TargetSolesFromMeshes(const Skeleton& rig, const std::vector<SkinnedMesh>& 
   for (const Candidate& c : feet) {
     int cell = 0;
     for (int axis = 0; axis < 3; ++axis)
-      cell = cell * kCells +
-             std::min(kCells - 1, static_cast<int>(kCells * (c.upright[axis] - lo[axis]) / size[axis]));
+      cell = cell * kCells + std::min(kCells - 1, static_cast<int>(kCells * (c.upright[axis] - lo[axis]) / size[axis]));
     const Candidate*& best = cell_lowest[cell];
     if (best == nullptr || c.upright.y() < best->upright.y()) best = &c;
   }
@@ -668,9 +667,9 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
       for (int j : tgt_leg[side].points)
         sum.max_penetration_mm = std::max(sum.max_penetration_mm, -1000 * options.ground.HeightAbove(final_world[f][j].translation));
       for (const auto& [i, in_joint] : tgt_leg[side].soles)
-        sum.max_penetration_mm = std::max(
-            sum.max_penetration_mm,
-            -1000 * options.ground.HeightAbove(final_world[f][tgt_leg[side].points[i]] * in_joint));
+        sum.max_penetration_mm =
+            std::max(sum.max_penetration_mm,
+                     -1000 * options.ground.HeightAbove(final_world[f][tgt_leg[side].points[i]] * in_joint));
     }
     for (int j = 0; j < nt; ++j) {
       if (m[j] < 0 || in_leg[j] || target.joints[j].type == JointType::kFixed) continue;

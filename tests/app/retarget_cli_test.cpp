@@ -130,6 +130,37 @@ TEST(RetargetCli, RefusesBadInputsWithOneLine) {
   r = RunMocap({"retarget", Clip(), "--to", dir + "/tentacle.glb", "--out", dir + "/o.glb"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_TRUE(OneLine(r.err)) << r.err;
+  // A rig with no humanoid chain: a four-legged one (names that say nothing, every paw on the floor).
+  Animation quadruped;
+  auto add = [&](int parent, const Eigen::Vector3d& world) {
+    Joint j;
+    j.name = "bone_" + std::to_string(quadruped.skeleton.joints.size());
+    j.parent = parent;
+    j.type = parent < 0 ? JointType::kFree : JointType::kBall;
+    Eigen::Vector3d at = Eigen::Vector3d::Zero();
+    for (int p = parent; p >= 0; p = quadruped.skeleton.joints[p].parent)
+      at += quadruped.skeleton.joints[p].rest_translation;
+    j.rest_translation = world - at;
+    quadruped.skeleton.joints.push_back(j);
+    return static_cast<int>(quadruped.skeleton.joints.size()) - 1;
+  };
+  const int hips = add(-1, {0, 0.6, -0.4});
+  const int chest = add(add(hips, {0, 0.62, 0.0}), {0, 0.62, 0.4});
+  add(add(chest, {0, 0.75, 0.55}), {0, 0.85, 0.7});
+  for (double x : {0.15, -0.15})
+    for (int top : {hips, chest}) {
+      const double z = top == hips ? -0.4 : 0.4;
+      add(add(add(add(top, {x, 0.55, z}), {x, 0.3, z + 0.03}), {x, 0.05, z}), {x, 0.0, z + 0.06});
+    }
+  quadruped.motion.InitRest(quadruped.skeleton, 1, 30);
+  SkinnedMesh fur;
+  ASSERT_TRUE(BuildProceduralBody(quadruped.skeleton, ProceduralBodyOptions(), &fur).ok());
+  quadruped.meshes.push_back(fur);
+  ASSERT_TRUE(WriteGltf(dir + "/quadruped.glb", quadruped).ok());
+  r = RunMocap({"retarget", Clip(), "--to", dir + "/quadruped.glb", "--out", dir + "/o.glb"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(OneLine(r.err)) << r.err;
+  EXPECT_NE(r.err.find("no humanoid chain"), std::string::npos) << r.err;
   // A bad map file.
   std::ofstream(dir + "/map.json") << "{\"hips\": 3}";
   r = RunMocap({"retarget", Clip(), "--to", dir + "/stocky.glb", "--map", dir + "/map.json", "--out", dir + "/o.glb"});
@@ -266,10 +297,11 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
       EXPECT_EQ(Validate(out_path, &errors, &warnings, &report), 0) << report;
       EXPECT_EQ(errors, 0) << report;
     }
-    std::printf("[%s] drift %.3f mm over %d planted frames, lowest joint %.1f mm, lowest vertex %.1f mm, head-hips "
-                "min %.3f m, read-back %.2g m, validator errors %d\n",
-                name.c_str(), 1000 * drift, planted, 1000 * lowest_joint, 1000 * lowest_vertex, least_upright,
-                worst_readback, errors);
+    std::printf(
+        "[%s] drift %.3f mm over %d planted frames, lowest joint %.1f mm, lowest vertex %.1f mm, head-hips "
+        "min %.3f m, read-back %.2g m, validator errors %d\n",
+        name.c_str(), 1000 * drift, planted, 1000 * lowest_joint, 1000 * lowest_vertex, least_upright, worst_readback,
+        errors);
   }
 }
 
@@ -279,10 +311,10 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
 // skinned mesh, one action as long as the clip, and every bone's head where
 // our own reading of the file puts it (Blender's axes: x, -z, y). The
 // character stands in Blender: head above pelvis, the feet on the floor.
-TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
-  if (std::system("blender --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "blender absent (apt-get install blender)";
-  MOCAP_REAL_FILE(rig, "gltf/RiggedFigure_blender_reexport.glb");
-  const std::string dir = TempDir();
+void CheckInBlender(const std::string& rig, size_t num_meshes) {
+  SCOPED_TRACE(rig);
+  const std::string dir = TempDir() + "/" + std::filesystem::path(rig).stem().string();
+  std::filesystem::create_directories(dir);
   const auto r = RunMocap({"retarget", Clip(), "--to", rig, "--out", dir + "/walk.glb"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Animation ours;
@@ -304,7 +336,7 @@ TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
   const nlohmann::json b = nlohmann::json::parse(json);
   ASSERT_EQ(b["armatures"], 1);
   EXPECT_EQ(b["bones"].size(), 19u);
-  EXPECT_EQ(b["skinned_meshes"].size(), 1u);
+  EXPECT_EQ(b["skinned_meshes"].size(), num_meshes);
   ASSERT_EQ(b["actions"].size(), 1u);
   const double fps = b["fps"];
   // The action spans the clip: 993 frames at 120 fps is 8.275 s.
@@ -336,8 +368,18 @@ TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
   EXPECT_GT(least_upright, 0.25) << "head above the pelvis in Blender (m)";
   EXPECT_GE(lowest_foot, 0.0);
   EXPECT_LT(lowest_foot, 0.1) << "a foot on the floor in Blender (m)";
-  std::printf("Blender: 19 bones, heads within %.2g m of our FK, head %.3f m above the pelvis, lowest foot joint %.3f m\n",
-              worst, least_upright, lowest_foot);
+  std::printf(
+      "Blender, %s: 19 bones, heads within %.2g m of our FK, head %.3f m above the pelvis, lowest foot joint %.3f m\n",
+      std::filesystem::path(rig).stem().c_str(), worst, least_upright, lowest_foot);
+}
+
+TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
+  if (std::system("blender --version > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "blender absent (apt-get install blender)";
+  MOCAP_REAL_FILE(rig, "gltf/RiggedFigure_blender_reexport.glb");
+  CheckInBlender(rig, 1);
+  // Two meshes with two skins over parts of one skeleton: one armature in Blender, both meshes on it.
+  CheckInBlender(SourceFile("tests/data/characters/two_skins.glb"), 2);
 }
 
 }  // namespace

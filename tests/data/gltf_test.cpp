@@ -27,6 +27,7 @@
 namespace mocap {
 namespace {
 
+using ::mocap::testing::RealFile;
 using ::mocap::testing::SourceFile;
 using ::mocap::testing::TempDir;
 
@@ -549,8 +550,10 @@ void CheckCharacter(const std::string& path, const std::vector<int>& keys) {
       ASSERT_EQ(pos.size(), 3u * mesh.num_vertices());
       for (size_t i = 0; i < times.size(); ++i) {
         std::vector<Rigid3d> world;
-        if (times[i] < 0) RestPose(a.skeleton, &world);
-        else ForwardKinematics(a.skeleton, a.motion, frames[i], &world);
+        if (times[i] < 0)
+          RestPose(a.skeleton, &world);
+        else
+          ForwardKinematics(a.skeleton, a.motion, frames[i], &world);
         double worst = 0;
         for (int v = 0; v < mesh.num_vertices(); ++v) {
           Eigen::Vector4d ours = Eigen::Vector4d::Zero(), truth = Eigen::Vector4d::Zero();
@@ -574,8 +577,10 @@ void CheckCharacter(const std::string& path, const std::vector<int>& keys) {
   EXPECT_EQ(mesh_index, a.meshes.size());
   for (size_t i = 0; i < times.size(); ++i) {
     std::vector<Rigid3d> world;
-    if (times[i] < 0) RestPose(a.skeleton, &world);
-    else ForwardKinematics(a.skeleton, a.motion, frames[i], &world);
+    if (times[i] < 0)
+      RestPose(a.skeleton, &world);
+    else
+      ForwardKinematics(a.skeleton, a.motion, frames[i], &world);
     double worst = 0;
     for (int j = 0; j < a.skeleton.num_joints(); ++j) {
       const int node = raw.FindNode(a.skeleton.joints[j].name);
@@ -1337,6 +1342,152 @@ TEST(GltfValidator, RiggedFigureAsWeWriteIt) {
   const std::string out = TempDir() + "/rigged.glb";
   ASSERT_TRUE(WriteGltf(out, a).ok());
   ExpectValidatorClean(out);
+}
+
+// CesiumMan dressed up as character exporters write them, by tinygltf: its
+// JPEG also as normal, occlusion, emissive and metallic-roughness maps (one
+// image, four uses), a clamped sampler, MASK alpha, double-sided, an emissive
+// factor, and two morph targets with names and default weights.
+std::string DressedCesiumMan(const std::string& dir) {
+  tinygltf::Model model;
+  tinygltf::TinyGLTF io;
+  io.SetImageLoader([](tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
+                       void*) { return true; },
+                    nullptr);  // keep the JPEG bytes as they are
+  std::string err, warn;
+  EXPECT_TRUE(io.LoadBinaryFromFile(&model, &err, &warn, RealFile(kCesiumMan))) << err;
+  tinygltf::Material& m = model.materials[0];
+  m.normalTexture.index = m.occlusionTexture.index = m.emissiveTexture.index = 0;
+  m.pbrMetallicRoughness.metallicRoughnessTexture.index = 0;
+  m.normalTexture.scale = 0.5;
+  m.occlusionTexture.strength = 0.25;
+  m.emissiveFactor = {0.1, 0.2, 0.3};
+  m.alphaMode = "MASK";
+  m.alphaCutoff = 0.3;
+  m.doubleSided = true;
+  m.pbrMetallicRoughness.metallicFactor = 0.4;
+  m.pbrMetallicRoughness.roughnessFactor = 0.6;
+  model.samplers[model.textures[0].sampler].wrapS = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+  tinygltf::Primitive& prim = model.meshes[0].primitives[0];
+  const size_t n = model.accessors[prim.attributes.at("POSITION")].count;
+  std::vector<unsigned char>& bin = model.buffers[0].data;
+  for (int t = 0; t < 2; ++t) {
+    std::vector<float> deltas(3 * n, 0.0f);
+    for (size_t v = 0; v < n; v += 2) deltas[3 * v + t] = 0.01f * (t + 1);  // every other vertex, along x or y
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = bin.size();
+    view.byteLength = deltas.size() * 4;
+    const auto* bytes = reinterpret_cast<const unsigned char*>(deltas.data());
+    bin.insert(bin.end(), bytes, bytes + view.byteLength);
+    model.bufferViews.push_back(view);
+    tinygltf::Accessor acc;
+    acc.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+    acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    acc.type = TINYGLTF_TYPE_VEC3;
+    acc.count = n;
+    acc.minValues = {0, 0, 0};
+    acc.maxValues = {t == 0 ? 0.01 : 0.0, t == 1 ? 0.02 : 0.0, 0};
+    model.accessors.push_back(acc);
+    prim.targets.push_back({{"POSITION", static_cast<int>(model.accessors.size()) - 1}});
+  }
+  {  // A normal map wants tangents: any unit vector across the normal, w = 1.
+    const std::vector<double> normals = [&] {
+      RawGltf raw;
+      raw.model = model;
+      return raw.Values(prim.attributes.at("NORMAL"));
+    }();
+    std::vector<float> tangents(4 * n);
+    for (size_t v = 0; v < n; ++v) {
+      const Eigen::Vector3d nv(&normals[3 * v]);
+      const Eigen::Vector3d t = nv.unitOrthogonal();
+      for (int c = 0; c < 3; ++c) tangents[4 * v + c] = static_cast<float>(t[c]);
+      tangents[4 * v + 3] = 1.0f;
+    }
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = bin.size();
+    view.byteLength = tangents.size() * 4;
+    const auto* bytes = reinterpret_cast<const unsigned char*>(tangents.data());
+    bin.insert(bin.end(), bytes, bytes + view.byteLength);
+    model.bufferViews.push_back(view);
+    tinygltf::Accessor acc;
+    acc.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+    acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    acc.type = TINYGLTF_TYPE_VEC4;
+    acc.count = n;
+    model.accessors.push_back(acc);
+    prim.attributes["TANGENT"] = static_cast<int>(model.accessors.size()) - 1;
+  }
+  model.meshes[0].weights = {0.0, 0.75};
+  tinygltf::Value::Object extras;
+  extras["targetNames"] = tinygltf::Value(
+      tinygltf::Value::Array{tinygltf::Value(std::string("smile")), tinygltf::Value(std::string("blink"))});
+  model.meshes[0].extras = tinygltf::Value(extras);
+  const std::string path = dir + "/dressed.glb";
+  EXPECT_TRUE(io.WriteGltfSceneToFile(&model, path, true, true, false, true));
+  return path;
+}
+
+void ExpectDressed(const SkinnedMesh& m, const std::string& what) {
+  SCOPED_TRACE(what);
+  EXPECT_FALSE(m.base_color_image.empty());
+  for (const SkinnedMesh::Texture* t : {&m.normal, &m.occlusion, &m.emissive, &m.metallic_roughness}) {
+    EXPECT_EQ(t->image, m.base_color_image);
+    EXPECT_EQ(t->mime, "image/jpeg");
+    EXPECT_EQ(t->wrap_s, TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE);
+  }
+  EXPECT_EQ(m.base_color_sampler.wrap_s, TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE);
+  EXPECT_FLOAT_EQ(m.normal.scale, 0.5f);
+  EXPECT_FLOAT_EQ(m.occlusion.scale, 0.25f);
+  EXPECT_FLOAT_EQ(m.emissive_factor[2], 0.3f);
+  EXPECT_EQ(m.alpha_mode, "MASK");
+  EXPECT_FLOAT_EQ(m.alpha_cutoff, 0.3f);
+  EXPECT_TRUE(m.double_sided);
+  EXPECT_FLOAT_EQ(m.metallic_factor, 0.4f);
+  EXPECT_FLOAT_EQ(m.roughness_factor, 0.6f);
+  EXPECT_EQ(m.material_name, "Cesium_Man-effect");
+  ASSERT_EQ(m.tangents.size(), static_cast<size_t>(m.num_vertices()));
+  for (int v = 0; v < m.num_vertices(); v += 97) {
+    EXPECT_NEAR(m.tangents[v].head<3>().norm(), 1.0, 1e-5);
+    EXPECT_NEAR(m.tangents[v].head<3>().dot(m.normals[v]), 0.0, 1e-4) << "tangents move with the normals";
+    EXPECT_EQ(m.tangents[v][3], 1.0f);
+  }
+  ASSERT_EQ(m.morph_targets.size(), 2u);
+  EXPECT_EQ(m.morph_targets[0].name, "smile");
+  EXPECT_EQ(m.morph_targets[1].name, "blink");
+  ASSERT_EQ(m.morph_weights.size(), 2u);
+  EXPECT_FLOAT_EQ(m.morph_weights[1], 0.75f);
+  // The deltas are directions: moved with the mesh into the world, their lengths stay.
+  for (int t = 0; t < 2; ++t) {
+    ASSERT_EQ(m.morph_targets[t].position_deltas.size(), static_cast<size_t>(m.num_vertices()));
+    EXPECT_NEAR(m.morph_targets[t].position_deltas[0].norm(), 0.01 * (t + 1), 1e-7);
+    EXPECT_NEAR(m.morph_targets[t].position_deltas[1].norm(), 0.0, 1e-9);
+  }
+}
+
+TEST(GltfMaterials, TexturesMaterialAndMorphTargetsPassThrough) {
+  const std::string dir = TempDir();
+  const std::string path = DressedCesiumMan(dir);
+  Animation a;
+  Status s = ReadGltf(path, &a);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(a.meshes.size(), 1u);
+  ExpectDressed(a.meshes[0], "read");
+  const std::string out = dir + "/dressed_out.glb";
+  ASSERT_TRUE(WriteGltf(out, a).ok());
+  Animation b;
+  s = ReadGltf(out, &b);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(b.meshes.size(), 1u);
+  ExpectDressed(b.meshes[0], "written and read back");
+  RawGltf raw;
+  ASSERT_TRUE(raw.Load(out));
+  EXPECT_EQ(raw.model.images.size(), 1u) << "one image however many maps use it";
+  EXPECT_EQ(raw.model.textures.size(), 1u);
+  if (std::system("node --version > /dev/null 2>&1") == 0 &&
+      std::filesystem::exists(SourceFile("tests/tools/node_modules/gltf-validator")))
+    ExpectValidatorClean(out);
 }
 
 TEST(GltfValidator, SkeletonOnlyAnimationGlbAndText) {

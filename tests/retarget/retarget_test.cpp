@@ -11,6 +11,8 @@
 //    within 0.5 degrees of its source joint's;
 //  - the A-pose rig's arm bones point where the source's do (0.5 degrees);
 //  - root horizontal path = leg-length ratio (from the rigs' rest bones) x the source's.
+#include "retarget/retarget.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -19,7 +21,6 @@
 #include "data/kinematics.h"
 #include "data/rotation.h"
 #include "retarget/joint_mapping.h"
-#include "retarget/retarget.h"
 #include "retarget/rig_presets.h"
 #include "tests/support/foot_plants.h"
 #include "tests/support/test_paths.h"
@@ -270,7 +271,7 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
     ASSERT_TRUE(BuildRigPreset(rig_name, 0, &rig).ok());
   }
   const Skeleton& ts = rig.skeleton;
-  const RigNames names = rig_name == "pman"       ? NamesFromRoles(ts)
+  const RigNames names = rig_name == "pman"      ? NamesFromRoles(ts)
                          : IsCharacter(rig_name) ? NamesFor("riggedfigure")
                                                  : NamesFor(rig_name);
   const Animation& src = CmuWalk();
