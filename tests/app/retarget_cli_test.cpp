@@ -229,6 +229,13 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
     SCOPED_TRACE(name);
     const std::string rig_path = SourceFile("tests/data/characters/" + name + ".glb");
     const std::string out_path = dir + "/" + name + "_walk.glb";
+    // mocap info counts every skin's joints, and weighted leaves as joints.
+    const auto info = RunMocap({"info", rig_path});
+    ASSERT_EQ(info.exit_code, 0) << info.err;
+    const int joints = name == "leaf_joints" ? 21 : name == "extra_nodes" ? 23 : 19;
+    EXPECT_NE(info.out.find("\njoints: " + std::to_string(joints) + "\n"), std::string::npos) << info.out;
+    EXPECT_NE(info.out.find("\nend_sites: 0\n"), std::string::npos) << info.out;
+    EXPECT_NE(info.out.find(name == "two_skins" ? "\nmeshes: 2\n" : "\nmeshes: 1\n"), std::string::npos) << info.out;
     const auto r = RunMocap({"retarget", Clip(), "--to", rig_path, "--out", out_path});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.out.find("joint map (target <- source)"), std::string::npos) << r.out;

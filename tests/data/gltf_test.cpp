@@ -839,6 +839,7 @@ TEST(GltfSkeleton, RefusesScaleAnimationButAcceptsNearUnitNoise) {
   WriteText(big, ScaledChain("[1, 1, 1]", "big"));
   Animation a;
   ExpectRefused(ReadGltf(big, &a), big, "scale changes over time");
+  ExpectRefused(ReadGltf(big, &a), big, "node 1 'a' scale");  // the message names the node
   const std::string small = TempDir() + "/scale_noise.gltf";
   WriteText(small, ScaledChain("[1, 1, 1]", "small"));
   const Status s = ReadGltf(small, &a);
