@@ -14,6 +14,7 @@
 #include "app/commands.h"
 #include "app/report.h"
 #include "data/formats.h"
+#include "data/gltf.h"
 #include "data/io.h"
 #include "retarget/joint_mapping.h"
 
@@ -82,7 +83,10 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     const std::string rig_ext = FileExtension(*rig_path);
     if (rig_ext != ".glb" && rig_ext != ".gltf")
       return fail(FileError(*rig_path, "", "the target rig must be a skinned .glb or .gltf"));
-    if (Status s = ReadAnimationFile(*rig_path, &rig); !s.ok()) return fail(s);
+    // The rig's rest pose matters, not its own animation's scale keys.
+    GltfReadOptions rig_options;
+    rig_options.skeleton_from_rest = true;
+    if (Status s = ReadGltf(*rig_path, &rig, nullptr, rig_options); !s.ok()) return fail(s);
     if (rig.meshes.empty()) return fail(FileError(*rig_path, "", "no skinned mesh (a rig needs a skin)"));
     const std::string path =
         !out->empty() ? *out : (std::filesystem::path(*motion_path).parent_path() / "retargeted.glb").string();

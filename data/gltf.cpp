@@ -1150,6 +1150,10 @@ Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info, const G
                                "), which a rigid skeleton cannot represent");
       }
       scale[j] = first;
+      // A rig read for its rest pose keeps its nodes' own scale where that is
+      // uniform (a constant channel of 1 over a node scaled 0.01 would make it 100x).
+      double rest_scale = 0;
+      if (options.skeleton_from_rest && UniformScale(rest[j].s, &rest_scale)) scale[j] = rest_scale;
     } else if (!UniformScale(rest[j].s, &scale[j])) {
       // A non-skin leaf's scale moves nothing we keep.
       if (!is_leaf[j] || plan.in_skin[j])

@@ -69,6 +69,11 @@ struct GltfInfo {
 struct GltfReadOptions {
   int animation = 0;        // which animation to sample
   double frame_rate = 0.0;  // > 0: resample at this rate; 0: the keys' own spacing (else 30 Hz)
+  // true: joint scales come from the nodes' rest transforms, as a rig to retarget
+  // onto (or any bind-pose use) wants; false: from a joint's constant scale
+  // channel where it has one, as glTF playback does. A scale that changes over
+  // time is refused either way.
+  bool skeleton_from_rest = false;
 };
 
 Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info = nullptr, const GltfReadOptions& options = {});

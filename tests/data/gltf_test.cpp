@@ -846,6 +846,29 @@ TEST(GltfSkeleton, RefusesScaleAnimationButAcceptsNearUnitNoise) {
   EXPECT_TRUE(s.ok()) << s.message();
 }
 
+// Joint "a" is scaled 2 at rest but its animation keys scale 1 (a unit
+// conversion put on the node and not into the keys): playback shows the keys,
+// a rig to retarget onto is its rest.
+TEST(GltfSkeleton, RestScaleOrKeyedScale) {
+  GltfText g;
+  const int times = g.Floats({0, 1}, "SCALAR", 1, true);
+  const int ones = g.Floats({1, 1, 1, 1, 1, 1}, "VEC3", 3);
+  const std::string path = TempDir() + "/rest_scale.gltf";
+  WriteText(path,
+            g.Document("\"nodes\": [{\"name\": \"a\", \"scale\": [2, 2, 2], \"children\": [1]},\n"
+                       "  {\"name\": \"b\", \"translation\": [0, 1, 0]}],\n"
+                       "\"skins\": [{\"joints\": [0, 1]}],\n"
+                       "\"animations\": [{\"samplers\": [" +
+                       Sampler(times, ones, "LINEAR") + "], \"channels\": [" + ChannelJson(0, 0, "scale") + "]}]"));
+  Animation keyed, rest;
+  ASSERT_TRUE(ReadGltf(path, &keyed).ok());
+  GltfReadOptions options;
+  options.skeleton_from_rest = true;
+  ASSERT_TRUE(ReadGltf(path, &rest, nullptr, options).ok());
+  EXPECT_NEAR(keyed.skeleton.joints[1].rest_translation.y(), 1.0, 1e-12);
+  EXPECT_NEAR(rest.skeleton.joints[1].rest_translation.y(), 2.0, 1e-12);
+}
+
 TEST(GltfSkeleton, SiblingJointsGetTheirCommonAncestorAsRoot) {
   // Skin joints l and r hang from "hips", which the skin does not list.
   const std::string path = TempDir() + "/siblings.gltf";
