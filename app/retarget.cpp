@@ -64,6 +64,7 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
   auto map_path = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto no_ik = std::make_shared<bool>(false);
+  auto keep_tree = std::make_shared<bool>(false);
   cmd->add_option("MOTION", *motion_path, "The clip (.bvh, .glb, .gltf)")->required();
   cmd->add_option("--to", *rig_path, "The target rig: a skinned .glb/.gltf (e.g. from `mocap rig`)")->required();
   cmd->add_option("--map", *map_path,
@@ -72,6 +73,9 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
                   "The map used is printed");
   cmd->add_option("--out", *out, "Output .glb/.gltf/.bvh (default: retargeted.glb beside the motion)");
   cmd->add_flag("--no-ik", *no_ik, "Rotation transfer and root scaling only (no foot locking)");
+  cmd->add_flag("--keep-node-tree", *keep_tree,
+                "Write the motion into a copy of the rig file itself (its node tree, scales, meshes, materials and "
+                "extensions as they are; .glb/.gltf output only) instead of a fresh one-node-per-joint file");
   cmd->callback([=]() {
     auto fail = [exit_code](const Status& s) { *exit_code = ReportError(s.message()); };
     RetargetOptions options;
@@ -86,7 +90,8 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     // The rig's rest pose matters, not its own animation's scale keys.
     GltfReadOptions rig_options;
     rig_options.skeleton_from_rest = true;
-    if (Status s = ReadGltf(*rig_path, &rig, nullptr, rig_options); !s.ok()) return fail(s);
+    GltfInfo rig_info;
+    if (Status s = ReadGltf(*rig_path, &rig, &rig_info, rig_options); !s.ok()) return fail(s);
     if (rig.meshes.empty()) return fail(FileError(*rig_path, "", "no skinned mesh (a rig needs a skin)"));
     const std::string path =
         !out->empty() ? *out : (std::filesystem::path(*motion_path).parent_path() / "retargeted.glb").string();
@@ -103,7 +108,16 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     RetargetSummary summary;
     if (Status s = RetargetMotion(clip.skeleton, clip.motion, rig.skeleton, options, &result.motion, &summary); !s.ok())
       return fail(Status::Error(*rig_path + ": " + s.message()));
-    if (Status s = WriteAnimationFile(path, result); !s.ok()) return fail(s);
+    const std::string out_ext = FileExtension(path);
+    if (*keep_tree && out_ext != ".glb" && out_ext != ".gltf")
+      return fail(FileError(path, "", "--keep-node-tree writes .glb or .gltf only"));
+    GltfWriteOptions write_options;
+    write_options.binary = out_ext == ".glb";
+    if (Status s = *keep_tree
+                       ? WriteGltfIntoSource(*rig_path, rig_info, result.motion, result.name, path, write_options)
+                       : WriteAnimationFile(path, result);
+        !s.ok())
+      return fail(s);
 
     const bool gate = summary.max_skate_mm <= 3.0 && summary.max_penetration_mm <= 1.0;
     nlohmann::json entry;

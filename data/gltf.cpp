@@ -1255,6 +1255,11 @@ Status ReadGltf(const std::string& path, Animation* out, GltfInfo* info, const G
   const int num_frames =
       static_cast<int>(rate_from_keys ? std::round(frames_exact) : std::floor(frames_exact + 0.05)) + 1;
   summary.start_time = start;
+  summary.joint_nodes = plan.nodes;
+  summary.translation_scale = scale_above;
+  summary.root_parent_rotation = base_r;
+  summary.root_parent_translation = base_t;
+  summary.root_parent_scale = base_s;
   summary.end_time = end;
 
   result.motion.InitRest(result.skeleton, num_frames, rate);
@@ -1750,6 +1755,122 @@ Status WriteGltf(const std::string& path, const Animation& animation, const Gltf
   }
   if (!ok || !stream) return FileError(path, "writing glTF", "tinygltf could not serialise the model");
   return WriteFileAtomic(path, stream.str());
+}
+
+Status WriteGltfIntoSource(const std::string& source_path, const GltfInfo& info, const Motion& motion,
+                           const std::string& name, const std::string& out_path, const GltfWriteOptions& options) {
+  const int num_joints = static_cast<int>(info.joint_nodes.size());
+  if (num_joints == 0 || motion.num_joints != num_joints ||
+      static_cast<int>(info.translation_scale.size()) != num_joints)
+    return FileError(out_path, "cannot write", "the motion is not of the skeleton read from " + source_path);
+  if (motion.num_frames < 1 || !(motion.frame_rate > 0))
+    return FileError(out_path, "cannot write", "the motion has no frames or no rate");
+  for (double s : info.translation_scale)
+    if (!(s > 0)) return FileError(out_path, "cannot write", "a joint's scale is not positive");
+  Model model;
+  ImageBytes images;
+  MOCAP_RETURN_IF_ERROR(LoadModel(source_path, &model, &images));
+  for (int node : info.joint_nodes)
+    if (node < 0 || node >= static_cast<int>(model.nodes.size()))
+      return FileError(out_path, "cannot write", source_path + " has changed since it was read");
+
+  // One buffer: the others appended to buffer 0, bufferViews moved with them;
+  // images from URIs embedded.
+  if (model.buffers.empty()) model.buffers.resize(1);
+  std::vector<size_t> offset(model.buffers.size(), 0);
+  for (size_t b = 1; b < model.buffers.size(); ++b) {
+    std::vector<unsigned char>& all = model.buffers[0].data;
+    all.resize((all.size() + 3) / 4 * 4, 0);
+    offset[b] = all.size();
+    all.insert(all.end(), model.buffers[b].data.begin(), model.buffers[b].data.end());
+  }
+  for (tinygltf::BufferView& view : model.bufferViews) {
+    if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size()))
+      return FileError(source_path, "bufferView", "refers to a buffer that does not exist");
+    view.byteOffset += offset[view.buffer];
+    view.buffer = 0;
+  }
+  model.buffers.resize(1);
+  model.buffers[0].uri.clear();
+  ModelBuilder builder(&model);
+  for (auto& [index, bytes] : images) {
+    tinygltf::Image& image = model.images[index];
+    image.bufferView = builder.AddView(bytes.data(), bytes.size(), 0);
+    if (image.mimeType.empty()) image.mimeType = SniffMime(bytes);
+    image.uri.clear();
+  }
+
+  // The nodes' local transforms, frame by frame: the reader's baking undone.
+  const Eigen::Quaterniond base_r_inv = info.root_parent_rotation.conjugate();
+  const int frames = motion.num_frames;
+  tinygltf::Animation anim;
+  anim.name = name;
+  std::vector<float> times(frames);
+  for (int f = 0; f < frames; ++f) times[f] = static_cast<float>(f / motion.frame_rate);
+  const int input = builder.AddAccessor(times, 1, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 0, true);
+  auto add_channel = [&](int node, const char* target, int output) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = output;
+    sampler.interpolation = "LINEAR";
+    anim.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(anim.samplers.size()) - 1;
+    channel.target_node = node;
+    channel.target_path = target;
+    anim.channels.push_back(channel);
+  };
+  for (int j = 0; j < num_joints; ++j) {
+    const int node = info.joint_nodes[j];
+    Trs rest;
+    MOCAP_RETURN_IF_ERROR(NodeRest(source_path, model, node, &rest));
+    std::vector<float> rotations(4 * frames), translations(3 * frames);
+    bool rotates = false, moves = j == 0;
+    Eigen::Quaterniond previous = Eigen::Quaterniond::Identity();
+    for (int f = 0; f < frames; ++f) {
+      Eigen::Quaterniond r = motion.rotation(f, j).normalized();
+      Eigen::Vector3d t = motion.translation(f, j);
+      if (j == 0) {
+        r = base_r_inv * r;
+        t = base_r_inv * (t - info.root_parent_translation) / info.root_parent_scale;
+      } else {
+        t /= info.translation_scale[j];
+      }
+      r.normalize();
+      if (f > 0 && r.coeffs().dot(previous.coeffs()) < 0) r.coeffs() = -r.coeffs();
+      previous = r;
+      rotates = rotates || (!r.isApprox(rest.r, 1e-9) && !r.coeffs().isApprox(-rest.r.coeffs(), 1e-9));
+      moves = moves || (t - rest.t).cwiseAbs().maxCoeff() > 1e-9;
+      rotations[4 * f + 0] = static_cast<float>(r.x());
+      rotations[4 * f + 1] = static_cast<float>(r.y());
+      rotations[4 * f + 2] = static_cast<float>(r.z());
+      rotations[4 * f + 3] = static_cast<float>(r.w());
+      for (int c = 0; c < 3; ++c) translations[3 * f + c] = static_cast<float>(t[c]);
+    }
+    if (rotates || j == 0)
+      add_channel(node, "rotation",
+                  builder.AddAccessor(rotations, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 0));
+    if (moves)
+      add_channel(node, "translation",
+                  builder.AddAccessor(translations, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 0));
+  }
+  model.animations.clear();
+  model.animations.push_back(anim);
+  model.asset.generator =
+      "mocap (into " + (model.asset.generator.empty() ? std::string("a glTF") : model.asset.generator) + ")";
+
+  std::ostringstream stream;
+  bool ok = false;
+  try {
+    tinygltf::TinyGLTF writer;
+    ok = writer.WriteGltfSceneToStream(&model, stream, /*prettyPrint=*/!options.binary, options.binary);
+  } catch (const std::exception& e) {
+    return FileError(out_path, "writing glTF", e.what());
+  } catch (...) {
+    return FileError(out_path, "writing glTF", "unknown exception in tinygltf");
+  }
+  if (!ok || !stream) return FileError(out_path, "writing glTF", "tinygltf could not serialise the model");
+  return WriteFileAtomic(out_path, stream.str());
 }
 
 }  // namespace mocap

@@ -49,6 +49,8 @@
 // unsupported cases above; nothing is written to *out then.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
@@ -64,6 +66,16 @@ struct GltfInfo {
   int num_keys = 0;                         // most keys of any sampler of that animation
   std::vector<std::string> interpolations;  // distinct sampler modes seen ("LINEAR", "STEP", "CUBICSPLINE")
   double start_time = 0.0, end_time = 0.0;  // seconds, of the skeleton's channels in the animation read
+  // Where each skeleton joint came from, so a motion of this skeleton can be
+  // written back into the file's own node tree (WriteGltfIntoSource): joint j is
+  // node joint_nodes[j]; a non-root joint's translation is its node's times
+  // translation_scale[j]; the root's transform is root_parent (the baked
+  // ancestors: rotation, translation, uniform scale) times its node's.
+  std::vector<int> joint_nodes;
+  std::vector<double> translation_scale;
+  Eigen::Quaterniond root_parent_rotation = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d root_parent_translation = Eigen::Vector3d::Zero();
+  double root_parent_scale = 1.0;
 };
 
 struct GltfReadOptions {
@@ -93,5 +105,17 @@ struct GltfWriteOptions {
 // output passes the Khronos glTF validator. Fails on an Animation that does not
 // Validate(); the file is written atomically (WriteFileAtomic).
 Status WriteGltf(const std::string& path, const Animation& animation, const GltfWriteOptions& options = {});
+
+// Writes `motion` (of the skeleton ReadGltf made of `source_path`, whose GltfInfo
+// is `info`) into a copy of that file: its nodes, meshes, skins, materials,
+// textures, morph targets and extensions as they are, its animations replaced
+// by one LINEAR animation `name` with a key per frame (rotation for every joint
+// that moves, translation for the root and for joints whose translation leaves
+// the rest), in the nodes' own local frames and units (the baked scales and
+// ancestors undone). Buffers are merged into one and images embedded, so the
+// output stands alone; GLB or .gltf by `binary`. Fails when the motion does not
+// fit info's skeleton; written atomically.
+Status WriteGltfIntoSource(const std::string& source_path, const GltfInfo& info, const Motion& motion,
+                           const std::string& name, const std::string& out_path, const GltfWriteOptions& options = {});
 
 }  // namespace mocap

@@ -304,11 +304,39 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
       EXPECT_EQ(Validate(out_path, &errors, &warnings, &report), 0) << report;
       EXPECT_EQ(errors, 0) << report;
     }
+    // Into the character's own node tree (its 0.01 armature, sockets, skins as they are): the same motion.
+    const std::string tree_path = dir + "/" + name + "_walk_tree.glb";
+    const auto k = RunMocap({"retarget", Clip(), "--to", rig_path, "--keep-node-tree", "--out", tree_path});
+    ASSERT_EQ(k.exit_code, 0) << k.err;
+    Animation tree;
+    GltfInfo tree_info, rig_info;
+    GltfReadOptions rest_options;
+    rest_options.skeleton_from_rest = true;
+    ASSERT_TRUE(ReadGltf(tree_path, &tree, &tree_info, rest_options).ok());
+    ASSERT_TRUE(ReadGltf(rig_path, &rig, &rig_info, rest_options).ok());
+    EXPECT_EQ(tree_info.num_nodes, rig_info.num_nodes);
+    EXPECT_EQ(tree_info.num_skins, rig_info.num_skins);
+    ASSERT_EQ(tree.motion.num_frames, expected.motion.num_frames);
+    const auto wk = fk(tree);
+    double worst_tree = 0;
+    for (int f = 0; f < tree.motion.num_frames; f += 3)
+      for (int j = 0; j < tree.skeleton.num_joints(); ++j) {
+        const int e = expected.skeleton.FindJoint(tree.skeleton.joints[j].name);
+        ASSERT_GE(e, 0);
+        worst_tree = std::max(worst_tree, (wk[f][j].translation - we[f][e].translation).norm());
+      }
+    EXPECT_LT(worst_tree, 1e-4) << "joints of the file written into the rig's own node tree (m)";
+    int tree_errors = -1;
+    if (HaveValidator()) {
+      EXPECT_EQ(Validate(tree_path, &tree_errors, &warnings, &report), 0) << report;
+      EXPECT_EQ(tree_errors, 0) << report;
+    }
     std::printf(
         "[%s] drift %.3f mm over %d planted frames, lowest joint %.1f mm, lowest vertex %.1f mm, head-hips "
-        "min %.3f m, read-back %.2g m, validator errors %d\n",
+        "min %.3f m, read-back %.2g m, validator errors %d; into its own node tree: read-back %.2g m, validator "
+        "errors %d\n",
         name.c_str(), 1000 * drift, planted, 1000 * lowest_joint, 1000 * lowest_vertex, least_upright, worst_readback,
-        errors);
+        errors, worst_tree, tree_errors);
   }
 }
 
@@ -318,14 +346,19 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
 // skinned mesh, one action as long as the clip, and every bone's head where
 // our own reading of the file puts it (Blender's axes: x, -z, y). The
 // character stands in Blender: head above pelvis, the feet on the floor.
-void CheckInBlender(const std::string& rig, size_t num_meshes) {
-  SCOPED_TRACE(rig);
+void CheckInBlender(const std::string& rig, size_t num_meshes, bool keep_node_tree = false) {
+  SCOPED_TRACE(rig + (keep_node_tree ? " --keep-node-tree" : ""));
   const std::string dir = TempDir() + "/" + std::filesystem::path(rig).stem().string();
   std::filesystem::create_directories(dir);
-  const auto r = RunMocap({"retarget", Clip(), "--to", rig, "--out", dir + "/walk.glb"});
+  const auto r =
+      RunMocap(keep_node_tree ? std::vector<std::string>{"retarget", Clip(), "--to", rig, "--keep-node-tree", "--out",
+                                                         dir + "/walk.glb"}
+                              : std::vector<std::string>{"retarget", Clip(), "--to", rig, "--out", dir + "/walk.glb"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Animation ours;
-  ASSERT_TRUE(ReadAnimationFile(dir + "/walk.glb", &ours).ok());
+  GltfReadOptions rest_options;
+  rest_options.skeleton_from_rest = true;
+  ASSERT_TRUE(ReadGltf(dir + "/walk.glb", &ours, nullptr, rest_options).ok());
   ASSERT_EQ(ours.motion.num_frames, 994);
   const double rate = ours.motion.frame_rate;
   const std::vector<int> frames = {0, 24, 60, 120, 198};  // Blender's frames at 24 fps: t = frame / 24
@@ -354,6 +387,7 @@ void CheckInBlender(const std::string& rig, size_t num_meshes) {
   Animation at_fps;
   GltfReadOptions read_options;
   read_options.frame_rate = fps;
+  read_options.skeleton_from_rest = true;
   ASSERT_TRUE(ReadGltf(dir + "/walk.glb", &at_fps, nullptr, read_options).ok());
   double worst = 0, lowest_foot = 1e9, least_upright = 1e9;
   for (int f : frames) {
@@ -387,6 +421,8 @@ TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
   CheckInBlender(rig, 1);
   // Two meshes with two skins over parts of one skeleton: one armature in Blender, both meshes on it.
   CheckInBlender(SourceFile("tests/data/characters/two_skins.glb"), 2);
+  // The walk written into the Mixamo-style character's own node tree (armature node scaled 0.01).
+  CheckInBlender(SourceFile("tests/data/characters/scaled_armature.glb"), 1, true);
 }
 
 }  // namespace
