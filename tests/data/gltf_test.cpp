@@ -1081,6 +1081,45 @@ TEST(GltfRoundTrip, MeshesWithTheirOwnBindsKeepThem) {
   ExpectSameMotion(a, b, 1e-5);
 }
 
+// A file's own motion written back into its own node tree (CesiumMan's Z_UP and
+// Armature matrices, the scaled armature's 0.01, the socket nodes' 0.5): the
+// joints come back where they were, the nodes are the file's.
+TEST(GltfRoundTrip, IntoSourceKeepsTheNodeTreeAndTheMotion) {
+  const std::string dir = TempDir();
+  for (const std::string& path : {RealFile(kCesiumMan), Character("scaled_armature"), Character("leaf_joints")}) {
+    SCOPED_TRACE(path);
+    Animation a, b;
+    GltfInfo info, info_b;
+    ASSERT_TRUE(ReadGltf(path, &a, &info).ok());
+    const std::string out = dir + "/" + std::filesystem::path(path).stem().string() + "_into.glb";
+    const Status w = WriteGltfIntoSource(path, info, a.motion, "again", out);
+    ASSERT_TRUE(w.ok()) << w.message();
+    ASSERT_TRUE(ReadGltf(out, &b, &info_b).ok());
+    EXPECT_EQ(info_b.num_nodes, info.num_nodes);
+    EXPECT_EQ(info_b.num_meshes, info.num_meshes);
+    EXPECT_EQ(info_b.num_animations, 1);
+    ASSERT_EQ(b.skeleton.num_joints(), a.skeleton.num_joints());
+    ASSERT_EQ(b.motion.num_frames, a.motion.num_frames);
+    double worst = 0;
+    for (int f = 0; f < a.motion.num_frames; ++f) {
+      const auto pa = WorldPositions(a, f), pb = WorldPositions(b, f);
+      for (int j = 0; j < a.skeleton.num_joints(); ++j) worst = std::max(worst, (pa[j] - pb[j]).norm());
+    }
+    EXPECT_LT(worst, 1e-5);
+    ASSERT_EQ(b.meshes.size(), a.meshes.size());
+    EXPECT_EQ(b.meshes[0].base_color_image, a.meshes[0].base_color_image);
+  }
+  // A motion of another skeleton is refused, and nothing is written.
+  Animation a;
+  GltfInfo info;
+  ASSERT_TRUE(ReadGltf(RealFile(kRiggedFigure), &a, &info).ok());
+  Motion other;
+  other.InitRest(SyntheticChain(3, 30).skeleton, 2, 30);
+  const std::string out = dir + "/refused.glb";
+  EXPECT_FALSE(WriteGltfIntoSource(RealFile(kRiggedFigure), info, other, "x", out).ok());
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
 TEST(GltfWrite, RefusesInvalidAnimationAndLeavesNoFile) {
   Animation a = SyntheticChain(3, 30);
   a.motion.rotations[4].coeffs() *= 2;  // not unit
