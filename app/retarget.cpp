@@ -1,8 +1,8 @@
 // `mocap retarget MOTION --to RIG.glb [--map MAP.json] [--out OUT.glb]`: moves a
 // clip onto another rig with its feet planted (retarget/retarget.h). Writes the
-// rig's own mesh and skin with the new animation (GLB/glTF, or BVH by
-// extension) and the stage "retarget" of report.json beside the output.
-// Exit 1 when the result misses its gate (skate > 3 mm or penetration > 1 mm).
+// rig's own file with the new animation in its own node tree (GLB/glTF;
+// --fresh-node-tree: one node per joint), or BVH by extension, and the stage "retarget" of report.json beside the
+// output. Exit 1 when the result misses its gate (skate > 3 mm or penetration > 1 mm).
 #include "retarget/retarget.h"
 
 #include <algorithm>
@@ -64,7 +64,7 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
   auto map_path = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto no_ik = std::make_shared<bool>(false);
-  auto keep_tree = std::make_shared<bool>(false);
+  auto fresh_tree = std::make_shared<bool>(false);
   cmd->add_option("MOTION", *motion_path, "The clip (.bvh, .glb, .gltf)")->required();
   cmd->add_option("--to", *rig_path, "The target rig: a skinned .glb/.gltf (e.g. from `mocap rig`)")->required();
   cmd->add_option("--map", *map_path,
@@ -73,9 +73,10 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
                   "The map used is printed");
   cmd->add_option("--out", *out, "Output .glb/.gltf/.bvh (default: retargeted.glb beside the motion)");
   cmd->add_flag("--no-ik", *no_ik, "Rotation transfer and root scaling only (no foot locking)");
-  cmd->add_flag("--keep-node-tree", *keep_tree,
-                "Write the motion into a copy of the rig file itself (its node tree, scales, meshes, materials and "
-                "extensions as they are; .glb/.gltf output only) instead of a fresh one-node-per-joint file");
+  cmd->add_flag("--fresh-node-tree", *fresh_tree,
+                "Write a fresh file, one node per joint (scales and in-between nodes baked into the joints), instead "
+                "of the default for .glb/.gltf output: the motion in a copy of the rig file itself (its node tree, "
+                "scales, meshes, materials and extensions as they are)");
   cmd->callback([=]() {
     auto fail = [exit_code](const Status& s) { *exit_code = ReportError(s.message()); };
     RetargetOptions options;
@@ -109,13 +110,12 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     if (Status s = RetargetMotion(clip.skeleton, clip.motion, rig.skeleton, options, &result.motion, &summary); !s.ok())
       return fail(Status::Error(*rig_path + ": " + s.message()));
     const std::string out_ext = FileExtension(path);
-    if (*keep_tree && out_ext != ".glb" && out_ext != ".gltf")
-      return fail(FileError(path, "", "--keep-node-tree writes .glb or .gltf only"));
+    // glTF output: the rig's own file with the new motion, valid for its own node tree.
+    const bool into_rig = !*fresh_tree && (out_ext == ".glb" || out_ext == ".gltf");
     GltfWriteOptions write_options;
     write_options.binary = out_ext == ".glb";
-    if (Status s = *keep_tree
-                       ? WriteGltfIntoSource(*rig_path, rig_info, result.motion, result.name, path, write_options)
-                       : WriteAnimationFile(path, result);
+    if (Status s = into_rig ? WriteGltfIntoSource(*rig_path, rig_info, result.motion, result.name, path, write_options)
+                            : WriteAnimationFile(path, result);
         !s.ok())
       return fail(s);
 

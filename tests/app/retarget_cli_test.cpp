@@ -242,9 +242,13 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
     EXPECT_TRUE(std::regex_search(r.out, std::regex("\n  leg_joint_L_1 +<- LeftHip  \\(hip_l\\)\n"))) << r.out;
     Animation rig, out;
     ASSERT_TRUE(ReadAnimationFile(rig_path, &rig).ok());
-    const Status read = ReadGltf(out_path, &out);
+    GltfInfo out_nodes, rig_nodes;
+    const Status read = ReadGltf(out_path, &out, &out_nodes);
     ASSERT_TRUE(read.ok()) << read.message();
     ASSERT_EQ(out.meshes.size(), rig.meshes.size());
+    ASSERT_TRUE(ReadGltf(rig_path, &rig, &rig_nodes).ok());
+    EXPECT_EQ(out_nodes.num_nodes, rig_nodes.num_nodes) << "the rig's own node tree";
+    EXPECT_EQ(out_nodes.num_skins, rig_nodes.num_skins);
     ASSERT_EQ(out.motion.num_frames, clip.motion.num_frames);
     Animation expected = rig;
     RetargetOptions options;  // as the CLI sets them: the rig stands on its skin's soles
@@ -304,9 +308,9 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
       EXPECT_EQ(Validate(out_path, &errors, &warnings, &report), 0) << report;
       EXPECT_EQ(errors, 0) << report;
     }
-    // Into the character's own node tree (its 0.01 armature, sockets, skins as they are): the same motion.
-    const std::string tree_path = dir + "/" + name + "_walk_tree.glb";
-    const auto k = RunMocap({"retarget", Clip(), "--to", rig_path, "--keep-node-tree", "--out", tree_path});
+    // A fresh file (one node per joint) holds the same motion as the default (the rig's own node tree).
+    const std::string tree_path = dir + "/" + name + "_walk_fresh.glb";
+    const auto k = RunMocap({"retarget", Clip(), "--to", rig_path, "--fresh-node-tree", "--out", tree_path});
     ASSERT_EQ(k.exit_code, 0) << k.err;
     Animation tree;
     GltfInfo tree_info, rig_info;
@@ -314,8 +318,7 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
     rest_options.skeleton_from_rest = true;
     ASSERT_TRUE(ReadGltf(tree_path, &tree, &tree_info, rest_options).ok());
     ASSERT_TRUE(ReadGltf(rig_path, &rig, &rig_info, rest_options).ok());
-    EXPECT_EQ(tree_info.num_nodes, rig_info.num_nodes);
-    EXPECT_EQ(tree_info.num_skins, rig_info.num_skins);
+    EXPECT_EQ(tree_info.num_nodes, tree.skeleton.num_joints() + static_cast<int>(tree.meshes.size()));
     ASSERT_EQ(tree.motion.num_frames, expected.motion.num_frames);
     const auto wk = fk(tree);
     double worst_tree = 0;
@@ -325,7 +328,7 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
         ASSERT_GE(e, 0);
         worst_tree = std::max(worst_tree, (wk[f][j].translation - we[f][e].translation).norm());
       }
-    EXPECT_LT(worst_tree, 1e-4) << "joints of the file written into the rig's own node tree (m)";
+    EXPECT_LT(worst_tree, 1e-4) << "joints of the fresh file (m)";
     int tree_errors = -1;
     if (HaveValidator()) {
       EXPECT_EQ(Validate(tree_path, &tree_errors, &warnings, &report), 0) << report;
@@ -333,7 +336,7 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
     }
     std::printf(
         "[%s] drift %.3f mm over %d planted frames, lowest joint %.1f mm, lowest vertex %.1f mm, head-hips "
-        "min %.3f m, read-back %.2g m, validator errors %d; into its own node tree: read-back %.2g m, validator "
+        "min %.3f m, read-back %.2g m, validator errors %d; fresh node tree: read-back %.2g m, validator "
         "errors %d\n",
         name.c_str(), 1000 * drift, planted, 1000 * lowest_joint, 1000 * lowest_vertex, least_upright, worst_readback,
         errors, worst_tree, tree_errors);
@@ -346,14 +349,14 @@ TEST(RetargetCli, ThirdPartyCharactersRetargetAndReadBack) {
 // skinned mesh, one action as long as the clip, and every bone's head where
 // our own reading of the file puts it (Blender's axes: x, -z, y). The
 // character stands in Blender: head above pelvis, the feet on the floor.
-void CheckInBlender(const std::string& rig, size_t num_meshes, bool keep_node_tree = false) {
-  SCOPED_TRACE(rig + (keep_node_tree ? " --keep-node-tree" : ""));
+void CheckInBlender(const std::string& rig, size_t num_meshes, bool fresh_node_tree = false) {
+  SCOPED_TRACE(rig + (fresh_node_tree ? " --fresh-node-tree" : ""));
   const std::string dir = TempDir() + "/" + std::filesystem::path(rig).stem().string();
   std::filesystem::create_directories(dir);
   const auto r =
-      RunMocap(keep_node_tree ? std::vector<std::string>{"retarget", Clip(), "--to", rig, "--keep-node-tree", "--out",
-                                                         dir + "/walk.glb"}
-                              : std::vector<std::string>{"retarget", Clip(), "--to", rig, "--out", dir + "/walk.glb"});
+      RunMocap(fresh_node_tree ? std::vector<std::string>{"retarget", Clip(), "--to", rig, "--fresh-node-tree", "--out",
+                                                          dir + "/walk.glb"}
+                               : std::vector<std::string>{"retarget", Clip(), "--to", rig, "--out", dir + "/walk.glb"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Animation ours;
   GltfReadOptions rest_options;
@@ -421,7 +424,8 @@ TEST(RetargetCli, BlenderPlaysTheRetargetedRig) {
   CheckInBlender(rig, 1);
   // Two meshes with two skins over parts of one skeleton: one armature in Blender, both meshes on it.
   CheckInBlender(SourceFile("tests/data/characters/two_skins.glb"), 2);
-  // The walk written into the Mixamo-style character's own node tree (armature node scaled 0.01).
+  // The Mixamo-style character (armature node scaled 0.01): into its own node tree, and as a fresh file.
+  CheckInBlender(SourceFile("tests/data/characters/scaled_armature.glb"), 1);
   CheckInBlender(SourceFile("tests/data/characters/scaled_armature.glb"), 1, true);
 }
 
