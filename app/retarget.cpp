@@ -1,8 +1,12 @@
 // `mocap retarget MOTION --to RIG.glb [--map MAP.json] [--out OUT.glb]`: moves a
 // clip onto another rig with its feet planted (retarget/retarget.h). Writes the
-// rig's own mesh and skin with the new animation (GLB/glTF, or BVH by
-// extension) and the stage "retarget" of report.json beside the output.
-// Exit 1 when the result misses its gate (skate > 3 mm or penetration > 1 mm).
+// rig's own file with the new animation in its own node tree (GLB/glTF;
+// --fresh-node-tree: one node per joint), or BVH by extension, and the stage "retarget" of report.json beside the
+// output. Exit 1 when the result misses its gate (skate > 3 mm or penetration > 1 mm).
+#include "retarget/retarget.h"
+
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -10,8 +14,9 @@
 #include "app/commands.h"
 #include "app/report.h"
 #include "data/formats.h"
+#include "data/gltf.h"
 #include "data/io.h"
-#include "retarget/retarget.h"
+#include "retarget/joint_mapping.h"
 
 namespace mocap::app {
 namespace {
@@ -33,6 +38,23 @@ Status ReadJointMapJson(const std::string& path, std::vector<std::pair<std::stri
   return Status::Ok();
 }
 
+// The map used, one line per mapped target joint, with the body part the
+// automatic map saw in it: "  leg_joint_L_1 <- LeftHip  (hip_l)".
+void PrintJointMap(const Skeleton& target, const RetargetSummary& summary) {
+  const std::vector<BodyRole> roles = ClassifyJoints(target);
+  size_t width = 0;
+  for (const auto& [t, s] : summary.joint_map) width = std::max(width, t.size());
+  std::printf("joint map (target <- source), %d of %d target joints mapped:\n", summary.num_mapped,
+              target.num_joints());
+  for (const auto& [t, s] : summary.joint_map) {
+    if (s.empty()) continue;
+    const int j = target.FindJoint(t);
+    const char* role = j >= 0 ? BodyRoleName(roles[j]) : "";
+    std::printf("  %-*s <- %s%s%s%s\n", static_cast<int>(width), t.c_str(), s.c_str(), *role ? "  (" : "", role,
+                *role ? ")" : "");
+  }
+}
+
 }  // namespace
 
 void RegisterRetarget(CLI::App& app, int* exit_code) {
@@ -42,11 +64,19 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
   auto map_path = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto no_ik = std::make_shared<bool>(false);
+  auto fresh_tree = std::make_shared<bool>(false);
   cmd->add_option("MOTION", *motion_path, "The clip (.bvh, .glb, .gltf)")->required();
   cmd->add_option("--to", *rig_path, "The target rig: a skinned .glb/.gltf (e.g. from `mocap rig`)")->required();
-  cmd->add_option("--map", *map_path, "JSON {\"target joint\": \"source joint\" | null} overriding the automatic map");
+  cmd->add_option("--map", *map_path,
+                  "JSON object {\"TARGET joint\": \"SOURCE joint\" | null}, keys the rig's joints, values the "
+                  "motion's (null: leave that joint at rest); it overrides the automatic map for the joints it names. "
+                  "The map used is printed");
   cmd->add_option("--out", *out, "Output .glb/.gltf/.bvh (default: retargeted.glb beside the motion)");
   cmd->add_flag("--no-ik", *no_ik, "Rotation transfer and root scaling only (no foot locking)");
+  cmd->add_flag("--fresh-node-tree", *fresh_tree,
+                "Write a fresh file, one node per joint (scales and in-between nodes baked into the joints), instead "
+                "of the default for .glb/.gltf output: the motion in a copy of the rig file itself (its node tree, "
+                "scales, meshes, materials and extensions as they are)");
   cmd->callback([=]() {
     auto fail = [exit_code](const Status& s) { *exit_code = ReportError(s.message()); };
     RetargetOptions options;
@@ -58,7 +88,11 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     const std::string rig_ext = FileExtension(*rig_path);
     if (rig_ext != ".glb" && rig_ext != ".gltf")
       return fail(FileError(*rig_path, "", "the target rig must be a skinned .glb or .gltf"));
-    if (Status s = ReadAnimationFile(*rig_path, &rig); !s.ok()) return fail(s);
+    // The rig's rest pose matters, not its own animation's scale keys.
+    GltfReadOptions rig_options;
+    rig_options.skeleton_from_rest = true;
+    GltfInfo rig_info;
+    if (Status s = ReadGltf(*rig_path, &rig, &rig_info, rig_options); !s.ok()) return fail(s);
     if (rig.meshes.empty()) return fail(FileError(*rig_path, "", "no skinned mesh (a rig needs a skin)"));
     const std::string path =
         !out->empty() ? *out : (std::filesystem::path(*motion_path).parent_path() / "retargeted.glb").string();
@@ -70,10 +104,20 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     result.skeleton = rig.skeleton;
     result.meshes = rig.meshes;
     result.source_units = "m";
+    // The rig stands on its skin's soles, which may sit well below its foot joints.
+    TargetSolesFromMeshes(rig.skeleton, rig.meshes, &options.target_floor_height, &options.target_soles);
     RetargetSummary summary;
     if (Status s = RetargetMotion(clip.skeleton, clip.motion, rig.skeleton, options, &result.motion, &summary); !s.ok())
       return fail(Status::Error(*rig_path + ": " + s.message()));
-    if (Status s = WriteAnimationFile(path, result); !s.ok()) return fail(s);
+    const std::string out_ext = FileExtension(path);
+    // glTF output: the rig's own file with the new motion, valid for its own node tree.
+    const bool into_rig = !*fresh_tree && (out_ext == ".glb" || out_ext == ".gltf");
+    GltfWriteOptions write_options;
+    write_options.binary = out_ext == ".glb";
+    if (Status s = into_rig ? WriteGltfIntoSource(*rig_path, rig_info, result.motion, result.name, path, write_options)
+                            : WriteAnimationFile(path, result);
+        !s.ok())
+      return fail(s);
 
     const bool gate = summary.max_skate_mm <= 3.0 && summary.max_penetration_mm <= 1.0;
     nlohmann::json entry;
@@ -103,6 +147,7 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     entry["root_speed_ratio"] = summary.root_speed_ratio;
     const std::string report = (std::filesystem::path(path).parent_path() / "report.json").string();
     if (Status s = UpdateReportStage(report, entry); !s.ok()) return fail(s);
+    PrintJointMap(rig.skeleton, summary);
     std::printf("%s -> %s\n", summary.OneLine().c_str(), path.c_str());
     if (!gate) {
       std::fprintf(stderr, "retarget: quality gate failed: max skate %.2f mm (<= 3), penetration %.2f mm (<= 1)\n",

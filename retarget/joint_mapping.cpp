@@ -128,6 +128,17 @@ std::vector<int> Between(const Skeleton& s, int from, int to) {
   return out;
 }
 
+// A fixed joint with children is a node between joints (a glTF socket or
+// offset node that nothing animates): it carries a transform, not a body part.
+bool PassThrough(const Skeleton& s, int j) { return s.joints[j].type == JointType::kFixed && !s.Children(j).empty(); }
+
+// Between(), without the pass-through joints.
+std::vector<int> BetweenMoving(const Skeleton& s, int from, int to) {
+  std::vector<int> out = Between(s, from, to);
+  out.erase(std::remove_if(out.begin(), out.end(), [&](int j) { return PassThrough(s, j); }), out.end());
+  return out;
+}
+
 // Rest world positions of every joint.
 std::vector<Eigen::Vector3d> RestPositions(const Skeleton& s) {
   const int n = s.num_joints();
@@ -182,9 +193,13 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
   auto lateral = [&](int j) { return std::hypot(p[j].x() - p[pelvis].x(), p[j].z() - p[pelvis].z()); };
   std::sort(rest_leaves.begin(), rest_leaves.end(), [&](int a, int b) { return lateral(a) > lateral(b); });
   const int hand_a = rest_leaves[0], hand_b = rest_leaves[1];
+  // A humanoid's hands hang above its knees; a quadruped's other two feet stand on the floor.
+  const double foot_level = std::max(p[foot_a].y(), p[foot_b].y());
+  const double knee_level = foot_level + 0.5 * (p[pelvis].y() - foot_level);
+  if (p[hand_a].y() < knee_level || p[hand_b].y() < knee_level) return roles;
   // Leg: skip short offset bones below the pelvis, then thigh, shin, foot, toe.
   auto leg = [&](int leaf) {
-    std::vector<int> path = Between(s, pelvis, leaf);
+    std::vector<int> path = BetweenMoving(s, pelvis, leaf);
     path.push_back(leaf);
     double total = 0;
     for (size_t i = 0; i + 1 < path.size(); ++i) total += (p[path[i + 1]] - p[path[i]]).norm();
@@ -196,7 +211,9 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
   const std::vector<int> leg_a = leg(foot_a), leg_b = leg(foot_b);
   if (leg_a.size() < 3 || leg_b.size() < 3) return roles;
   Eigen::Vector3d forward = Eigen::Vector3d::Zero();
-  for (const std::vector<int>* l : {&leg_a, &leg_b}) forward += p[l->back()] - p[(*l)[2]];
+  // Along the foot: ankle (l[1] or l[2]) to the toe, not to whatever leaf hangs below it.
+  for (const std::vector<int>* l : {&leg_a, &leg_b})
+    forward += p[(*l)[std::min<size_t>(3, l->size() - 1)]] - p[(*l)[2]];
   forward.y() = 0;
   if (forward.norm() < 1e-9) forward = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d left = Eigen::Vector3d::UnitY().cross(forward.normalized());
@@ -215,7 +232,7 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
     const bool ha_left = (p[hand_a] - p[hand_b]).dot(left) > 0;
     for (int hand : {hand_a, hand_b}) {
       const bool is_left = hand == hand_a ? ha_left : !ha_left;
-      std::vector<int> path = Between(s, chest, hand);
+      std::vector<int> path = BetweenMoving(s, chest, hand);
       path.push_back(hand);
       // Upper arm and forearm: the two consecutive bones of greatest length.
       int best = -1;
@@ -310,7 +327,8 @@ std::vector<BodyRole> ClassifyJoints(const Skeleton& skeleton) {
   auto pick = [&](Side side, const std::vector<std::string>& words) {
     for (const std::string& w : words)
       for (int j = 0; j < n; ++j)
-        if (roles[j] == BodyRole::kNone && parts[j].side == side && parts[j].base == w) return j;
+        if (roles[j] == BodyRole::kNone && parts[j].side == side && parts[j].base == w && !PassThrough(skeleton, j))
+          return j;
     return -1;
   };
   auto assign = [&](int j, BodyRole role) {
@@ -371,13 +389,13 @@ std::vector<BodyRole> ClassifyChains(const Skeleton& skeleton, std::vector<BodyR
     int chest = CommonAncestor(skeleton, {head, arm_l, arm_r});
     if (chest == head || chest < 0 || !IsAncestor(skeleton, pelvis, chest)) chest = -1;
     if (chest >= 0 && chest != pelvis) {
-      for (int j : Between(skeleton, pelvis, chest))
+      for (int j : BetweenMoving(skeleton, pelvis, chest))
         if (roles[j] == BodyRole::kNone) roles[j] = BodyRole::kSpine;
       roles[chest] = BodyRole::kChest;
-      for (int j : Between(skeleton, chest, head))
+      for (int j : BetweenMoving(skeleton, chest, head))
         if (roles[j] == BodyRole::kNone) roles[j] = BodyRole::kNeck;
     } else {
-      for (int j : Between(skeleton, pelvis, head))
+      for (int j : BetweenMoving(skeleton, pelvis, head))
         if (roles[j] == BodyRole::kNone) roles[j] = BodyRole::kSpine;
     }
   }
@@ -469,6 +487,13 @@ Status MapJoints(const Skeleton& source, const Skeleton& target,
     if (it != by_key.end()) take(t, it->second);
   }
   const int pelvis = FindRole(rt, BodyRole::kPelvis);
+  std::string missing;
+  for (BodyRole role : {BodyRole::kPelvis, BodyRole::kThighL, BodyRole::kShinL, BodyRole::kFootL, BodyRole::kThighR,
+                        BodyRole::kShinR, BodyRole::kFootR})
+    if (FindRole(rt, role) < 0) missing += std::string(missing.empty() ? "" : ", ") + BodyRoleName(role);
+  if (!missing.empty())
+    return Status::Error("joint map: no humanoid chain found in the target (no " + missing +
+                         " by name or by shape): it needs a pelvis and two legs");
   const int anchor = pelvis >= 0 ? pelvis : 0;
   if (nt == 0 || map[anchor] < 0)
     return Status::Error("joint map: no source joint matches the target's pelvis '" +

@@ -2,7 +2,8 @@
 # registered in ctest as <module>/<Suite>.<Name>. Shared helpers: tests/support/.
 include(GoogleTest)
 
-add_library(mocap_test_support STATIC support/test_paths.cpp support/cli_runner.cpp support/unlabelled_export.cpp)
+add_library(mocap_test_support STATIC support/test_paths.cpp support/cli_runner.cpp support/unlabelled_export.cpp
+  support/foot_plants.cpp)
 target_include_directories(mocap_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(mocap_test_support PRIVATE
   MOCAP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data/real"
@@ -32,8 +33,9 @@ if(TARGET playback_tests)
   target_link_libraries(playback_tests PRIVATE apriltag::apriltag apriltag::apriltag-utils ${OpenCV_LIBS})
 endif()
 # The interruption tests count the frames of the videos a stopped command left (interrupt_test.cpp).
+# The character tests retarget in-process too, to compare with what the CLI wrote (retarget_cli_test.cpp).
 if(TARGET app_tests)
-  target_link_libraries(app_tests PRIVATE ${OpenCV_LIBS})
+  target_link_libraries(app_tests PRIVATE mocap_retarget ${OpenCV_LIBS})
 endif()
 # capture tests write videos and PNGs with OpenCV, render studio calibration footage (calibration_test.cpp) and
 # fill round-trip gaps from the solved skeleton (roundtrip_test.cpp: solve/model_fill.h).

@@ -27,6 +27,7 @@
 namespace mocap {
 namespace {
 
+using ::mocap::testing::RealFile;
 using ::mocap::testing::SourceFile;
 using ::mocap::testing::TempDir;
 
@@ -509,6 +510,156 @@ TEST(GltfRead, RiggedFigureSkinningMatchesRawGltf) {
 }
 
 // ---------------------------------------------------------------------------
+// Characters as third-party exporters write them (tests/data/characters/, made
+// by tests/tools/make_test_characters.py from RiggedFigure)
+
+std::string Character(const std::string& name) { return SourceFile("tests/data/characters/" + name + ".glb"); }
+
+// Every skinned mesh node's primitives, skinned the glTF way with that node's own
+// skin (raw bytes, raw node tree with its scales) against ours, at rest and at
+// the given key times (none: rest only). Joint world positions against the raw
+// node tree too.
+void CheckCharacter(const std::string& path, const std::vector<int>& keys) {
+  Animation a;
+  GltfInfo info;
+  const Status status = ReadGltf(path, &a, &info);
+  ASSERT_TRUE(status.ok()) << status.message();
+  RawGltf raw;
+  ASSERT_TRUE(raw.Load(path));
+  std::vector<double> times = {-1.0};  // the rest pose
+  std::vector<int> frames = {0};
+  if (!raw.model.animations.empty()) {
+    const std::vector<double> key_times = raw.DensestKeyTimes();
+    for (int k : keys) {
+      times.push_back(key_times[k]);
+      frames.push_back(static_cast<int>(std::lround((key_times[k] - info.start_time) * a.motion.frame_rate)));
+    }
+  }
+  size_t mesh_index = 0;
+  for (size_t n = 0; n < raw.model.nodes.size(); ++n) {
+    const tinygltf::Node& node = raw.model.nodes[n];
+    if (node.mesh < 0 || node.skin < 0) continue;
+    const tinygltf::Skin& skin = raw.model.skins[node.skin];
+    const std::vector<double> ibm = raw.Values(skin.inverseBindMatrices);
+    for (const tinygltf::Primitive& prim : raw.model.meshes[node.mesh].primitives) {
+      ASSERT_LT(mesh_index, a.meshes.size()) << path << ": a primitive was not read";
+      const SkinnedMesh& mesh = a.meshes[mesh_index++];
+      const std::vector<double> pos = raw.Values(prim.attributes.at("POSITION"));
+      const std::vector<double> joints = raw.Values(prim.attributes.at("JOINTS_0"));
+      const std::vector<double> weights = raw.Values(prim.attributes.at("WEIGHTS_0"), true);
+      ASSERT_EQ(pos.size(), 3u * mesh.num_vertices());
+      for (size_t i = 0; i < times.size(); ++i) {
+        std::vector<Rigid3d> world;
+        if (times[i] < 0)
+          RestPose(a.skeleton, &world);
+        else
+          ForwardKinematics(a.skeleton, a.motion, frames[i], &world);
+        double worst = 0;
+        for (int v = 0; v < mesh.num_vertices(); ++v) {
+          Eigen::Vector4d ours = Eigen::Vector4d::Zero(), truth = Eigen::Vector4d::Zero();
+          double sum = 0;
+          for (int k = 0; k < 4; ++k) sum += weights[4 * v + k];
+          for (int k = 0; k < 4; ++k) {
+            ours += mesh.weights[v][k] * (world[mesh.joints[v][k]].Matrix() * mesh.inverse_bind[mesh.joints[v][k]] *
+                                          mesh.positions[v].cast<double>().homogeneous());
+            const double w = weights[4 * v + k] / sum;
+            if (w == 0) continue;
+            const int sj = static_cast<int>(joints[4 * v + k]);
+            truth += w * raw.World(skin.joints[sj], times[i]) * Eigen::Map<const Eigen::Matrix4d>(&ibm[16 * sj]) *
+                     Eigen::Vector3d(&pos[3 * v]).homogeneous();
+          }
+          worst = std::max(worst, (ours - truth).head<3>().norm());
+        }
+        EXPECT_LT(worst, 1e-4) << path << " mesh " << mesh.name << " at t = " << times[i];
+      }
+    }
+  }
+  EXPECT_EQ(mesh_index, a.meshes.size());
+  for (size_t i = 0; i < times.size(); ++i) {
+    std::vector<Rigid3d> world;
+    if (times[i] < 0)
+      RestPose(a.skeleton, &world);
+    else
+      ForwardKinematics(a.skeleton, a.motion, frames[i], &world);
+    double worst = 0;
+    for (int j = 0; j < a.skeleton.num_joints(); ++j) {
+      const int node = raw.FindNode(a.skeleton.joints[j].name);
+      ASSERT_GE(node, 0) << a.skeleton.joints[j].name;
+      worst = std::max(worst, (world[j].translation - raw.World(node, times[i]).topRightCorner<3, 1>()).norm());
+    }
+    EXPECT_LT(worst, 1e-5) << path << " joints at t = " << times[i];
+  }
+}
+
+// The joints' world positions at `frame`, by name (m).
+std::map<std::string, Eigen::Vector3d> ByName(const Animation& a, int frame) {
+  std::map<std::string, Eigen::Vector3d> out;
+  const std::vector<Eigen::Vector3d> world = WorldPositions(a, frame);
+  for (int j = 0; j < a.skeleton.num_joints(); ++j) out[a.skeleton.joints[j].name] = world[j];
+  return out;
+}
+
+TEST(GltfCharacters, ArmatureScaledByAHundredthReadsInMetres) {
+  const std::string path = Character("scaled_armature");
+  CheckCharacter(path, {0, 9, 30});
+  Animation a, original;
+  ASSERT_TRUE(ReadGltf(path, &a).ok());
+  MOCAP_REAL_FILE(rf, kRiggedFigure);
+  ASSERT_TRUE(ReadGltf(rf, &original).ok());
+  ASSERT_EQ(a.skeleton.num_joints(), 19);
+  // The same figure and walk as the unscaled RiggedFigure, joint for joint (float32 cm -> m).
+  ASSERT_EQ(a.motion.num_frames, original.motion.num_frames);
+  for (int f : {0, 10, 30}) {
+    const auto ours = ByName(a, f), truth = ByName(original, f);
+    for (const auto& [name, p] : truth) {
+      ASSERT_TRUE(ours.count(name)) << name;
+      EXPECT_LT((ours.at(name) - p).norm(), 1e-5) << name << " frame " << f;
+    }
+  }
+}
+
+TEST(GltfCharacters, TwoSkinsShareOneSkeleton) {
+  const std::string path = Character("two_skins");
+  CheckCharacter(path, {});
+  Animation a;
+  GltfInfo info;
+  ASSERT_TRUE(ReadGltf(path, &a, &info).ok());
+  EXPECT_EQ(info.num_skins, 2);
+  EXPECT_EQ(a.skeleton.num_joints(), 19);  // the union: upper body 11 + lower body 9, the root in both
+  ASSERT_EQ(a.meshes.size(), 2u);
+  for (const Joint& j : a.skeleton.joints) EXPECT_NE(j.type, JointType::kFixed) << j.name;
+}
+
+TEST(GltfCharacters, NodesBetweenJointsAreFixedPassThroughJoints) {
+  const std::string path = Character("extra_nodes");
+  CheckCharacter(path, {});
+  Animation a;
+  ASSERT_TRUE(ReadGltf(path, &a).ok());
+  EXPECT_EQ(a.skeleton.num_joints(), 23);
+  for (const std::string name : {"arm_joint_L_1", "arm_joint_R_1", "leg_joint_L_2", "leg_joint_R_2"}) {
+    const int socket = a.skeleton.FindJoint(name + "_socket");
+    ASSERT_GE(socket, 0) << name;
+    EXPECT_EQ(a.skeleton.joints[socket].type, JointType::kFixed);
+    EXPECT_EQ(a.skeleton.joints[a.skeleton.FindJoint(name)].parent, socket);
+  }
+}
+
+TEST(GltfCharacters, WeightedLeavesWithoutKeysAreJoints) {
+  const std::string path = Character("leaf_joints");
+  CheckCharacter(path, {0, 13, 30});
+  Animation a;
+  ASSERT_TRUE(ReadGltf(path, &a).ok());
+  ASSERT_EQ(a.skeleton.num_joints(), 21);
+  // toe_L and arm_joint_L_3 have no channels (dropped), toe_R has; all three carry weights.
+  for (const std::string name : {"toe_L", "toe_R", "arm_joint_L_3"}) {
+    const int j = a.skeleton.FindJoint(name);
+    ASSERT_GE(j, 0) << name;
+    EXPECT_TRUE(a.skeleton.Children(j).empty()) << name;
+    EXPECT_EQ(a.skeleton.joints[j].type, JointType::kBall) << name;
+  }
+}
+
+// ---------------------------------------------------------------------------
 // Sampling: hand-written files, expected values worked by hand
 
 // Two nodes, no skin: the animated node tree is the skeleton.
@@ -688,10 +839,34 @@ TEST(GltfSkeleton, RefusesScaleAnimationButAcceptsNearUnitNoise) {
   WriteText(big, ScaledChain("[1, 1, 1]", "big"));
   Animation a;
   ExpectRefused(ReadGltf(big, &a), big, "scale changes over time");
+  ExpectRefused(ReadGltf(big, &a), big, "node 1 'a' scale");  // the message names the node
   const std::string small = TempDir() + "/scale_noise.gltf";
   WriteText(small, ScaledChain("[1, 1, 1]", "small"));
   const Status s = ReadGltf(small, &a);
   EXPECT_TRUE(s.ok()) << s.message();
+}
+
+// Joint "a" is scaled 2 at rest but its animation keys scale 1 (a unit
+// conversion put on the node and not into the keys): playback shows the keys,
+// a rig to retarget onto is its rest.
+TEST(GltfSkeleton, RestScaleOrKeyedScale) {
+  GltfText g;
+  const int times = g.Floats({0, 1}, "SCALAR", 1, true);
+  const int ones = g.Floats({1, 1, 1, 1, 1, 1}, "VEC3", 3);
+  const std::string path = TempDir() + "/rest_scale.gltf";
+  WriteText(path,
+            g.Document("\"nodes\": [{\"name\": \"a\", \"scale\": [2, 2, 2], \"children\": [1]},\n"
+                       "  {\"name\": \"b\", \"translation\": [0, 1, 0]}],\n"
+                       "\"skins\": [{\"joints\": [0, 1]}],\n"
+                       "\"animations\": [{\"samplers\": [" +
+                       Sampler(times, ones, "LINEAR") + "], \"channels\": [" + ChannelJson(0, 0, "scale") + "]}]"));
+  Animation keyed, rest;
+  ASSERT_TRUE(ReadGltf(path, &keyed).ok());
+  GltfReadOptions options;
+  options.skeleton_from_rest = true;
+  ASSERT_TRUE(ReadGltf(path, &rest, nullptr, options).ok());
+  EXPECT_NEAR(keyed.skeleton.joints[1].rest_translation.y(), 1.0, 1e-12);
+  EXPECT_NEAR(rest.skeleton.joints[1].rest_translation.y(), 2.0, 1e-12);
 }
 
 TEST(GltfSkeleton, SiblingJointsGetTheirCommonAncestorAsRoot) {
@@ -906,6 +1081,45 @@ TEST(GltfRoundTrip, MeshesWithTheirOwnBindsKeepThem) {
   ExpectSameMotion(a, b, 1e-5);
 }
 
+// A file's own motion written back into its own node tree (CesiumMan's Z_UP and
+// Armature matrices, the scaled armature's 0.01, the socket nodes' 0.5): the
+// joints come back where they were, the nodes are the file's.
+TEST(GltfRoundTrip, IntoSourceKeepsTheNodeTreeAndTheMotion) {
+  const std::string dir = TempDir();
+  for (const std::string& path : {RealFile(kCesiumMan), Character("scaled_armature"), Character("leaf_joints")}) {
+    SCOPED_TRACE(path);
+    Animation a, b;
+    GltfInfo info, info_b;
+    ASSERT_TRUE(ReadGltf(path, &a, &info).ok());
+    const std::string out = dir + "/" + std::filesystem::path(path).stem().string() + "_into.glb";
+    const Status w = WriteGltfIntoSource(path, info, a.motion, "again", out);
+    ASSERT_TRUE(w.ok()) << w.message();
+    ASSERT_TRUE(ReadGltf(out, &b, &info_b).ok());
+    EXPECT_EQ(info_b.num_nodes, info.num_nodes);
+    EXPECT_EQ(info_b.num_meshes, info.num_meshes);
+    EXPECT_EQ(info_b.num_animations, 1);
+    ASSERT_EQ(b.skeleton.num_joints(), a.skeleton.num_joints());
+    ASSERT_EQ(b.motion.num_frames, a.motion.num_frames);
+    double worst = 0;
+    for (int f = 0; f < a.motion.num_frames; ++f) {
+      const auto pa = WorldPositions(a, f), pb = WorldPositions(b, f);
+      for (int j = 0; j < a.skeleton.num_joints(); ++j) worst = std::max(worst, (pa[j] - pb[j]).norm());
+    }
+    EXPECT_LT(worst, 1e-5);
+    ASSERT_EQ(b.meshes.size(), a.meshes.size());
+    EXPECT_EQ(b.meshes[0].base_color_image, a.meshes[0].base_color_image);
+  }
+  // A motion of another skeleton is refused, and nothing is written.
+  Animation a;
+  GltfInfo info;
+  ASSERT_TRUE(ReadGltf(RealFile(kRiggedFigure), &a, &info).ok());
+  Motion other;
+  other.InitRest(SyntheticChain(3, 30).skeleton, 2, 30);
+  const std::string out = dir + "/refused.glb";
+  EXPECT_FALSE(WriteGltfIntoSource(RealFile(kRiggedFigure), info, other, "x", out).ok());
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
 TEST(GltfWrite, RefusesInvalidAnimationAndLeavesNoFile) {
   Animation a = SyntheticChain(3, 30);
   a.motion.rotations[4].coeffs() *= 2;  // not unit
@@ -1076,6 +1290,24 @@ TEST(GltfBadInput, SkinReferencingMissingNode) {
   ExpectRefused(ReadGltf(path, &a), path, "refers to node 9, which does not exist");
 }
 
+// The skin's joint "b" hangs in a second tree that the scene does not show.
+TEST(GltfBadInput, SkinJointOutsideTheScene) {
+  GltfText g;
+  const int pos = g.Floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3, true);
+  const int joints = g.U16({0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0}, "VEC4", 4);
+  const int weights = g.Floats({1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0}, "VEC4", 4);
+  const std::string path = TempDir() + "/outside.gltf";
+  WriteText(path, g.Document("\"scene\": 0, \"scenes\": [{\"nodes\": [0, 1]}],\n"
+                             "\"nodes\": [{\"name\": \"a\"}, {\"name\": \"body\", \"mesh\": 0, \"skin\": 0},\n"
+                             "  {\"name\": \"b\", \"translation\": [0, 1, 0]}],\n"
+                             "\"skins\": [{\"joints\": [0, 2]}],\n"
+                             "\"meshes\": [{\"primitives\": [{\"attributes\": {\"POSITION\": " +
+                             std::to_string(pos) + ", \"JOINTS_0\": " + std::to_string(joints) +
+                             ", \"WEIGHTS_0\": " + std::to_string(weights) + "}}]}]"));
+  Animation a;
+  ExpectRefused(ReadGltf(path, &a), path, "node 2 'b') is not in the scene");
+}
+
 TEST(GltfBadInput, NodeCycle) {
   const std::string path = TempDir() + "/cycle.gltf";
   std::string text = ScaledChain("[1, 1, 1]");
@@ -1173,6 +1405,152 @@ TEST(GltfValidator, RiggedFigureAsWeWriteIt) {
   const std::string out = TempDir() + "/rigged.glb";
   ASSERT_TRUE(WriteGltf(out, a).ok());
   ExpectValidatorClean(out);
+}
+
+// CesiumMan dressed up as character exporters write them, by tinygltf: its
+// JPEG also as normal, occlusion, emissive and metallic-roughness maps (one
+// image, four uses), a clamped sampler, MASK alpha, double-sided, an emissive
+// factor, and two morph targets with names and default weights.
+std::string DressedCesiumMan(const std::string& dir) {
+  tinygltf::Model model;
+  tinygltf::TinyGLTF io;
+  io.SetImageLoader([](tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
+                       void*) { return true; },
+                    nullptr);  // keep the JPEG bytes as they are
+  std::string err, warn;
+  EXPECT_TRUE(io.LoadBinaryFromFile(&model, &err, &warn, RealFile(kCesiumMan))) << err;
+  tinygltf::Material& m = model.materials[0];
+  m.normalTexture.index = m.occlusionTexture.index = m.emissiveTexture.index = 0;
+  m.pbrMetallicRoughness.metallicRoughnessTexture.index = 0;
+  m.normalTexture.scale = 0.5;
+  m.occlusionTexture.strength = 0.25;
+  m.emissiveFactor = {0.1, 0.2, 0.3};
+  m.alphaMode = "MASK";
+  m.alphaCutoff = 0.3;
+  m.doubleSided = true;
+  m.pbrMetallicRoughness.metallicFactor = 0.4;
+  m.pbrMetallicRoughness.roughnessFactor = 0.6;
+  model.samplers[model.textures[0].sampler].wrapS = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+  tinygltf::Primitive& prim = model.meshes[0].primitives[0];
+  const size_t n = model.accessors[prim.attributes.at("POSITION")].count;
+  std::vector<unsigned char>& bin = model.buffers[0].data;
+  for (int t = 0; t < 2; ++t) {
+    std::vector<float> deltas(3 * n, 0.0f);
+    for (size_t v = 0; v < n; v += 2) deltas[3 * v + t] = 0.01f * (t + 1);  // every other vertex, along x or y
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = bin.size();
+    view.byteLength = deltas.size() * 4;
+    const auto* bytes = reinterpret_cast<const unsigned char*>(deltas.data());
+    bin.insert(bin.end(), bytes, bytes + view.byteLength);
+    model.bufferViews.push_back(view);
+    tinygltf::Accessor acc;
+    acc.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+    acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    acc.type = TINYGLTF_TYPE_VEC3;
+    acc.count = n;
+    acc.minValues = {0, 0, 0};
+    acc.maxValues = {t == 0 ? 0.01 : 0.0, t == 1 ? 0.02 : 0.0, 0};
+    model.accessors.push_back(acc);
+    prim.targets.push_back({{"POSITION", static_cast<int>(model.accessors.size()) - 1}});
+  }
+  {  // A normal map wants tangents: any unit vector across the normal, w = 1.
+    const std::vector<double> normals = [&] {
+      RawGltf raw;
+      raw.model = model;
+      return raw.Values(prim.attributes.at("NORMAL"));
+    }();
+    std::vector<float> tangents(4 * n);
+    for (size_t v = 0; v < n; ++v) {
+      const Eigen::Vector3d nv(&normals[3 * v]);
+      const Eigen::Vector3d t = nv.unitOrthogonal();
+      for (int c = 0; c < 3; ++c) tangents[4 * v + c] = static_cast<float>(t[c]);
+      tangents[4 * v + 3] = 1.0f;
+    }
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = bin.size();
+    view.byteLength = tangents.size() * 4;
+    const auto* bytes = reinterpret_cast<const unsigned char*>(tangents.data());
+    bin.insert(bin.end(), bytes, bytes + view.byteLength);
+    model.bufferViews.push_back(view);
+    tinygltf::Accessor acc;
+    acc.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+    acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    acc.type = TINYGLTF_TYPE_VEC4;
+    acc.count = n;
+    model.accessors.push_back(acc);
+    prim.attributes["TANGENT"] = static_cast<int>(model.accessors.size()) - 1;
+  }
+  model.meshes[0].weights = {0.0, 0.75};
+  tinygltf::Value::Object extras;
+  extras["targetNames"] = tinygltf::Value(
+      tinygltf::Value::Array{tinygltf::Value(std::string("smile")), tinygltf::Value(std::string("blink"))});
+  model.meshes[0].extras = tinygltf::Value(extras);
+  const std::string path = dir + "/dressed.glb";
+  EXPECT_TRUE(io.WriteGltfSceneToFile(&model, path, true, true, false, true));
+  return path;
+}
+
+void ExpectDressed(const SkinnedMesh& m, const std::string& what) {
+  SCOPED_TRACE(what);
+  EXPECT_FALSE(m.base_color_image.empty());
+  for (const SkinnedMesh::Texture* t : {&m.normal, &m.occlusion, &m.emissive, &m.metallic_roughness}) {
+    EXPECT_EQ(t->image, m.base_color_image);
+    EXPECT_EQ(t->mime, "image/jpeg");
+    EXPECT_EQ(t->wrap_s, TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE);
+  }
+  EXPECT_EQ(m.base_color_sampler.wrap_s, TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE);
+  EXPECT_FLOAT_EQ(m.normal.scale, 0.5f);
+  EXPECT_FLOAT_EQ(m.occlusion.scale, 0.25f);
+  EXPECT_FLOAT_EQ(m.emissive_factor[2], 0.3f);
+  EXPECT_EQ(m.alpha_mode, "MASK");
+  EXPECT_FLOAT_EQ(m.alpha_cutoff, 0.3f);
+  EXPECT_TRUE(m.double_sided);
+  EXPECT_FLOAT_EQ(m.metallic_factor, 0.4f);
+  EXPECT_FLOAT_EQ(m.roughness_factor, 0.6f);
+  EXPECT_EQ(m.material_name, "Cesium_Man-effect");
+  ASSERT_EQ(m.tangents.size(), static_cast<size_t>(m.num_vertices()));
+  for (int v = 0; v < m.num_vertices(); v += 97) {
+    EXPECT_NEAR(m.tangents[v].head<3>().norm(), 1.0, 1e-5);
+    EXPECT_NEAR(m.tangents[v].head<3>().dot(m.normals[v]), 0.0, 1e-4) << "tangents move with the normals";
+    EXPECT_EQ(m.tangents[v][3], 1.0f);
+  }
+  ASSERT_EQ(m.morph_targets.size(), 2u);
+  EXPECT_EQ(m.morph_targets[0].name, "smile");
+  EXPECT_EQ(m.morph_targets[1].name, "blink");
+  ASSERT_EQ(m.morph_weights.size(), 2u);
+  EXPECT_FLOAT_EQ(m.morph_weights[1], 0.75f);
+  // The deltas are directions: moved with the mesh into the world, their lengths stay.
+  for (int t = 0; t < 2; ++t) {
+    ASSERT_EQ(m.morph_targets[t].position_deltas.size(), static_cast<size_t>(m.num_vertices()));
+    EXPECT_NEAR(m.morph_targets[t].position_deltas[0].norm(), 0.01 * (t + 1), 1e-7);
+    EXPECT_NEAR(m.morph_targets[t].position_deltas[1].norm(), 0.0, 1e-9);
+  }
+}
+
+TEST(GltfMaterials, TexturesMaterialAndMorphTargetsPassThrough) {
+  const std::string dir = TempDir();
+  const std::string path = DressedCesiumMan(dir);
+  Animation a;
+  Status s = ReadGltf(path, &a);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(a.meshes.size(), 1u);
+  ExpectDressed(a.meshes[0], "read");
+  const std::string out = dir + "/dressed_out.glb";
+  ASSERT_TRUE(WriteGltf(out, a).ok());
+  Animation b;
+  s = ReadGltf(out, &b);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(b.meshes.size(), 1u);
+  ExpectDressed(b.meshes[0], "written and read back");
+  RawGltf raw;
+  ASSERT_TRUE(raw.Load(out));
+  EXPECT_EQ(raw.model.images.size(), 1u) << "one image however many maps use it";
+  EXPECT_EQ(raw.model.textures.size(), 1u);
+  if (std::system("node --version > /dev/null 2>&1") == 0 &&
+      std::filesystem::exists(SourceFile("tests/tools/node_modules/gltf-validator")))
+    ExpectValidatorClean(out);
 }
 
 TEST(GltfValidator, SkeletonOnlyAnimationGlbAndText) {

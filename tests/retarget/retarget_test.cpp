@@ -11,6 +11,8 @@
 //    within 0.5 degrees of its source joint's;
 //  - the A-pose rig's arm bones point where the source's do (0.5 degrees);
 //  - root horizontal path = leg-length ratio (from the rigs' rest bones) x the source's.
+#include "retarget/retarget.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -19,13 +21,14 @@
 #include "data/kinematics.h"
 #include "data/rotation.h"
 #include "retarget/joint_mapping.h"
-#include "retarget/retarget.h"
 #include "retarget/rig_presets.h"
+#include "tests/support/foot_plants.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
 namespace {
 
+using testing::PlantedRuns;
 using testing::RealFile;
 using testing::SourceFile;
 
@@ -124,33 +127,9 @@ RigNames NamesFromRoles(const Skeleton& s) {
 
 double Deg(double rad) { return rad * 180.0 / M_PI; }
 
-// Planted runs of one CMU foot, by this test's own rule.
-std::vector<std::pair<int, int>> PlantedRuns(const std::vector<std::vector<Rigid3d>>& w, int ankle, int toe, double rate) {
-  const int n = static_cast<int>(w.size());
-  // Each joint's "floor": the 10th percentile of its height over the clip.
-  auto level = [&](int j) {
-    std::vector<double> y;
-    for (int f = 0; f < n; ++f) y.push_back(w[f][j].translation.y());
-    std::sort(y.begin(), y.end());
-    return y[n / 10];
-  };
-  const double lo_a = level(ankle), lo_t = level(toe);
-  std::vector<std::pair<int, int>> runs;
-  int start = -1;
-  for (int f = 0; f <= n; ++f) {
-    bool planted = false;
-    if (f > 0 && f + 1 < n) {
-      const double va = (w[f + 1][ankle].translation - w[f - 1][ankle].translation).norm() * rate / 2;
-      const double vt = (w[f + 1][toe].translation - w[f - 1][toe].translation).norm() * rate / 2;
-      planted = va < 0.15 && vt < 0.15 && w[f][ankle].translation.y() < lo_a + 0.03 && w[f][toe].translation.y() < lo_t + 0.03;
-    }
-    if (planted && start < 0) start = f;
-    if (!planted && start >= 0) {
-      if (f - start >= 5) runs.emplace_back(start, f - 1);
-      start = -1;
-    }
-  }
-  return runs;
+// The RiggedFigure variants of tests/data/characters/ (tests/tools/make_test_characters.py).
+bool IsCharacter(const std::string& name) {
+  return name == "scaled_armature" || name == "two_skins" || name == "extra_nodes" || name == "leaf_joints";
 }
 
 TEST(Retarget, RefusesInvalidOptionsAndInputs) {
@@ -188,6 +167,52 @@ TEST(Retarget, RefusesInvalidOptionsAndInputs) {
   o = RetargetOptions();
   o.joint_map = {{"no_such_joint", "Hips"}};
   EXPECT_FALSE(RetargetMotion(src.skeleton, src.motion, rig.skeleton, o, &out).ok());
+}
+
+// A four-legged rig with names that say nothing (bone_N): hips, spine, chest,
+// neck, head and a tail, a hind leg on each side of the hips and a foreleg on
+// each side of the chest, every paw on the floor (m, Y up, facing +Z).
+Skeleton Quadruped() {
+  Skeleton s;
+  auto add = [&](int parent, const Eigen::Vector3d& world) {
+    Joint j;
+    j.name = "bone_" + std::to_string(s.joints.size());
+    j.parent = parent;
+    j.type = parent < 0 ? JointType::kFree : JointType::kBall;
+    Eigen::Vector3d at = Eigen::Vector3d::Zero();
+    for (int p = parent; p >= 0; p = s.joints[p].parent) at += s.joints[p].rest_translation;
+    j.rest_translation = world - at;
+    s.joints.push_back(j);
+    return static_cast<int>(s.joints.size()) - 1;
+  };
+  const int hips = add(-1, {0, 0.6, -0.4});
+  const int chest = add(add(hips, {0, 0.62, 0.0}), {0, 0.62, 0.4});
+  add(add(chest, {0, 0.75, 0.55}), {0, 0.85, 0.7});
+  add(hips, {0, 0.6, -0.8});
+  for (double x : {0.15, -0.15})
+    for (int top : {hips, chest}) {
+      const double z = s.joints[top].parent < 0 ? -0.4 : 0.4;
+      add(add(add(add(top, {x, 0.55, z}), {x, 0.3, z + 0.03}), {x, 0.05, z}), {x, 0.0, z + 0.06});
+    }
+  return s;
+}
+
+TEST(Retarget, RefusesRigsWithoutAHumanoidChain) {
+  const Animation& src = CmuWalk();
+  Motion out;
+  const Skeleton quadruped = Quadruped();
+  ASSERT_TRUE(quadruped.Validate().ok()) << quadruped.Validate().message();
+  Status s = RetargetMotion(src.skeleton, src.motion, quadruped, RetargetOptions(), &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("no humanoid chain"), std::string::npos) << s.message();
+  Skeleton bone;
+  bone.joints.resize(1);
+  bone.joints[0].name = "Hips";
+  bone.joints[0].type = JointType::kFree;
+  s = RetargetMotion(src.skeleton, src.motion, bone, RetargetOptions(), &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("no humanoid chain"), std::string::npos) << s.message();
+  EXPECT_EQ(s.message().find('\n'), std::string::npos);
 }
 
 void CheckOntoItsOwnRig(bool ik) {
@@ -239,11 +264,16 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
     // Blender's re-export stands it along +Z in glTF's Y-up world (lying on its back).
     MOCAP_REAL_FILE(path, "gltf/RiggedFigure_blender_reexport.glb");
     ASSERT_TRUE(ReadAnimationFile(path, &rig).ok());
+  } else if (IsCharacter(rig_name)) {
+    const Status s = ReadAnimationFile(SourceFile("tests/data/characters/" + rig_name + ".glb"), &rig);
+    ASSERT_TRUE(s.ok()) << s.message();
   } else {
     ASSERT_TRUE(BuildRigPreset(rig_name, 0, &rig).ok());
   }
   const Skeleton& ts = rig.skeleton;
-  const RigNames names = rig_name == "pman" ? NamesFromRoles(ts) : NamesFor(rig_name);
+  const RigNames names = rig_name == "pman"      ? NamesFromRoles(ts)
+                         : IsCharacter(rig_name) ? NamesFor("riggedfigure")
+                                                 : NamesFor(rig_name);
   const Animation& src = CmuWalk();
   const Skeleton& ss = src.skeleton;
   Motion out;
@@ -277,6 +307,9 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
   ASSERT_GT(skate_n, 0);
   EXPECT_LE(skate_sum / skate_n, 1.0) << rig_name << " mean skate (mm)";
   EXPECT_LE(skate_max, 3.0) << rig_name << " max skate (mm)";
+  if (IsCharacter(rig_name)) {
+    EXPECT_LE(skate_max, 2.0) << rig_name << " max skate (mm), issue 27's bound";
+  }
 
   // The character stands: its head above its pelvis by most of the rest
   // distance between them, every frame (a rig exported Z up is stood upright).
@@ -375,6 +408,9 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
 
 INSTANTIATE_TEST_SUITE_P(Rigs, RetargetOntoRig, ::testing::Values("tall", "child", "stocky", "longarms", "pman", "cesium",
                                                                   "riggedfigure"));
+// RiggedFigure as third-party exporters write characters (tests/data/characters/README.md).
+INSTANTIATE_TEST_SUITE_P(Characters, RetargetOntoRig,
+                         ::testing::Values("scaled_armature", "two_skins", "extra_nodes", "leaf_joints"));
 
 // A rig exported Z up, lying face down, on its side or upside down (its roots
 // turned) is stood upright first: the result is the upright rig's, whether the
