@@ -466,3 +466,43 @@ TEST(Skinning, RiggedFigureSilhouetteMatchesCpuSkinning) {
 
 }  // namespace
 }  // namespace mocap
+
+namespace mocap {
+namespace {
+
+// A character of two skinned meshes with two skins (tests/data/characters/
+// two_skins.glb, made in Blender from RiggedFigure: Upper over 11 joints,
+// Lower over 9), posed with every joint bent: every mesh drawn, each with its
+// own skin, matches the CPU skinning of both; silhouette disagreement under
+// 0.5 % of the character's pixels (the issue asks 1 %).
+TEST(Skinning, TwoSkinCharacterSilhouetteMatchesCpuSkinning) {
+  ASSERT_NE(Context(), nullptr);
+  const std::string path = testing::SourceFile("tests/data/characters/two_skins.glb");
+  Animation animation;
+  const Status read = ReadGltf(path, &animation);
+  ASSERT_TRUE(read.ok()) << read.message();
+  ASSERT_EQ(animation.meshes.size(), 2u) << "both meshes read";
+  ASSERT_GE(animation.motion.num_frames, 1);
+  // Posed off its rest: every joint below the root bent 0.3 rad about its local x.
+  const int f = animation.motion.num_frames / 3;
+  for (int j = 1; j < animation.skeleton.num_joints(); ++j)
+    animation.motion.rotation(f, j) =
+        (animation.motion.rotation(f, j) * Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX())))
+            .normalized();
+  // Each mesh alone covers part of the figure; together the whole.
+  std::vector<Rigid3d> world_from_joint;
+  ForwardKinematics(animation.skeleton, animation.motion, animation.motion.num_frames / 3, &world_from_joint);
+  const Camera cam = ExpectGltfSilhouetteMatches(animation, "two_skins");
+  int alone[2] = {0, 0};
+  for (int k = 0; k < 2; ++k)
+    for (unsigned char v : RenderMask(cam, animation.meshes[k], world_from_joint)) alone[k] += v > 127;
+  int both = 0;
+  for (unsigned char v : RenderMasks(cam, animation.meshes, world_from_joint)) both += v > 127;
+  std::printf("[ info     ] two_skins: %d + %d px alone, %d together\n", alone[0], alone[1], both);
+  EXPECT_GT(alone[0], both / 5);
+  EXPECT_GT(alone[1], both / 5);
+  EXPECT_GT(both, std::max(alone[0], alone[1]));
+}
+
+}  // namespace
+}  // namespace mocap
