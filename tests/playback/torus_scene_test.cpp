@@ -362,6 +362,19 @@ TEST(TorusScene, OrbitCameraFollowsItsPathAndSeesTheWalker) {
 namespace mocap {
 namespace {
 
+// The pman walk of `seconds` on the ring, for a 320x180 player from the follow camera, no jumps.
+Status FollowedWalk(double seconds, Skeleton* s, Motion* m, TorusPlayerOptions* po) {
+  PmanWalkOptions w;
+  w.seconds = seconds;
+  MOCAP_RETURN_IF_ERROR(PmanWalk(w, s, m, nullptr));
+  *po = TorusPlayerOptions();
+  po->width = 320;
+  po->height = 180;
+  po->camera = TorusCameraKind::kFollow;
+  po->jump.enabled = false;
+  return WrapMotionOntoRing(po->scene.torus, po->character_u0, m);
+}
+
 // The follow camera shows the character: pixels of the (green) body in every
 // frame of a 3 s walk, and the POV
 // inset, top right inside a white border, is the POV camera's own frame made
@@ -371,15 +384,8 @@ TEST(TorusScene, FollowCameraShowsTheCharacterAndTheInsetIsThePov) {
   ASSERT_NE(testing::TestGlContext(), nullptr);
   Skeleton s;
   Motion m;
-  PmanWalkOptions w;
-  w.seconds = 4;
-  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
   TorusPlayerOptions po;
-  po.width = 320;
-  po.height = 180;
-  po.camera = TorusCameraKind::kFollow;
-  po.jump.enabled = false;
-  ASSERT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
+  ASSERT_TRUE(FollowedWalk(4, &s, &m, &po).ok());
   TorusPlayerOptions with_inset = po;
   with_inset.inset_pov = true;
   SkinnedMesh green;
@@ -444,15 +450,8 @@ TEST(TorusScene, EveryMeshOfTheCharacterIsDrawn) {
   ASSERT_NE(testing::TestGlContext(), nullptr);
   Skeleton s;
   Motion m;
-  PmanWalkOptions w;
-  w.seconds = 2;
-  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
   TorusPlayerOptions po;
-  po.width = 320;
-  po.height = 180;
-  po.camera = TorusCameraKind::kFollow;
-  po.jump.enabled = false;
-  ASSERT_TRUE(WrapMotionOntoRing(po.scene.torus, po.character_u0, &m).ok());
+  ASSERT_TRUE(FollowedWalk(2, &s, &m, &po).ok());
   SkinnedMesh whole;
   ASSERT_TRUE(BuildProceduralBody(s, ProceduralBodyOptions(), &whole).ok());
   std::vector<SkinnedMesh> halves(2, whole);
