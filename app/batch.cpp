@@ -62,14 +62,14 @@ using Json = nlohmann::ordered_json;
 
 struct BatchArgs {
   std::string session, rig, out, profile = "local", size = "640x360";
-  int jobs = 0;         // 0: every core
-  double seconds = 0;   // play: 0 = the whole motion
+  int jobs = 0;        // 0: every core
+  double seconds = 0;  // play: 0 = the whole motion
   bool dry_run = false;
 };
 
 struct Take {
   std::string name;
-  std::string folder;                    // absolute SESSION/<take>
+  std::string folder;  // absolute SESSION/<take>
   bool is_static = false;
   std::string static_take;               // the static trial whose subject this take solves with; "" = none
   std::string cameras;                   // absolute, or relative to DIR when a rule makes it
@@ -139,7 +139,8 @@ Status ReadSessionJson(const std::string& path, std::map<std::string, Take>* tak
       const std::string at = where + ".takes[" + std::to_string(k) + "]";
       if (!list[k].is_string()) return FileError(path, at, "not a string");
       const std::string name = list[k].get<std::string>();
-      if (!takes->count(name)) return FileError(path, at, "no take folder '" + name + "' (with videos/) in the session");
+      if (!takes->count(name))
+        return FileError(path, at, "no take folder '" + name + "' (with videos/) in the session");
       if (name == static_take) return FileError(path, at, "'" + name + "' is this subject's static trial");
       (*takes)[name].static_take = static_take;
     }
@@ -189,7 +190,8 @@ Status DiscoverSession(const BatchArgs& a, std::map<std::string, Take>* takes, s
     t.name = name;
     t.folder = it->path().string();
     t.inputs = FilesUnder(it->path() / "videos");
-    if (fs::is_regular_file(it->path() / "markerset.json", ec)) t.inputs.push_back((it->path() / "markerset.json").string());
+    if (fs::is_regular_file(it->path() / "markerset.json", ec))
+      t.inputs.push_back((it->path() / "markerset.json").string());
     (*takes)[name] = std::move(t);
   }
   if (ec) return Status::Error(a.session + ": cannot list the folder: " + ec.message());
@@ -236,7 +238,8 @@ Status DiscoverSession(const BatchArgs& a, std::map<std::string, Take>* takes, s
 std::vector<StageFile> StagesOf(const Take& t) {
   std::vector<StageFile> s;
   const std::string d = t.name + "/", logs = "logs/" + t.name + "/";
-  if (t.cameras == "_session/cameras.yaml") s.push_back({"calibrate (session)", t.cameras, "logs/_session/calibrate.log"});
+  if (t.cameras == "_session/cameras.yaml")
+    s.push_back({"calibrate (session)", t.cameras, "logs/_session/calibrate.log"});
   if (t.cameras == d + "cameras.yaml") s.push_back({"calibrate", t.cameras, logs + "calibrate.log"});
   s.push_back({"track", d + "markers.c3d", logs + "track.log"});
   s.push_back({"solve", d + "solved.glb", logs + "solve.log"});
@@ -468,11 +471,20 @@ std::string HtmlEscape(const std::string& s) {
   std::string o;
   for (char c : s) {
     switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -483,9 +495,19 @@ const char* kColumns[] = {"take",         "kind",         "status",       "durat
                           "processing_s", "failed_stage", "reason"};
 
 std::vector<std::string> Cells(const Row& r) {
-  return {r.take,           r.kind,         r.status,           Fixed(r.duration_s, 3), Fixed(r.markers, 0),
-          Fixed(r.gaps_filled, 0), Fixed(r.gaps_left, 0), Fixed(r.rms_mm, 3), Fixed(r.max_mm, 3),
-          Fixed(r.skate_mm, 3), Fixed(r.processing_s, 1), r.failed_stage, r.reason};
+  return {r.take,
+          r.kind,
+          r.status,
+          Fixed(r.duration_s, 3),
+          Fixed(r.markers, 0),
+          Fixed(r.gaps_filled, 0),
+          Fixed(r.gaps_left, 0),
+          Fixed(r.rms_mm, 3),
+          Fixed(r.max_mm, 3),
+          Fixed(r.skate_mm, 3),
+          Fixed(r.processing_s, 1),
+          r.failed_stage,
+          r.reason};
 }
 
 std::string SummaryCsv(const std::vector<Row>& rows) {
@@ -517,15 +539,19 @@ std::string SummaryHtml(const std::string& session, const std::vector<Row>& rows
     const std::vector<std::string> cells = Cells(r);
     for (size_t i = 0; i < cells.size(); ++i) {
       const bool text = i < 3 || i >= 11;
-      h += std::string("<td") + (i == 2 ? " class=\"t s\"" : text ? " class=\"t\"" : "") + ">" + HtmlEscape(cells[i]) +
-           "</td>";
+      h += std::string("<td") +
+           (i == 2 ? " class=\"t s\""
+            : text ? " class=\"t\""
+                   : "") +
+           ">" + HtmlEscape(cells[i]) + "</td>";
     }
     h += "</tr>\n";
   }
   return h + "</table>\n</body></html>\n";
 }
 
-Json ConfigJson(const BatchArgs& a, const std::map<std::string, Take>& takes, const std::vector<std::string>& session_cal) {
+Json ConfigJson(const BatchArgs& a, const std::map<std::string, Take>& takes,
+                const std::vector<std::string>& session_cal) {
   std::error_code ec;
   Json c;
   c["mocap"] = fs::read_symlink("/proc/self/exe", ec).string();
@@ -587,9 +613,8 @@ int Batch(const BatchArgs& a) {
   size_t runnable = 0;
   for (const auto& [name, t] : takes) runnable += t.preflight_error.empty();
   const int cores = a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::string> argv = {snakemake,     "--snakefile",       snakefile,       "--directory",
-                                   dir.string(),  "--configfile",      config_path,     "--keep-going",
-                                   "--rerun-incomplete", "--nocolor"};
+  std::vector<std::string> argv = {snakemake,      "--snakefile", snakefile,      "--directory",        dir.string(),
+                                   "--configfile", config_path,   "--keep-going", "--rerun-incomplete", "--nocolor"};
   if (profile.empty()) {
     argv.insert(argv.end(), {"--cores", std::to_string(cores)});
   } else {
@@ -604,7 +629,8 @@ int Batch(const BatchArgs& a) {
     std::fflush(stdout);
     const int rc = Spawn(argv, "");
     if (rc == 0) return 0;
-    return ReportError(rc < 0 ? snakemake + ": cannot start" : "snakemake --dry-run failed (exit " + std::to_string(rc) + ")");
+    return ReportError(rc < 0 ? snakemake + ": cannot start"
+                              : "snakemake --dry-run failed (exit " + std::to_string(rc) + ")");
   }
 
   const std::string log = (dir / "logs" / "snakemake.log").string();
@@ -626,7 +652,8 @@ int Batch(const BatchArgs& a) {
         done[name] = r;
       }
   for (const auto& [name, t] : takes) rows.push_back(done[name]);
-  if (Status s = WriteFileAtomic((dir / "summary.csv").string(), SummaryCsv(rows)); !s.ok()) return ReportError(s.message());
+  if (Status s = WriteFileAtomic((dir / "summary.csv").string(), SummaryCsv(rows)); !s.ok())
+    return ReportError(s.message());
   if (Status s = WriteFileAtomic((dir / "summary.html").string(), SummaryHtml(a.session, rows)); !s.ok())
     return ReportError(s.message());
 
@@ -641,7 +668,8 @@ int Batch(const BatchArgs& a) {
   std::fflush(stdout);
   // Snakemake failed without any take's stage failing: the workflow itself
   // (a lock, a syntax error): bad input, with its first error line.
-  if (rc != 0 && ran == 0) return ReportError(log + ": snakemake failed (exit " + std::to_string(rc) + "): " + FirstErrorLine(log));
+  if (rc != 0 && ran == 0)
+    return ReportError(log + ": snakemake failed (exit " + std::to_string(rc) + "): " + FirstErrorLine(log));
   return ok == rows.size() ? 0 : 1;
 }
 

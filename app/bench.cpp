@@ -70,10 +70,9 @@ std::string TextTable(const BenchTable& t) {
   if (!rt.ok) return s + "  not computed: " + rt.missing + "\n";
   s += " ";
   for (size_t i = 0; i < rt.per_frame_ms.size(); ++i)
-    s += std::string(i ? " +" : "") + " " + rt.per_frame_ms[i].first + " " + Figure(rt.per_frame_ms[i].second) +
-         " ms";
-  s += "\n  = " + Figure(rt.total_ms) + " ms per take frame -> " + Figure(rt.frames_per_s) +
-       " frames/s -> factor " + Figure(rt.factor) + " (> 1: faster than real time)\n";
+    s += std::string(i ? " +" : "") + " " + rt.per_frame_ms[i].first + " " + Figure(rt.per_frame_ms[i].second) + " ms";
+  s += "\n  = " + Figure(rt.total_ms) + " ms per take frame -> " + Figure(rt.frames_per_s) + " frames/s -> factor " +
+       Figure(rt.factor) + " (> 1: faster than real time)\n";
   return s;
 }
 
@@ -84,8 +83,9 @@ nlohmann::ordered_json Json(const BenchTable& t) {
   j["timing"] = "wall-clock time per iteration (Google Benchmark UseRealTime)";
   j["wall_s"] = t.wall_s;
   j["rest_mb"] = t.rest_mb;
-  j["peak_memory"] = "ours_peak_mb / baseline_peak_mb: resident memory each case added at its peak over what the "
-                     "process held before it (malloc_trim, then /proc/self/clear_refs 5 between cases)";
+  j["peak_memory"] =
+      "ours_peak_mb / baseline_peak_mb: resident memory each case added at its peak over what the "
+      "process held before it (malloc_trim, then /proc/self/clear_refs 5 between cases)";
   j["machine"] = {{"cpu_model", t.machine.cpu_model},
                   {"cores", t.machine.cores},
                   {"load_before", {t.machine.load_before[0], t.machine.load_before[1], t.machine.load_before[2]}},
@@ -136,8 +136,8 @@ nlohmann::ordered_json Json(const BenchTable& t) {
 #endif
 
 void RegisterBench(CLI::App& app, int* exit_code) {
-  CLI::App* cmd = app.add_subcommand(
-      "bench", "The performance table: every stage beside its baseline, measured in the same run");
+  CLI::App* cmd =
+      app.add_subcommand("bench", "The performance table: every stage beside its baseline, measured in the same run");
   auto json = std::make_shared<bool>(false);
   auto list = std::make_shared<bool>(false);
   auto filter = std::make_shared<std::string>();

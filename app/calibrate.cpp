@@ -18,7 +18,6 @@
 namespace mocap::app {
 namespace {
 
-
 nlohmann::json ReportJson(const CameraCalibrationSummary& s, const std::string& board_path, const std::string& out,
                           const CameraCalibrationOptions& o) {
   nlohmann::json j;

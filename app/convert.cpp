@@ -6,8 +6,9 @@
 namespace mocap::app {
 
 void RegisterConvert(CLI::App& app, int* exit_code) {
-  auto* cmd = app.add_subcommand("convert", "Convert between formats of one kind: C3D <-> TRC (markers), "
-                                            "BVH <-> glTF/GLB (skeleton + motion)");
+  auto* cmd = app.add_subcommand("convert",
+                                 "Convert between formats of one kind: C3D <-> TRC (markers), "
+                                 "BVH <-> glTF/GLB (skeleton + motion)");
   auto in = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto units = std::make_shared<std::string>();

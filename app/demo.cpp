@@ -86,9 +86,8 @@ Status PrepareDemo(const DemoArgs& args, int width, int height, StudioSummary* s
   const Eigen::Vector3d end = a.motion.root_translation(a.motion.num_frames - 1);
   std::cout << "demo: " << clip_path << "\n"
             << "  " << a.skeleton.num_joints() - end_sites << " joints + " << end_sites << " end sites, "
-            << a.motion.num_frames << " frames at "
-            << a.motion.frame_rate << " Hz (" << a.motion.duration() << " s), units " << clip.unit_name
-            << (clip.unit_guessed ? " (guessed)" : "") << "\n"
+            << a.motion.num_frames << " frames at " << a.motion.frame_rate << " Hz (" << a.motion.duration()
+            << " s), units " << clip.unit_name << (clip.unit_guessed ? " (guessed)" : "") << "\n"
             << "  root travels " << (end - start).norm() << " m, pelvis height " << start.y() << " m at frame 0\n"
             << "  wrote " << glb << " (" << from_glb.motion.num_frames << " frames read back)\n"
             << "  wrote " << bvh << " (" << from_bvh.motion.num_frames << " frames read back)\n"
@@ -121,10 +120,10 @@ int RunDemo(const DemoArgs& args) {
   run.force = true;  // a fresh take every time: every stage runs
   run.size = "640x360";
   const int code = RunPipeline(run);
-  std::printf("  where the time went: formats + studio %.1f s (marker footage %.1f s, calibration footage %.1f s), "
-              "pipeline %.1f s; total %.1f s\n",
-              prepare_s, studio.render_seconds, studio.calibration_seconds, SecondsSince(t0) - prepare_s,
-              SecondsSince(t0));
+  std::printf(
+      "  where the time went: formats + studio %.1f s (marker footage %.1f s, calibration footage %.1f s), "
+      "pipeline %.1f s; total %.1f s\n",
+      prepare_s, studio.render_seconds, studio.calibration_seconds, SecondsSince(t0) - prepare_s, SecondsSince(t0));
   if (code == 0)
     std::printf("  open %s/report.html; the torus video is %s/torus.mp4\n", args.out.c_str(), args.out.c_str());
   return code;
@@ -133,11 +132,16 @@ int RunDemo(const DemoArgs& args) {
 }  // namespace
 
 void RegisterDemo(CLI::App& app, int* exit_code) {
-  auto* cmd = app.add_subcommand("demo", "The built-in default: a synthetic take of a shipped clip through every stage");
+  auto* cmd =
+      app.add_subcommand("demo", "The built-in default: a synthetic take of a shipped clip through every stage");
   auto args = std::make_shared<DemoArgs>();
   cmd->add_option("--out", args->out, "Output folder")->capture_default_str();
-  cmd->add_option("--seconds", args->seconds, "Length of the synthetic take, s")->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--cameras", args->cameras, "Cameras of the synthetic take")->capture_default_str()->check(CLI::Range(3, 64));
+  cmd->add_option("--seconds", args->seconds, "Length of the synthetic take, s")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--cameras", args->cameras, "Cameras of the synthetic take")
+      ->capture_default_str()
+      ->check(CLI::Range(3, 64));
   cmd->add_option("--size", args->size, "Camera image size WxH")->capture_default_str();
   cmd->add_option("--rig", args->rig, "Target rig preset (tall, child, stocky, longarms, pman)")->capture_default_str();
   cmd->callback([=]() { *exit_code = RunDemo(*args); });

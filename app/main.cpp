@@ -52,8 +52,7 @@ int main(int argc, char** argv) {
               << "  OpenCV " << MOCAP_OPENCV_VERSION << "\n"
               << "  Ceres " << MOCAP_CERES_VERSION << "\n"
               << "  OSMesa API " << MOCAP_MESA_VERSION << "\n"
-              << "  Eigen " << EIGEN_WORLD_VERSION << "." << EIGEN_MAJOR_VERSION << "." << EIGEN_MINOR_VERSION
-              << "\n";
+              << "  Eigen " << EIGEN_WORLD_VERSION << "." << EIGEN_MAJOR_VERSION << "." << EIGEN_MINOR_VERSION << "\n";
     {
       // The Mesa that renders is the one loaded now: ask it.
       std::unique_ptr<mocap::GlContext> context;

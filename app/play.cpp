@@ -8,8 +8,8 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -54,7 +54,8 @@ Status LoadMotion(const PlayArgs& a, Animation* anim, PmanWalkTruth* truth) {
     anim->name = "pman-walk";
     return PmanWalk(o, &anim->skeleton, &anim->motion, truth);
   }
-  if (a.motion.rfind("builtin:", 0) == 0) return Status::Error(a.motion + ": unknown builtin (have: builtin:pman-walk)");
+  if (a.motion.rfind("builtin:", 0) == 0)
+    return Status::Error(a.motion + ": unknown builtin (have: builtin:pman-walk)");
   return ReadAnimationFile(a.motion, anim);
 }
 
@@ -81,7 +82,8 @@ double PlantedFootError(const Skeleton& s, const Motion& m, const GroundSurface&
       }
     }
   } else {
-    for (const auto& c : summary.contacts) contacts.push_back({std::clamp(c.foot, 0, 1), {c.first_frame, c.last_frame}});
+    for (const auto& c : summary.contacts)
+      contacts.push_back({std::clamp(c.foot, 0, 1), {c.first_frame, c.last_frame}});
   }
   double worst = 0;
   *frames = 0;
@@ -101,8 +103,9 @@ double PlantedFootError(const Skeleton& s, const Motion& m, const GroundSurface&
 
 int Run(const PlayArgs& a, bool seconds_given) {
   if (a.window && !PlaybackWindow::Available())
-    return ReportError("play: --window: this build has no window support (configure with libsdl2-dev installed); "
-                       "render offscreen with --out VIDEO.mp4");
+    return ReportError(
+        "play: --window: this build has no window support (configure with libsdl2-dev installed); "
+        "render offscreen with --out VIDEO.mp4");
   if (a.window) {
     const char* x11 = std::getenv("DISPLAY");
     const char* wayland = std::getenv("WAYLAND_DISPLAY");
@@ -112,13 +115,14 @@ int Run(const PlayArgs& a, bool seconds_given) {
   if (a.out.empty() && !a.window) return ReportError("play: --out is required (or --window where a display exists)");
   int w = 0, h = 0;
   char x = 0, extra = 0;
-  if (std::sscanf(a.size.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w < 16 ||
-      h < 16 || w > 7680 || h > 4320)
+  if (std::sscanf(a.size.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w < 16 || h < 16 ||
+      w > 7680 || h > 4320)
     return ReportError("--size: '" + a.size + "' is not WxH within 16x16 .. 7680x4320");
   if (!(a.fps >= 1 && a.fps <= 240)) return ReportError("--fps: must be in [1, 240]");
   if (!(a.seconds > 0 && a.seconds <= 600)) return ReportError("--seconds: must be in (0, 600]");
   TorusCameraKind camera = TorusCameraKind::kFollow;
-  if (!ParseTorusCamera(a.camera, &camera)) return ReportError("--camera: '" + a.camera + "' must be follow, pov or orbit");
+  if (!ParseTorusCamera(a.camera, &camera))
+    return ReportError("--camera: '" + a.camera + "' must be follow, pov or orbit");
   if (!a.inset.empty() && a.inset != "pov") return ReportError("--inset: '" + a.inset + "' must be pov");
   if (a.jump != "space-time" && a.jump != "ballistic")
     return ReportError("--jump: '" + a.jump + "' must be space-time or ballistic");
@@ -163,8 +167,7 @@ int Run(const PlayArgs& a, bool seconds_given) {
   st = RetargetMotion(anim.skeleton, wrapped, anim.skeleton, ro, &played, &rs);
   if (!st.ok()) return ReportError(a.motion + ": retarget onto the torus: " + st.message());
   int planted = 0;
-  const double foot_mm =
-      PlantedFootError(anim.skeleton, played, ro.ground, rs, truth, ro.blend_frames / 2, &planted);
+  const double foot_mm = PlantedFootError(anim.skeleton, played, ro.ground, rs, truth, ro.blend_frames / 2, &planted);
 
   if (a.threads > 0) ::setenv("LP_NUM_THREADS", std::to_string(a.threads).c_str(), 1);
   std::unique_ptr<GlContext> context;
@@ -222,8 +225,8 @@ int Run(const PlayArgs& a, bool seconds_given) {
         Eigen::Vector3d p;
         const bool ok = player.JumpTowardsPixel(c.x, c.y, &p);
         if (ok)
-          std::printf("play: click at (%d, %d), t=%.3f s: jump towards (%.3f, %.3f, %.3f)\n", c.x, c.y,
-                      player.time(), p.x(), p.y(), p.z());
+          std::printf("play: click at (%d, %d), t=%.3f s: jump towards (%.3f, %.3f, %.3f)\n", c.x, c.y, player.time(),
+                      p.x(), p.y(), p.z());
         else
           std::printf("play: click at (%d, %d), t=%.3f s: no floor direction there\n", c.x, c.y, player.time());
         std::fflush(stdout);
@@ -289,11 +292,13 @@ int Run(const PlayArgs& a, bool seconds_given) {
 }  // namespace
 
 void RegisterPlay(CLI::App& app, int* exit_code) {
-  CLI::App* cmd =
-      app.add_subcommand("play", "Play a motion in the torus scene: offscreen to a video or PNG folder, or in a window");
+  CLI::App* cmd = app.add_subcommand(
+      "play", "Play a motion in the torus scene: offscreen to a video or PNG folder, or in a window");
   auto a = std::make_shared<PlayArgs>();
   cmd->add_option("MOTION", a->motion, "Motion: .bvh .glb .gltf, or builtin:pman-walk")->required();
-  cmd->add_option("--out", a->out, "Output (optional with --window): VIDEO.mp4 (H.264, else mp4v), .mkv (FFV1), .avi (MJPG), or a PNG folder");
+  cmd->add_option(
+      "--out", a->out,
+      "Output (optional with --window): VIDEO.mp4 (H.264, else mp4v), .mkv (FFV1), .avi (MJPG), or a PNG folder");
   cmd->add_option("--size", a->size, "Image size WxH (default 640x360)");
   CLI::Option* seconds = cmd->add_option(
       "--seconds", a->seconds,
@@ -317,8 +322,9 @@ void RegisterPlay(CLI::App& app, int* exit_code) {
       ->delimiter(',');
   cmd->add_flag("--no-jump", a->no_jump, "No automatic jump out of the ball's way (a click in the window still jumps)");
   cmd->add_flag("--no-foot-ik", a->no_foot_ik, "Skip the retarget's foot IK on the torus floor");
-  cmd->add_flag("--window", a->window,
-                "Play in a window as well (needs a display): click the floor to jump there, C camera, space pause, Esc quit");
+  cmd->add_flag(
+      "--window", a->window,
+      "Play in a window as well (needs a display): click the floor to jump there, C camera, space pause, Esc quit");
   cmd->add_option("--report", a->report, "report.json to add the play entry to (default: none)");
   cmd->callback([a, exit_code, seconds]() { *exit_code = Run(*a, seconds->count() > 0); });
 }

@@ -710,7 +710,8 @@ Status RenderStills(const Animation& anim, const ReportHtmlOptions& o, std::vect
     TorusPlayer player;
     SkinnedMesh body;  // a clip with no skin gets a person's volume, as in `mocap play`
     if (anim.meshes.empty()) st = BuildHumanBody(anim.skeleton, {0.85f, 0.55f, 0.35f, 1.0f}, &body);
-    if (st.ok()) st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? std::vector<SkinnedMesh>{body} : anim.meshes);
+    if (st.ok())
+      st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? std::vector<SkinnedMesh>{body} : anim.meshes);
     std::vector<unsigned char> rgba(static_cast<size_t>(po.width) * po.height * 4);
     for (int i = 0; i < o.stills && st.ok(); ++i) {
       const double t = duration * (i + 0.5) / o.stills;
@@ -792,9 +793,8 @@ std::string LabelSection(Page* page, const Json& label) {
     std::vector<const Json*> runs;
     for (const Json& r : label["runs"])
       if (r.is_object() && std::isfinite(Number(&r, "confidence"))) runs.push_back(&r);
-    std::stable_sort(runs.begin(), runs.end(), [](const Json* a, const Json* b) {
-      return Number(a, "confidence") < Number(b, "confidence");
-    });
+    std::stable_sort(runs.begin(), runs.end(),
+                     [](const Json* a, const Json* b) { return Number(a, "confidence") < Number(b, "confidence"); });
     if (runs.size() > 10) runs.resize(10);
     if (!runs.empty()) {
       h += "<h3>least confident runs</h3><table><tr><th>column</th><th>label</th><th>frames</th>"

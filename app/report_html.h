@@ -48,22 +48,22 @@ struct ReportHtmlOptions {
   // The take folder; empty: the parent of the track entry's footage folder
   // (TAKE/videos) when that exists, else no truth.
   std::string take_dir;
-  int stills = 3;                            // torus stills, 0..12
+  int stills = 3;                             // torus stills, 0..12
   int still_width = 320, still_height = 180;  // px, 16..1920 x 16..1080
-  std::string still_camera = "follow";       // "follow" (third person), "orbit" (flies round the ring) or "pov"
-  int max_heatmap_columns = 600;             // frames are binned down to this many columns (worst per bin)
+  std::string still_camera = "follow";        // "follow" (third person), "orbit" (flies round the ring) or "pov"
+  int max_heatmap_columns = 600;              // frames are binned down to this many columns (worst per bin)
   bool IsValid(std::string* error) const;
 };
 
 struct ReportHtmlSummary {
-  std::string path;             // the report written
-  int sections = 0;             // sections with content
+  std::string path;  // the report written
+  int sections = 0;  // sections with content
   int sections_not_available = 0;
-  int charts = 0;               // inline SVGs
-  int stills = 0;               // PNGs embedded
+  int charts = 0;  // inline SVGs
+  int stills = 0;  // PNGs embedded
   int gates_passed = 0, gates_failed = 0;
-  bool truth = false;           // truth files were found and compared
-  double seconds = 0;           // wall time of WriteReportHtml
+  bool truth = false;  // truth files were found and compared
+  double seconds = 0;  // wall time of WriteReportHtml
   std::string OneLine() const;
 };
 

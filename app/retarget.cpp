@@ -31,9 +31,12 @@ Status ReadJointMapJson(const std::string& path, std::vector<std::pair<std::stri
   if (!j.is_object()) return FileError(path, "", "expected an object {\"target joint\": \"source joint\"}");
   out->clear();
   for (auto it = j.begin(); it != j.end(); ++it) {
-    if (it.value().is_null()) out->emplace_back(it.key(), "");
-    else if (it.value().is_string()) out->emplace_back(it.key(), it.value().get<std::string>());
-    else return FileError(path, it.key(), "value must be a source joint name or null");
+    if (it.value().is_null())
+      out->emplace_back(it.key(), "");
+    else if (it.value().is_string())
+      out->emplace_back(it.key(), it.value().get<std::string>());
+    else
+      return FileError(path, it.key(), "value must be a source joint name or null");
   }
   return Status::Ok();
 }
@@ -135,8 +138,10 @@ void RegisterRetarget(CLI::App& app, int* exit_code) {
     entry["vertical_scale"] = summary.vertical_scale;
     nlohmann::json contacts = nlohmann::json::array();
     for (const auto& c : summary.contacts)
-      contacts.push_back({{"foot", c.foot == 0 ? "left" : "right"}, {"first_frame", c.first_frame},
-                          {"last_frame", c.last_frame}, {"skate_mm", c.skate_mm}});
+      contacts.push_back({{"foot", c.foot == 0 ? "left" : "right"},
+                          {"first_frame", c.first_frame},
+                          {"last_frame", c.last_frame},
+                          {"skate_mm", c.skate_mm}});
     entry["contacts"] = contacts;
     entry["mean_skate_mm"] = summary.mean_skate_mm;
     entry["max_skate_mm"] = summary.max_skate_mm;

@@ -9,7 +9,8 @@
 namespace mocap::app {
 
 void RegisterRig(CLI::App& app, int* exit_code) {
-  CLI::App* cmd = app.add_subcommand("rig", "Writes a built-in skinned humanoid rig (tall, child, stocky, longarms, pman)");
+  CLI::App* cmd =
+      app.add_subcommand("rig", "Writes a built-in skinned humanoid rig (tall, child, stocky, longarms, pman)");
   auto preset = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto height = std::make_shared<double>(0.0);

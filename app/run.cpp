@@ -7,6 +7,8 @@
 // from it at the end (app/report_html.h). A stage whose outputs are
 // all newer than its inputs is skipped unless --force. Exit: 0, or the first
 // failing stage's code (1: its quality gate, said why; 2: bad input).
+#include "app/run.h"
+
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -21,7 +23,6 @@
 #include "app/commands.h"
 #include "app/report.h"
 #include "app/report_html.h"
-#include "app/run.h"
 
 extern char** environ;
 
@@ -86,20 +87,25 @@ int RunPipeline(const RunArgs& a) {
   std::vector<Stage> stages;
   if (!fs::is_regular_file(cameras, ec)) {
     const std::string made = d + "/cameras.yaml";
-    stages.push_back({"calibrate", {"calibrate", a.take, "--out", made, "--report", report},
-                      {a.take + "/calibration"}, {made}});
+    stages.push_back(
+        {"calibrate", {"calibrate", a.take, "--out", made, "--report", report}, {a.take + "/calibration"}, {made}});
     cameras = made;
   }
   stages.push_back({"track",
                     {"track", a.take, "--cameras", cameras, "--out", d + "/markers.c3d", "--report", report},
-                    {cameras, a.take + "/videos"}, {d + "/markers.c3d"}});
-  stages.push_back({"solve", {"solve", d + "/markers.c3d", "--out", d + "/solved.glb", "--report", report},
-                    {d + "/markers.c3d"}, {d + "/solved.glb"}});
-  stages.push_back({"retarget",
-                    {"retarget", d + "/solved.glb", "--to", a.rig, "--out", d + "/retargeted.glb"},  // report beside --out
-                    {d + "/solved.glb", a.rig}, {d + "/retargeted.glb"}});
-  std::vector<std::string> play = {"play", d + "/retargeted.glb", "--out", d + "/torus.mp4", "--size", a.size,
-                                   "--report", report};
+                    {cameras, a.take + "/videos"},
+                    {d + "/markers.c3d"}});
+  stages.push_back({"solve",
+                    {"solve", d + "/markers.c3d", "--out", d + "/solved.glb", "--report", report},
+                    {d + "/markers.c3d"},
+                    {d + "/solved.glb"}});
+  stages.push_back(
+      {"retarget",
+       {"retarget", d + "/solved.glb", "--to", a.rig, "--out", d + "/retargeted.glb"},  // report beside --out
+       {d + "/solved.glb", a.rig},
+       {d + "/retargeted.glb"}});
+  std::vector<std::string> play = {
+      "play", d + "/retargeted.glb", "--out", d + "/torus.mp4", "--size", a.size, "--report", report};
   if (a.seconds > 0) {
     play.push_back("--seconds");
     play.push_back(std::to_string(a.seconds));
@@ -122,17 +128,24 @@ int RunPipeline(const RunArgs& a) {
     total += secs;
     timing.push_back({{"stage", s.name}, {"seconds", secs}, {"exit_code", code}});
     std::printf("  [%zu/%zu] %-9s %7.1f s%s\n", i + 1, stages.size(), s.name.c_str(), secs,
-                code == 0 ? "" : code == 1 ? "  FAILED its quality gate" : "  FAILED");
+                code == 0   ? ""
+                : code == 1 ? "  FAILED its quality gate"
+                            : "  FAILED");
     std::fflush(stdout);
     if (code != 0) {
       // The stage has printed its one line on stderr; the progress line on
       // stdout above says which stage stopped.
-      (void)UpdateReportStage(report, {{"stage", "run"}, {"status", "failed"}, {"take", a.take}, {"failed_stage", s.name},
-                                       {"stages", timing}, {"seconds", total}});
+      (void)UpdateReportStage(report, {{"stage", "run"},
+                                       {"status", "failed"},
+                                       {"take", a.take},
+                                       {"failed_stage", s.name},
+                                       {"stages", timing},
+                                       {"seconds", total}});
       return code == 1 ? 1 : 2;
     }
   }
-  if (Status st = UpdateReportStage(report, {{"stage", "run"}, {"status", "ok"}, {"take", a.take}, {"stages", timing}, {"seconds", total}});
+  if (Status st = UpdateReportStage(
+          report, {{"stage", "run"}, {"status", "ok"}, {"take", a.take}, {"stages", timing}, {"seconds", total}});
       !st.ok())
     return ReportError(st.message());
   if (a.html) {
@@ -156,7 +169,8 @@ int RunPipeline(const RunArgs& a) {
 
 void RegisterRun(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<RunArgs>();
-  CLI::App* cmd = app.add_subcommand("run", "Every stage of a take: calibrate (if needed), track, solve, retarget, play");
+  CLI::App* cmd =
+      app.add_subcommand("run", "Every stage of a take: calibrate (if needed), track, solve, retarget, play");
   cmd->add_option("TAKE", args->take, "Take folder (CONTRACT.md layout)")->required();
   cmd->add_option("--to", args->rig, "Target rig (.glb), e.g. from `mocap rig --preset stocky`")->required();
   cmd->add_option("--out", args->out, "Output folder: every stage's output and report.json")->required();

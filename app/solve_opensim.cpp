@@ -124,15 +124,15 @@ int RunOpenSimSolve(const OpenSimSolveArgs& args) {
                                                    {"unit", "count"},
                                                    {"passed", starved == 0}}});
   entry["ms_per_frame"] = summary.frames > 0 ? 1e3 * summary.seconds / summary.frames : 0.0;
-  const std::string report =
-      (std::filesystem::path(out).parent_path() / "report.json").string();
+  const std::string report = (std::filesystem::path(out).parent_path() / "report.json").string();
   if (Status s = UpdateReportStage(report, entry); !s.ok()) return ReportError(s.message());
 
   std::printf("solve (OpenSim IK, %s): %s\n  wrote %s, %s, %s\n", model.name.c_str(), summary.OneLine().c_str(),
               out.c_str(), errors_path.c_str(), report.c_str());
   if (!pass) {
-    std::fprintf(stderr, "mocap: solve: quality gate failed: worst frame marker RMS %.2f mm (gate %.2f mm), %d frames "
-                         "with fewer than 3 markers\n",
+    std::fprintf(stderr,
+                 "mocap: solve: quality gate failed: worst frame marker RMS %.2f mm (gate %.2f mm), %d frames "
+                 "with fewer than 3 markers\n",
                  1e3 * summary.worst_rms, 1e3 * args.max_rms_m, starved);
     return 1;
   }

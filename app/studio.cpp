@@ -1,18 +1,20 @@
 // `mocap studio --motion M --out TAKE ...`: synthetic marker footage + truth (playback/studio.h).
+#include "playback/studio.h"
+
 #include <unistd.h>
 
 #include <cstdio>
 #include <iostream>
 
 #include "app/commands.h"
-#include "playback/studio.h"
 
 namespace mocap::app {
 
 void RegisterStudio(CLI::App& app, int* exit_code) {
-  auto* cmd = app.add_subcommand(
-      "studio", "Render synthetic marker footage of a motion (BVH, GLB, or C3D/TRC markers) from N cameras, "
-                "the AprilTag calibration footage and the ground truth, as a take folder");
+  auto* cmd =
+      app.add_subcommand("studio",
+                         "Render synthetic marker footage of a motion (BVH, GLB, or C3D/TRC markers) from N cameras, "
+                         "the AprilTag calibration footage and the ground truth, as a take folder");
   auto o = std::make_shared<StudioOptions>();
   auto size = std::make_shared<std::string>("1280x1024");
   auto no_calibration = std::make_shared<bool>(false);

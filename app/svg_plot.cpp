@@ -7,7 +7,6 @@
 namespace mocap::app {
 namespace {
 
-
 std::string Num(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.1f", v);
@@ -31,8 +30,8 @@ struct Frame {  // the plot area inside the margins, in SVG pixels (title row, l
 
 std::string Open(int width, int height, const std::string& title) {
   std::string s = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + std::to_string(width) + "\" height=\"" +
-                  std::to_string(height) + "\" viewBox=\"0 0 " + std::to_string(width) + " " +
-                  std::to_string(height) + "\" font-family=\"sans-serif\" font-size=\"11\" role=\"img\">";
+                  std::to_string(height) + "\" viewBox=\"0 0 " + std::to_string(width) + " " + std::to_string(height) +
+                  "\" font-family=\"sans-serif\" font-size=\"11\" role=\"img\">";
   s += "<title>" + XmlEscape(title) + "</title>";
   s += "<text x=\"8\" y=\"16\" font-size=\"13\" font-weight=\"bold\">" + XmlEscape(title) + "</text>";
   return s;
@@ -89,9 +88,9 @@ std::string Legend(const std::vector<LineSeries>& series, double x, double y) {
 
 std::string HLine(const Frame& f, double v, const std::string& label) {
   if (!std::isfinite(v)) return "";
-  return "<line x1=\"" + Num(f.left) + "\" x2=\"" + Num(f.right) + "\" y1=\"" + Num(f.Y(v)) + "\" y2=\"" +
-         Num(f.Y(v)) + "\" stroke=\"#c00\" stroke-dasharray=\"6 3\"/><text x=\"" + Num(f.right - 4) + "\" y=\"" +
-         Num(f.Y(v) - 4) + "\" text-anchor=\"end\" fill=\"#c00\">" + XmlEscape(label) + "</text>";
+  return "<line x1=\"" + Num(f.left) + "\" x2=\"" + Num(f.right) + "\" y1=\"" + Num(f.Y(v)) + "\" y2=\"" + Num(f.Y(v)) +
+         "\" stroke=\"#c00\" stroke-dasharray=\"6 3\"/><text x=\"" + Num(f.right - 4) + "\" y=\"" + Num(f.Y(v) - 4) +
+         "\" text-anchor=\"end\" fill=\"#c00\">" + XmlEscape(label) + "</text>";
 }
 
 void Range(double v, double* lo, double* hi) {
@@ -135,11 +134,21 @@ std::string XmlEscape(const std::string& text) {
   out.reserve(text.size());
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
       default:
         // Control characters are not allowed in XML 1.0 text.
         out += (static_cast<unsigned char>(c) < 0x20 && c != '\n' && c != '\t') ? ' ' : c;
@@ -245,15 +254,14 @@ std::string RenderBarChart(const BarChart& c) {
     }
     const double cx = f.left + (i + 0.5) * slot;
     if (rotate)
-      s += "<text transform=\"translate(" + Num(cx + 3) + " " + Num(f.bottom + 6) +
-           ") rotate(60)\" font-size=\"9\">" + XmlEscape(c.categories[i]) + "</text>";
+      s += "<text transform=\"translate(" + Num(cx + 3) + " " + Num(f.bottom + 6) + ") rotate(60)\" font-size=\"9\">" +
+           XmlEscape(c.categories[i]) + "</text>";
     else
       s += "<text x=\"" + Num(cx) + "\" y=\"" + Num(f.bottom + 15) + "\" text-anchor=\"middle\">" +
            XmlEscape(c.categories[i]) + "</text>";
   }
   s += HLine(f, c.hline, c.hline_label);
-  if (c.series.size() > 1 || (!c.series.empty() && !c.series[0].name.empty()))
-    s += Legend(c.series, f.left, 32);
+  if (c.series.size() > 1 || (!c.series.empty() && !c.series[0].name.empty())) s += Legend(c.series, f.left, 32);
   return s + "</svg>";
 }
 
@@ -327,8 +335,8 @@ std::string RenderHeatmap(const Heatmap& m) {
     // colour bar at the right
     const double bx = right + 10, bh = std::max(40.0, bottom - top);
     for (int k = 0; k < kSteps; ++k)
-      s += "<rect x=\"" + Num(bx) + "\" y=\"" + Num(top + bh * (kSteps - 1 - k) / kSteps) + "\" width=\"12\" height=\"" +
-           Num(bh / kSteps + 0.5) + "\" fill=\"" + Ramp((k + 0.5) / kSteps) + "\"/>";
+      s += "<rect x=\"" + Num(bx) + "\" y=\"" + Num(top + bh * (kSteps - 1 - k) / kSteps) +
+           "\" width=\"12\" height=\"" + Num(bh / kSteps + 0.5) + "\" fill=\"" + Ramp((k + 0.5) / kSteps) + "\"/>";
     s += "<text x=\"" + Num(bx + 15) + "\" y=\"" + Num(top + 9) + "\">" + TickLabel(m.v_max, span / 10) + "</text>";
     s += "<text x=\"" + Num(bx + 15) + "\" y=\"" + Num(top + bh) + "\">" + TickLabel(m.v_min, span / 10) + "</text>";
     s += "<text x=\"" + Num(bx) + "\" y=\"" + Num(top + bh + 14) + "\">" + XmlEscape(m.unit) + "</text>";

@@ -48,8 +48,8 @@ struct BarChart {
   int width = 640, height = 220;
   std::vector<std::string> categories;
   // Grouped bars: one value per category in each series.
-  std::vector<LineSeries> series;  // only name, y and color are used
-  double hline = std::numeric_limits<double>::quiet_NaN();         // budget line; NaN: none
+  std::vector<LineSeries> series;                           // only name, y and color are used
+  double hline = std::numeric_limits<double>::quiet_NaN();  // budget line; NaN: none
   std::string hline_label;
 };
 std::string RenderBarChart(const BarChart& chart);
@@ -65,8 +65,8 @@ struct Heatmap {
   int row_height = 11;
   std::vector<std::string> rows;
   int columns = 0;
-  std::vector<double> values;  // row-major, rows.size() * columns
-  double x0 = 0, x_step = 1;   // x value of column c: x0 + c * x_step (for the axis)
+  std::vector<double> values;                               // row-major, rows.size() * columns
+  double x0 = 0, x_step = 1;                                // x value of column c: x0 + c * x_step (for the axis)
   std::vector<std::pair<std::string, std::string>> legend;  // (name, colour) for categorical
   double v_min = 0, v_max = 1;
 };

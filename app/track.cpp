@@ -210,9 +210,9 @@ int Run(const Args& a) {
   if (Status s = WriteMarkerFile(out, markers); !s.ok()) return ReportError(s.message());
   if (Status s = UpdateReportStage(report_path, entry); !s.ok()) return ReportError(s.message());
   std::cout << summary.matching.OneLine() << "\n"
-            << (summary.labeller == "tracklets" ? "labelling by tracklets (" + summary.first_labeller_error +
-                                                          "): " + summary.tracklets.OneLine()
-                                                    : summary.labelling.OneLine())
+            << (summary.labeller == "tracklets"
+                    ? "labelling by tracklets (" + summary.first_labeller_error + "): " + summary.tracklets.OneLine()
+                    : summary.labelling.OneLine())
             << "\n"
             << summary.gaps.OneLine() << "\n"
             << (a.model_fill ? model_fill.OneLine() + "\n" : std::string()) << summary.OneLine() << "\nwrote " << out

@@ -37,8 +37,8 @@ int Run(const Args& a) {
   Status status = ReadCameraRig(a.calib, &rig);
   if (!status.ok()) return ReportError(status.message());
   if (a.sources.size() != rig.cameras.size())
-    return ReportError("--points2d: " + std::to_string(a.sources.size()) + " sources given, but " + a.calib +
-                       " has " + std::to_string(rig.cameras.size()) +
+    return ReportError("--points2d: " + std::to_string(a.sources.size()) + " sources given, but " + a.calib + " has " +
+                       std::to_string(rig.cameras.size()) +
                        " cameras: give one per camera, in the calibration's order");
   std::vector<std::string> layout;
   if (!KeypointLayout(a.keypoints, &layout)) {
@@ -116,7 +116,9 @@ void RegisterTriangulate(CLI::App& app, int* exit_code) {
   cmd->add_option("--min-cameras", a->min_cameras, "Fewest cameras for a point")
       ->capture_default_str()
       ->check(CLI::Range(2, 64));
-  cmd->add_option("--fps", a->fps, "Frame rate of the 2D frames (Hz)")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--fps", a->fps, "Frame rate of the 2D frames (Hz)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--max-gap", a->max_gap, "Fill gaps up to this many frames by cubic interpolation (0: none)")
       ->capture_default_str()
       ->check(CLI::Range(0, 1000000));

@@ -39,9 +39,9 @@
 namespace mocap {
 
 struct BenchTableOptions {
-  std::string filter;        // ECMAScript regex searched in each row id; empty = every row
-  double min_time_s = 1.0;   // Google Benchmark's minimum measuring time per case, seconds; (0, 60]
-  bool progress = false;     // one line per finished case on stderr
+  std::string filter;       // ECMAScript regex searched in each row id; empty = every row
+  double min_time_s = 1.0;  // Google Benchmark's minimum measuring time per case, seconds; (0, 60]
+  bool progress = false;    // one line per finished case on stderr
   bool IsValid(std::string* error) const;
 };
 
@@ -50,15 +50,15 @@ struct BenchTableOptions {
 // below 1 is expected; kind "rival": another way to do the same job (OpenCV's
 // routine, a plain Ceres solve), where a ratio above 1 means ours is faster.
 struct BenchRowSpec {
-  std::string id;             // e.g. "detection/simple-blob"; what --filter searches
-  std::string stage;          // what ours measures, in words
-  std::string unit;           // of both figures, e.g. "camera-frames/s"
-  std::string ours_case;      // Google Benchmark name without "/real_time", e.g. "BM_BlobDetect"
-  std::string baseline;       // the baseline in words
+  std::string id;         // e.g. "detection/simple-blob"; what --filter searches
+  std::string stage;      // what ours measures, in words
+  std::string unit;       // of both figures, e.g. "camera-frames/s"
+  std::string ours_case;  // Google Benchmark name without "/real_time", e.g. "BM_BlobDetect"
+  std::string baseline;   // the baseline in words
   std::string baseline_case;
-  std::string kind;           // "floor" or "rival"
-  std::string counter;        // "items_per_second" or "bytes_per_second"
-  double scale = 1;           // figure = counter x scale (1e-6 for MB/s)
+  std::string kind;     // "floor" or "rival"
+  std::string counter;  // "items_per_second" or "bytes_per_second"
+  double scale = 1;     // figure = counter x scale (1e-6 for MB/s)
 };
 
 const std::vector<BenchRowSpec>& BenchRowSpecs();
@@ -66,11 +66,11 @@ const std::vector<BenchRowSpec>& BenchRowSpecs();
 struct BenchRow {
   BenchRowSpec spec;
   bool ok = false;
-  std::string error;          // why it could not be measured (when !ok)
-  std::string label;          // what the ours case said of itself (Google Benchmark's label), often ""
-  double ours = 0;            // spec.unit
-  double baseline = 0;        // spec.unit
-  double ratio = 0;           // ours / baseline
+  std::string error;    // why it could not be measured (when !ok)
+  std::string label;    // what the ours case said of itself (Google Benchmark's label), often ""
+  double ours = 0;      // spec.unit
+  double baseline = 0;  // spec.unit
+  double ratio = 0;     // ours / baseline
   // Peak memory: the resident memory each case added at its peak over what the
   // process held before it (freed heap trimmed, the kernel's high-water mark
   // reset between cases), MB; -1 when the kernel allows no reset. A case that
@@ -84,7 +84,7 @@ struct RealTimeFactor {
   static constexpr int kCameras = 8;
   static constexpr double kTakeFps = 120;
   bool ok = false;
-  std::string missing;        // why not computed (a stage not selected or not measured)
+  std::string missing;  // why not computed (a stage not selected or not measured)
   // The terms of the sum, milliseconds per take frame, in the formula's order.
   std::vector<std::pair<std::string, double>> per_frame_ms;
   double total_ms = 0;
@@ -93,18 +93,18 @@ struct RealTimeFactor {
 };
 
 struct BenchMachine {
-  std::string cpu_model;      // /proc/cpuinfo "model name"
-  int cores = 0;              // std::thread::hardware_concurrency
+  std::string cpu_model;              // /proc/cpuinfo "model name"
+  int cores = 0;                      // std::thread::hardware_concurrency
   double load_before[3] = {0, 0, 0};  // getloadavg: 1, 5, 15 minutes
   double load_after[3] = {0, 0, 0};
 };
 
 struct BenchTable {
   double min_time_s = 0;
-  double wall_s = 0;          // the whole run
-  double rest_mb = 0;         // resident memory of the process before the first case, MB
+  double wall_s = 0;   // the whole run
+  double rest_mb = 0;  // resident memory of the process before the first case, MB
   BenchMachine machine;
-  std::vector<BenchRow> rows; // the selected rows, in BenchRowSpecs order
+  std::vector<BenchRow> rows;  // the selected rows, in BenchRowSpecs order
   RealTimeFactor realtime;
   int rows_failed() const;
   std::string OneLine() const;

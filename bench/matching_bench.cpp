@@ -94,8 +94,8 @@ void BM_MatchingBaselineCvTriangulatePairs(benchmark::State& state) {
   for (int c = 0; c < n; ++c) {
     const Camera& cam = d.rig.cameras[c];
     cv::eigen2cv(cam.K, k[c]);
-    dist[c] = (cv::Mat_<double>(1, 5) << cam.distortion[0], cam.distortion[1], cam.distortion[2],
-               cam.distortion[3], cam.distortion[4]);
+    dist[c] = (cv::Mat_<double>(1, 5) << cam.distortion[0], cam.distortion[1], cam.distortion[2], cam.distortion[3],
+               cam.distortion[4]);
     Eigen::Matrix<double, 3, 4> rt;
     rt.leftCols<3>() = cam.cam_from_world.rotation.toRotationMatrix();
     rt.col(3) = cam.cam_from_world.translation;

@@ -12,9 +12,9 @@
 
 #include "data/kinematics.h"
 #include "data/model_files.h"
+#include "data/procedural_body.h"
 #include "playback/camera_view.h"
 #include "playback/gl_context.h"
-#include "data/procedural_body.h"
 #include "playback/render_target.h"
 #include "playback/renderer.h"
 #include "playback/skinning.h"

@@ -55,8 +55,8 @@ void BM_StudioMarkerFrame(benchmark::State& state) {
     imager.Render(s.positions, s.truth, s.capsules, {}, grey.data(), &views);
     benchmark::DoNotOptimize(grey.data());
   }
-  state.counters["camera_frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                              benchmark::Counter::kIsRate);
+  state.counters["camera_frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_StudioMarkerFrame)->Args({1280, 1024})->Args({640, 480})->UseRealTime();
 
@@ -67,8 +67,8 @@ void BM_StudioClearFloor(benchmark::State& state) {
     benchmark::DoNotOptimize(grey.data());
     benchmark::ClobberMemory();
   }
-  state.counters["camera_frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                              benchmark::Counter::kIsRate);
+  state.counters["camera_frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_StudioClearFloor)->Args({1280, 1024})->Args({640, 480})->UseRealTime();
 

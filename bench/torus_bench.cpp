@@ -67,7 +67,8 @@ BENCHMARK(BM_TorusFrame)
     ->Args({1280, 720, 0})
     ->Args({1280, 720, 1})
     ->Args({1280, 720, 2})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_TorusClearReadBackFloor(benchmark::State& state) {
   if (TorusBenchContext() == nullptr || !TorusBenchContext()->MakeCurrent().ok()) {

@@ -160,8 +160,7 @@ Status BlobDetector::Detect(const uint8_t* data, int width, int height, int stri
 
   for (int c = 0; c < num_components; ++c) {
     Blob blob;
-    if (Measure(data, width, height, stride, start_[c], start_[c + 1] - start_[c], &blob, &st))
-      blobs->push_back(blob);
+    if (Measure(data, width, height, stride, start_[c], start_[c + 1] - start_[c], &blob, &st)) blobs->push_back(blob);
   }
   return Status::Ok();
 }
@@ -178,8 +177,8 @@ double Circularity(double xx, double yy, double xy) {
 }
 }  // namespace
 
-bool BlobDetector::Measure(const uint8_t* data, int width, int height, int stride, int first, int count,
-                           Blob* blob, BlobStats* st) {
+bool BlobDetector::Measure(const uint8_t* data, int width, int height, int stride, int first, int count, Blob* blob,
+                           BlobStats* st) {
   const BlobOptions& o = options_;
   // Binary moments of the thresholded pixels, from the runs in closed form.
   double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
@@ -235,9 +234,7 @@ bool BlobDetector::Measure(const uint8_t* data, int width, int height, int strid
     std::memset(&own_[static_cast<size_t>(r.y - wy0) * ww + (r.x0 - wx0)], 1, r.x1 - r.x0);
   }
   const bool masked = !mask_.empty();
-  auto usable = [&](int x, int y) {
-    return !masked || mask_[static_cast<size_t>(y) * width + x] == 0;
-  };
+  auto usable = [&](int x, int y) { return !masked || mask_[static_cast<size_t>(y) * width + x] == 0; };
 
   // One pass over the window: the background ring (the window's outer pixels
   // on the sides not clipped by the image, other blobs left out) and whether
@@ -319,12 +316,11 @@ bool BlobDetector::Measure(const uint8_t* data, int width, int height, int strid
   return true;
 }
 
-Status StaticMaskFromFrames(const std::vector<const uint8_t*>& frames, int width, int height, int stride,
-                            int threshold, int dilate, std::vector<uint8_t>* mask) {
+Status StaticMaskFromFrames(const std::vector<const uint8_t*>& frames, int width, int height, int stride, int threshold,
+                            int dilate, std::vector<uint8_t>* mask) {
   if (frames.empty() || frames.size() > 1024 || !mask)
     return Status::Error("static mask: need 1..1024 frames and an output");
-  if (width <= 0 || height <= 0 || stride < width || threshold < 0 || threshold > 254 || dilate < 0 ||
-      dilate > 64)
+  if (width <= 0 || height <= 0 || stride < width || threshold < 0 || threshold > 254 || dilate < 0 || dilate > 64)
     return Status::Error("static mask: bad arguments (size <= 0, stride < width, threshold or dilate out of range)");
   for (const uint8_t* f : frames)
     if (!f) return Status::Error("static mask: a null frame");

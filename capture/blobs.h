@@ -41,38 +41,38 @@
 namespace mocap {
 
 struct BlobOptions {
-  int threshold = 50;          // grey level; pixels strictly above it seed blobs (0..254)
-  double background = -1;      // grey level; < 0: estimated per blob from the ring around it
-  int min_area = 3;            // pixels over threshold, inclusive
-  int max_area = 5000;         // pixels over threshold, inclusive
+  int threshold = 50;            // grey level; pixels strictly above it seed blobs (0..254)
+  double background = -1;        // grey level; < 0: estimated per blob from the ring around it
+  int min_area = 3;              // pixels over threshold, inclusive
+  int max_area = 5000;           // pixels over threshold, inclusive
   double min_circularity = 0.5;  // sqrt(minor / major second moment), (0..1]; 0 = no gate
-  int margin = 2;              // pixels between the thresholded blob and its background ring (1..8)
-  double window_pad = 1;       // pixels: the centroid disc's radius is sqrt(area / pi) + window_pad
-                               // (0.5..margin); larger takes in more noise, smaller cuts dim rims
-  int saturation = 255;        // grey level counted as saturated
+  int margin = 2;                // pixels between the thresholded blob and its background ring (1..8)
+  double window_pad = 1;         // pixels: the centroid disc's radius is sqrt(area / pi) + window_pad
+                                 // (0.5..margin); larger takes in more noise, smaller cuts dim rims
+  int saturation = 255;          // grey level counted as saturated
   bool reject_saturated = false;
   bool reject_border = false;  // drop blobs whose thresholded pixels touch the image edge
   bool IsValid(std::string* error) const;
 };
 
 struct Blob {
-  double x = 0, y = 0;     // grey-weighted centroid, pixels (OpenCV convention)
-  double radius = 0;       // pixels: 2 sqrt((mxx + myy) / 2) of the grey-weighted second
-                           // moments, exact for a uniform disc
-  double mass = 0;         // sum of (I - background) over the centroid disc, grey levels * pixels
-  double peak = 0;         // brightest grey level of the blob
-  double background = 0;   // grey level used
-  double circularity = 0;  // sqrt(lambda_min / lambda_max) of the grey-weighted moments, (0..1]
-  double quality = 0;      // (0..1]: circularity, halved at the border or when crowded,
-                           // x0.8 when saturated. A clear studio marker scores 0.8-1 (the
-                           // perspective of a sphere near the image corners elongates it),
-                           // a half-occluded one about 0.6
-  int area = 0;            // pixels over threshold
+  double x = 0, y = 0;                 // grey-weighted centroid, pixels (OpenCV convention)
+  double radius = 0;                   // pixels: 2 sqrt((mxx + myy) / 2) of the grey-weighted second
+                                       // moments, exact for a uniform disc
+  double mass = 0;                     // sum of (I - background) over the centroid disc, grey levels * pixels
+  double peak = 0;                     // brightest grey level of the blob
+  double background = 0;               // grey level used
+  double circularity = 0;              // sqrt(lambda_min / lambda_max) of the grey-weighted moments, (0..1]
+  double quality = 0;                  // (0..1]: circularity, halved at the border or when crowded,
+                                       // x0.8 when saturated. A clear studio marker scores 0.8-1 (the
+                                       // perspective of a sphere near the image corners elongates it),
+                                       // a half-occluded one about 0.6
+  int area = 0;                        // pixels over threshold
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // bounding box of the thresholded pixels, inclusive
-  bool saturated = false;  // some pixel >= options.saturation
-  bool border = false;     // thresholded pixels touch the image edge (centroid biased inwards)
-  bool crowded = false;    // another blob's thresholded pixels lie within `margin` px of this
-                           // one's (left out of the centroid; its dim rim may still bias it)
+  bool saturated = false;              // some pixel >= options.saturation
+  bool border = false;                 // thresholded pixels touch the image edge (centroid biased inwards)
+  bool crowded = false;                // another blob's thresholded pixels lie within `margin` px of this
+                                       // one's (left out of the centroid; its dim rim may still bias it)
 };
 
 struct BlobStats {
@@ -90,7 +90,10 @@ class BlobDetector {
   // Pixels with a nonzero mask byte are ignored (static reflections, lamps).
   // The mask must match the size of the frames later passed to Detect.
   Status SetStaticMask(const uint8_t* mask, int width, int height, int stride);
-  void ClearStaticMask() { mask_.clear(); mask_width_ = mask_height_ = 0; }
+  void ClearStaticMask() {
+    mask_.clear();
+    mask_width_ = mask_height_ = 0;
+  }
 
   // Detects the blobs of one grey frame (width x height bytes, rows `stride`
   // bytes apart, caller-owned) into *blobs (cleared first), in raster order of
@@ -114,17 +117,17 @@ class BlobDetector {
   // Scratch, reused across frames.
   std::vector<Run> runs_;
   std::vector<int> parent_;
-  std::vector<int> order_;     // run indices grouped by component
-  std::vector<int> start_;     // per component: first index into order_
-  std::vector<int> root_of_;   // per run: compact component id
-  std::vector<uint8_t> own_;   // window-sized: 1 where the pixel belongs to the blob measured
+  std::vector<int> order_;    // run indices grouped by component
+  std::vector<int> start_;    // per component: first index into order_
+  std::vector<int> root_of_;  // per run: compact component id
+  std::vector<uint8_t> own_;  // window-sized: 1 where the pixel belongs to the blob measured
 };
 
 // A static mask from N frames of a scene without markers moving through it
 // (or with them moving, N >= 3): the per-pixel median of the frames over
 // `threshold`, dilated by `dilate` pixels (Chebyshev). mask is width*height
 // bytes, 255 = ignore. frames[i] points at width x height bytes, `stride` apart.
-Status StaticMaskFromFrames(const std::vector<const uint8_t*>& frames, int width, int height, int stride,
-                            int threshold, int dilate, std::vector<uint8_t>* mask);
+Status StaticMaskFromFrames(const std::vector<const uint8_t*>& frames, int width, int height, int stride, int threshold,
+                            int dilate, std::vector<uint8_t>* mask);
 
 }  // namespace mocap

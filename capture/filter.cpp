@@ -105,8 +105,8 @@ Status ButterworthFilter(const ButterworthOptions& options, MarkerTrajectories* 
   const std::vector<Biquad> sections = DesignButterworthLowPass(options.order, pass_cutoff_hz, m.frame_rate);
   // Two periods of the cutoff: the transient of a step (the steady-state start
   // cannot match a slope) has died to well under 1% by then.
-  const int pad = std::max(PadLength(options.order),
-                           static_cast<int>(std::min(1e6, std::ceil(2 * m.frame_rate / pass_cutoff_hz))));
+  const int pad =
+      std::max(PadLength(options.order), static_cast<int>(std::min(1e6, std::ceil(2 * m.frame_rate / pass_cutoff_hz))));
   if (sections.empty()) return Status::Error("butterworth filter: no design for these options");
   const int min_run = options.min_run_samples > 0 ? options.min_run_samples : PadLength(options.order) + 1;
   int touched = 0;

@@ -35,10 +35,10 @@
 namespace mocap {
 
 struct ButterworthOptions {
-  double cutoff_hz = 6;          // the cascade's -3 dB frequency, Hz; > 0 and < half the frame rate
-  int order = 2;                 // of one pass; even, 2..8
+  double cutoff_hz = 6;            // the cascade's -3 dB frequency, Hz; > 0 and < half the frame rate
+  int order = 2;                   // of one pass; even, 2..8
   bool correct_for_passes = true;  // Winter's correction (above); false: -3 dB of one pass at cutoff_hz
-  int min_run_samples = 0;       // runs shorter are untouched; 0 = auto: 3 * (order + 1) + 1
+  int min_run_samples = 0;         // runs shorter are untouched; 0 = auto: 3 * (order + 1) + 1
   bool IsValid(std::string* error) const;
 };
 

@@ -38,8 +38,7 @@ struct Similarity {
   Eigen::Vector3d operator*(const Eigen::Vector3d& p) const { return c * (r * p) + t; }
 };
 
-Similarity FitSimilarity(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
-                         bool scale) {
+Similarity FitSimilarity(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst, bool scale) {
   Similarity s;
   const int n = static_cast<int>(src.size());
   Eigen::Vector3d ms = Eigen::Vector3d::Zero(), md = Eigen::Vector3d::Zero();
@@ -64,15 +63,15 @@ Similarity FitSimilarity(const std::vector<Eigen::Vector3d>& src, const std::vec
 struct PosedTemplate {
   const Skeleton* skeleton = nullptr;
   const MarkerSet* markers = nullptr;
-  std::vector<int> segment;               // per marker
-  std::vector<Eigen::Vector3d> local_t;   // rest parent-to-joint translation (parent frame, rest)
+  std::vector<int> segment;              // per marker
+  std::vector<Eigen::Vector3d> local_t;  // rest parent-to-joint translation (parent frame, rest)
   std::vector<Eigen::Quaterniond> local_q;
   std::vector<std::vector<int>> subtree;  // joints in each joint's subtree (itself first)
   std::vector<bool> trunk;                // on the path root -> highest rest joint
   double scale = 1;
-  std::vector<Eigen::Matrix3d> w;         // world rotation per joint
-  std::vector<Eigen::Vector3d> p;         // world position per joint
-  std::vector<Eigen::Vector3d> marker;    // world marker positions
+  std::vector<Eigen::Matrix3d> w;       // world rotation per joint
+  std::vector<Eigen::Vector3d> p;       // world position per joint
+  std::vector<Eigen::Vector3d> marker;  // world marker positions
 
   void Init(const Skeleton& sk, const MarkerSet& ms) {
     skeleton = &sk;
@@ -198,12 +197,12 @@ struct InitFit {
   double rms = INFINITY;   // over assigned markers
   int assigned = 0;
   double scale = 0, yaw = 0;
-  std::vector<int> assign;                 // per marker: point index or -1
+  std::vector<int> assign;                    // per marker: point index or -1
   std::vector<Eigen::Vector3d> template_pos;  // fitted marker positions
 };
 
-void Iterate(PosedTemplate* t, const std::vector<Eigen::Vector3d>& pts, int first, int last, int total,
-             double gate0, double gate1, const std::vector<int>* fixed = nullptr) {
+void Iterate(PosedTemplate* t, const std::vector<Eigen::Vector3d>& pts, int first, int last, int total, double gate0,
+             double gate1, const std::vector<int>* fixed = nullptr) {
   const int nj = t->skeleton->num_joints();
   const int n = static_cast<int>(t->segment.size());
   for (int it = first; it < last; ++it) {
@@ -250,8 +249,7 @@ InitFit Evaluate(const PosedTemplate& t, const std::vector<Eigen::Vector3d>& pts
   return f;
 }
 
-InitFit FitTemplate(const PosedTemplate& standing, const std::vector<Eigen::Vector3d>& pts,
-                    const LabellingOptions& o) {
+InitFit FitTemplate(const PosedTemplate& standing, const std::vector<Eigen::Vector3d>& pts, const LabellingOptions& o) {
   InitFit best;
   if (pts.size() < 4) return best;
   const Extent ec = RobustExtent(pts), et = RobustExtent(standing.marker);
@@ -315,7 +313,8 @@ void ExchangeSearch(InitFit* fit, const std::vector<Eigen::Vector3d>& pts, const
         // Adjacent segments: the rest-pose distance, a weak prior that breaks
         // ties a symmetric segment leaves (two wrist markers either side of the joint).
         pairs.push_back({a, b});
-        ref.push_back(t.scale * (rest[sa] * t.markers->markers[a].offset - rest[sb] * t.markers->markers[b].offset).norm());
+        ref.push_back(t.scale *
+                      (rest[sa] * t.markers->markers[a].offset - rest[sb] * t.markers->markers[b].offset).norm());
         weight.push_back(0.05);
       }
     }
@@ -362,8 +361,10 @@ void ExchangeSearch(InitFit* fit, const std::vector<Eigen::Vector3d>& pts, const
       }
     }
     if (best_a < 0) break;
-    if (best_b >= 0) std::swap(fit->assign[best_a], fit->assign[best_b]);
-    else fit->assign[best_a] = best_q;
+    if (best_b >= 0)
+      std::swap(fit->assign[best_a], fit->assign[best_b]);
+    else
+      fit->assign[best_a] = best_q;
     current = cost(fit->assign);
   }
   // Settle the pose on the held assignment; score it.
@@ -557,13 +558,10 @@ struct PairStats {
     if (a == b) return false;
     const size_t i = I(a, b);
     if (count[i] < 1) return false;
-    if (count[i] >= o.partner_min_samples)
-      return Std(a, b) < (same_segment[i] || loose ? 4 : 1) * o.partner_max_std_m;
+    if (count[i] >= o.partner_min_samples) return Std(a, b) < (same_segment[i] || loose ? 4 : 1) * o.partner_max_std_m;
     return same_segment[i];
   }
-  double Tolerance(int a, int b, const LabellingOptions& o) const {
-    return o.partner_tolerance_m + 3 * Std(a, b);
-  }
+  double Tolerance(int a, int b, const LabellingOptions& o) const { return o.partner_tolerance_m + 3 * Std(a, b); }
 };
 
 // ------------------------------------------------------------ the tracker
@@ -573,7 +571,7 @@ struct Tracker {
   const LabellingOptions& o;
   int n = 0;
   PairStats stats;
-  std::vector<std::vector<int>> label;  // per frame, per marker: point index or -1
+  std::vector<std::vector<int>> label;            // per frame, per marker: point index or -1
   std::vector<std::vector<Eigen::Vector3d>> pos;  // per frame, per marker (NaN when unlabelled)
   // Per-marker track state.
   struct Track {
@@ -614,18 +612,19 @@ struct Tracker {
   // `tight`: partners held to 3 mm + 4 std instead of
   // partner_tolerance_m (a point after a gap, where a ghost near the
   // prediction must not pass for the marker).
-  void Check(int f, int m, const Eigen::Vector3d& x, bool loose, int* bad, int* good,
-             bool learnt_veto = true, bool tight = false) const {
+  void Check(int f, int m, const Eigen::Vector3d& x, bool loose, int* bad, int* good, bool learnt_veto = true,
+             bool tight = false) const {
     *bad = *good = 0;
     for (int k = 0; k < n; ++k) {
       if (k == m || label[f][k] < 0 || !stats.Partner(m, k, o, loose)) continue;
       const size_t i = stats.I(m, k);
       const double e = std::abs((x - pos[f][k]).norm() - stats.mean[i]);
       double tol = stats.Tolerance(m, k, o);
-      if (tight && stats.count[i] >= o.partner_min_samples)
-        tol = std::min(tol, 0.003 + 4 * stats.Std(m, k));
-      if (e > tol) *bad += learnt_veto || stats.same_segment[stats.I(m, k)];
-      else ++*good;
+      if (tight && stats.count[i] >= o.partner_min_samples) tol = std::min(tol, 0.003 + 4 * stats.Std(m, k));
+      if (e > tol)
+        *bad += learnt_veto || stats.same_segment[stats.I(m, k)];
+      else
+        ++*good;
     }
   }
 
@@ -960,11 +959,12 @@ bool LabellingOptions::IsValid(std::string* error) const {
 
 std::string LabellingSummary::OneLine() const {
   char buf[360];
-  std::snprintf(buf, sizeof(buf),
-                "labelling: %d frames, %d of %d points labelled, %d ghosts rejected, %d swaps repaired (%d "
-                "unresolved), %d labels dropped, %d reacquisitions, init frame %d (rms %.1f mm, scale %.3f, facing %.0f deg)",
-                frames, points_labelled, points_in, ghosts_rejected, swaps_repaired, swaps_unresolved, labels_dropped,
-                reacquisitions, init_frame, 1000 * init_rms_m, init_scale, init_yaw_rad * 180 / M_PI);
+  std::snprintf(
+      buf, sizeof(buf),
+      "labelling: %d frames, %d of %d points labelled, %d ghosts rejected, %d swaps repaired (%d "
+      "unresolved), %d labels dropped, %d reacquisitions, init frame %d (rms %.1f mm, scale %.3f, facing %.0f deg)",
+      frames, points_labelled, points_in, ghosts_rejected, swaps_repaired, swaps_unresolved, labels_dropped,
+      reacquisitions, init_frame, 1000 * init_rms_m, init_scale, init_yaw_rad * 180 / M_PI);
   return buf;
 }
 
@@ -998,8 +998,10 @@ std::vector<int> SolveAssignment(const std::vector<double>& cost, int rows, int 
         if (minv[j] < delta) delta = minv[j], j1 = j;
       }
       for (int j = 0; j <= m; ++j) {
-        if (used[j]) u[p[j]] += delta, v[j] -= delta;
-        else minv[j] -= delta;
+        if (used[j])
+          u[p[j]] += delta, v[j] -= delta;
+        else
+          minv[j] -= delta;
       }
       j0 = j1;
     } while (p[j0] != 0);
@@ -1011,8 +1013,10 @@ std::vector<int> SolveAssignment(const std::vector<double>& cost, int rows, int 
   }
   for (int j = 1; j <= m; ++j) {
     if (p[j] == 0) continue;
-    if (transposed) result[j - 1] = p[j] - 1;
-    else result[p[j] - 1] = j - 1;
+    if (transposed)
+      result[j - 1] = p[j] - 1;
+    else
+      result[p[j] - 1] = j - 1;
   }
   return result;
 }
@@ -1067,12 +1071,16 @@ Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& opt
     for (int k = 0; k < n; ++k) {
       if (k == m || !partner[static_cast<size_t>(m) * n + k]) continue;
       const Eigen::Vector3d* y = nullptr;
-      if (k == other) y = other_x;
-      else if (t.valid(f, k)) y = &t.position(f, k);
+      if (k == other)
+        y = other_x;
+      else if (t.valid(f, k))
+        y = &t.position(f, k);
       if (!y) continue;
       const size_t i = static_cast<size_t>(m) * n + k;
-      if (std::abs((x - *y).norm() - ref[i]) > slack * tol[i]) ++*bad;
-      else ++*good;
+      if (std::abs((x - *y).norm() - ref[i]) > slack * tol[i])
+        ++*bad;
+      else
+        ++*good;
     }
   };
   auto exchange = [&](int f, int a, int b) {
@@ -1150,7 +1158,8 @@ Status RepairLabelSwaps(const MarkerSet& marker_set, const LabellingOptions& opt
           if (bad[a] <= good[a]) continue;
           for (int k = 0; k < n && !still_bad; ++k) {
             const size_t i = static_cast<size_t>(a) * n + k;
-            still_bad = partner[i] && k != a && t.valid(f, k) && SameSegmentKnown(marker_set, t.labels[a], t.labels[k]) &&
+            still_bad = partner[i] && k != a && t.valid(f, k) &&
+                        SameSegmentKnown(marker_set, t.labels[a], t.labels[k]) &&
                         std::abs((t.position(f, a) - t.position(f, k)).norm() - ref[i]) > tol[i];
           }
         }

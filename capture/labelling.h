@@ -71,29 +71,29 @@ struct LabellingOptions {
   // Tracking gates, metres. A point may continue a track when it lies within
   // gate_base_m + gate_speed_factor * |v| / rate + gate_sigma * uncertainty_m
   // of the constant-velocity prediction.
-  double gate_base_m = 0.02;        // > 0
-  double gate_speed_factor = 0.5;   // >= 0, times the predicted step length
-  double gate_sigma = 4.0;          // >= 0, times the point's 1-sigma uncertainty (NaN counts as 0)
-  double max_speed_mps = 15.0;      // > 0: a predicted step longer than this / rate is not trusted
+  double gate_base_m = 0.02;       // > 0
+  double gate_speed_factor = 0.5;  // >= 0, times the predicted step length
+  double gate_sigma = 4.0;         // >= 0, times the point's 1-sigma uncertainty (NaN counts as 0)
+  double max_speed_mps = 15.0;     // > 0: a predicted step longer than this / rate is not trusted
   // Re-acquisition of an occluded marker from its segment's visible markers.
-  double reacquire_gate_m = 0.04;   // > 0, distance to the rigid-partner prediction (>= 3 partners)
-  int max_coast_frames = 3;         // >= 0: frames a constant-velocity prediction survives without a measurement
+  double reacquire_gate_m = 0.04;  // > 0, distance to the rigid-partner prediction (>= 3 partners)
+  int max_coast_frames = 3;        // >= 0: frames a constant-velocity prediction survives without a measurement
 
   // Initialisation.
-  int init_frame = -1;              // -1 = choose automatically; else an index into clouds.frames
-  int init_motion_span = 5;         // >= 1 frames, for the stillness score
-  int init_candidates = 8;          // >= 1 frames tried, best score first
-  double init_max_rms_m = 0.03;     // > 0: per-marker RMS of the fitted template above this fails
+  int init_frame = -1;                    // -1 = choose automatically; else an index into clouds.frames
+  int init_motion_span = 5;               // >= 1 frames, for the stillness score
+  int init_candidates = 8;                // >= 1 frames tried, best score first
+  double init_max_rms_m = 0.03;           // > 0: per-marker RMS of the fitted template above this fails
   double init_min_marker_fraction = 0.8;  // (0, 1]: markers that must be labelled at the initial frame
-  double init_assign_gate_m = 0.08; // > 0: a point farther than this from every fitted marker is a ghost
+  double init_assign_gate_m = 0.08;       // > 0: a point farther than this from every fitted marker is a ghost
 
   // Rigid partners: two markers whose mutual distance stays constant (the same
   // segment by the marker set, or learnt: std below partner_max_std_m over at
   // least partner_min_samples frames, e.g. a knee marker on the knee axis and
   // the ankle marker). A distance off its mean by more than
   // partner_tolerance_m + 3 std violates the pair.
-  double partner_max_std_m = 0.006;  // > 0
-  int partner_min_samples = 30;      // >= 2
+  double partner_max_std_m = 0.006;    // > 0
+  int partner_min_samples = 30;        // >= 2
   double partner_tolerance_m = 0.012;  // > 0
 
   // Swap detection and repair (RepairLabelSwaps, run at the end).
@@ -106,22 +106,22 @@ struct LabelRepair {
   int first_frame = 0;  // indices into the sequence (add first_frame of the sequence for footage numbers)
   int last_frame = 0;   // inclusive
   std::string label_a, label_b;
-  std::string what;     // e.g. "swap"
+  std::string what;  // e.g. "swap"
 };
 
 struct LabellingSummary {
   int frames = 0;
-  int points_in = 0;          // all points of all frames
-  int points_labelled = 0;    // kMeasured samples written
-  int ghosts_rejected = 0;    // points left unlabelled
+  int points_in = 0;        // all points of all frames
+  int points_labelled = 0;  // kMeasured samples written
+  int ghosts_rejected = 0;  // points left unlabelled
   int swaps_repaired = 0;
-  int swaps_unresolved = 0;   // inconsistent runs the exchange did not fix
-  int labels_dropped = 0;     // labels on another segment's point for the whole take (DropLabelsOffTheirSegment)
-  int reacquisitions = 0;     // markers picked up again after an occlusion
-  int init_frame = -1;        // index into the sequence
-  double init_rms_m = 0;      // template fit RMS at the initial frame
-  double init_scale = 0;      // template scale (subject height / template height)
-  double init_yaw_rad = 0;    // facing at the initial frame, about +Y from +Z
+  int swaps_unresolved = 0;  // inconsistent runs the exchange did not fix
+  int labels_dropped = 0;    // labels on another segment's point for the whole take (DropLabelsOffTheirSegment)
+  int reacquisitions = 0;    // markers picked up again after an occlusion
+  int init_frame = -1;       // index into the sequence
+  double init_rms_m = 0;     // template fit RMS at the initial frame
+  double init_scale = 0;     // template scale (subject height / template height)
+  double init_yaw_rad = 0;   // facing at the initial frame, about +Y from +Z
   std::vector<LabelRepair> repairs;
   std::string OneLine() const;
 };

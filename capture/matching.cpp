@@ -120,8 +120,7 @@ Status MultiViewMatcher::Create(const CameraRig& rig, const MatchingOptions& opt
       const Eigen::Matrix3d ri = cam_from_world_[i].leftCols<3>(), rj = cam_from_world_[j].leftCols<3>();
       const Eigen::Matrix3d r = rj * ri.transpose();  // j_from_i
       const Eigen::Vector3d t = cam_from_world_[j].col(3) - r * cam_from_world_[i].col(3);
-      fundamental_[i * n + j] =
-          rig.cameras[j].K.inverse().transpose() * Skew(t) * r * rig.cameras[i].K.inverse();
+      fundamental_[i * n + j] = rig.cameras[j].K.inverse().transpose() * Skew(t) * r * rig.cameras[i].K.inverse();
     }
   views_.assign(n, {});
   by_x_.assign(n, {});
@@ -270,8 +269,9 @@ Status MultiViewMatcher::Match(const FrameBlobs& blobs, std::vector<CloudPoint>*
     s.cameras[c].blobs += static_cast<int>(in.size());
     s.blobs += static_cast<int>(in.size());
     for (int b = 0; b < static_cast<int>(in.size()); ++b) {
-      if (!in[b].allFinite()) return Status::Error("matching: camera " + cam.name + ": blob " + std::to_string(b) +
-                                                   " has a non-finite pixel");
+      if (!in[b].allFinite())
+        return Status::Error("matching: camera " + cam.name + ": blob " + std::to_string(b) +
+                             " has a non-finite pixel");
       View v;
       if (!cam.Undistort(in[b], &v.normalized)) {
         ++s.cameras[c].undistort_failed;
@@ -465,9 +465,8 @@ Status MultiViewMatcher::Match(const FrameBlobs& blobs, std::vector<CloudPoint>*
   return Status::Ok();
 }
 
-Status MatchPointClouds(const CameraRig& rig, const std::vector<FrameBlobs>& frames, double frame_rate,
-                        int first_frame, const MatchingOptions& options, PointCloudSequence* clouds,
-                        MatchingSummary* summary) {
+Status MatchPointClouds(const CameraRig& rig, const std::vector<FrameBlobs>& frames, double frame_rate, int first_frame,
+                        const MatchingOptions& options, PointCloudSequence* clouds, MatchingSummary* summary) {
   if (!(frame_rate > 0) || !std::isfinite(frame_rate)) return Status::Error("matching: frame_rate must be > 0");
   const int num_frames = static_cast<int>(frames.size());
   const int threads = std::max(1, std::min(options.threads, num_frames / 8 + 1));

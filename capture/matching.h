@@ -85,8 +85,8 @@ struct MatchingOptions {
 };
 
 struct CameraMatchStats {
-  int blobs = 0;               // given
-  int used = 0;                // by an accepted point
+  int blobs = 0;  // given
+  int used = 0;   // by an accepted point
   int undistort_failed = 0;
   double sum_squared_residual_px2 = 0;  // over used blobs, distorted pixels, after refinement
   double rms_px() const;
@@ -94,11 +94,11 @@ struct CameraMatchStats {
 
 struct MatchingSummary {
   int frames = 0;
-  int points = 0;               // accepted, all frames
-  int points_by_continuity = 0; // of those, kept by the continuity rule
-  int seeds = 0;                // pair seeds triangulated
-  int candidates = 0;           // distinct candidates after support gathering
-  int candidates_rejected = 0;  // never accepted: ghosts, mismatches, too few cameras
+  int points = 0;                // accepted, all frames
+  int points_by_continuity = 0;  // of those, kept by the continuity rule
+  int seeds = 0;                 // pair seeds triangulated
+  int candidates = 0;            // distinct candidates after support gathering
+  int candidates_rejected = 0;   // never accepted: ghosts, mismatches, too few cameras
   int blobs = 0, blobs_unused = 0;
   std::vector<CameraMatchStats> cameras;  // per rig camera
   double mean_cameras_per_point() const;
@@ -129,11 +129,11 @@ class MultiViewMatcher {
   void ClearSummary();
 
  private:
-  struct View {  // one undistorted blob
+  struct View {                  // one undistorted blob
     Eigen::Vector2d normalized;  // (x/z, y/z) of the ray in the camera
     Eigen::Vector2d ideal;       // K n, pixels
-    Eigen::Vector3d ray;    // world direction, unit
-    int blob;               // index into the caller's blobs
+    Eigen::Vector3d ray;         // world direction, unit
+    int blob;                    // index into the caller's blobs
   };
   struct Candidate {
     std::vector<int> view_of_camera;  // per camera, index into views_[c] or -1
@@ -142,7 +142,7 @@ class MultiViewMatcher {
     double mean_residual_px = 0;
     bool alive = true;
   };
-  bool Solve(Candidate* c) const;               // least squares over its views, drop outliers
+  bool Solve(Candidate* c) const;                             // least squares over its views, drop outliers
   void Gather(const Eigen::Vector3d& x, Candidate* c) const;  // nearest blob per camera within the gate
   bool Project(int camera, const Eigen::Vector3d& x, Eigen::Vector2d* ideal) const;
 
@@ -156,9 +156,9 @@ class MultiViewMatcher {
   std::vector<std::vector<View>> views_;
   std::vector<std::vector<int>> by_x_;  // per camera, view indices sorted by ideal x
   std::vector<Candidate> candidates_;
-  std::vector<std::vector<uint8_t>> used_;  // [camera][view]: taken by an accepted point
+  std::vector<std::vector<uint8_t>> used_;             // [camera][view]: taken by an accepted point
   std::vector<std::vector<std::vector<int>>> owners_;  // [camera][view]: candidate ids that use it
-  std::vector<Eigen::Vector3d> previous_;  // accepted points of the previous frame
+  std::vector<Eigen::Vector3d> previous_;              // accepted points of the previous frame
   MatchingSummary summary_;
 };
 
@@ -167,8 +167,7 @@ class MultiViewMatcher {
 // continuity rule links each to the one before); with threads > 1 the frames
 // are split in contiguous chunks, each chunk's first frame without a
 // predecessor. Fails on the first frame that fails, naming it.
-Status MatchPointClouds(const CameraRig& rig, const std::vector<FrameBlobs>& frames, double frame_rate,
-                        int first_frame, const MatchingOptions& options, PointCloudSequence* clouds,
-                        MatchingSummary* summary = nullptr);
+Status MatchPointClouds(const CameraRig& rig, const std::vector<FrameBlobs>& frames, double frame_rate, int first_frame,
+                        const MatchingOptions& options, PointCloudSequence* clouds, MatchingSummary* summary = nullptr);
 
 }  // namespace mocap

@@ -16,18 +16,18 @@ namespace {
 const std::vector<std::string>& Body25b() {
   // Pose2Sim's BODY_25B order (MANIFEST of multicam_pose2sim_demo).
   static const std::vector<std::string> names = {
-      "Nose",   "LEye",     "REye",      "LEar",   "REar",     "LShoulder", "RShoulder", "LElbow", "RElbow",
-      "LWrist", "RWrist",   "LHip",      "RHip",   "LKnee",    "RKnee",     "LAnkle",    "RAnkle", "Neck",
-      "Head",   "LBigToe",  "LSmallToe", "LHeel",  "RBigToe",  "RSmallToe", "RHeel"};
+      "Nose",   "LEye",    "REye",      "LEar",  "REar",    "LShoulder", "RShoulder", "LElbow", "RElbow",
+      "LWrist", "RWrist",  "LHip",      "RHip",  "LKnee",   "RKnee",     "LAnkle",    "RAnkle", "Neck",
+      "Head",   "LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel"};
   return names;
 }
 
 const std::vector<std::string>& Body25() {
   // OpenPose's BODY_25 (output_formats doc, pose/poseParameters.cpp).
   static const std::vector<std::string> names = {
-      "Nose",  "Neck",    "RShoulder", "RElbow",  "RWrist",    "LShoulder", "LElbow", "LWrist", "MidHip",
-      "RHip",  "RKnee",   "RAnkle",    "LHip",    "LKnee",     "LAnkle",    "REye",   "LEye",   "REar",
-      "LEar",  "LBigToe", "LSmallToe", "LHeel",   "RBigToe",   "RSmallToe", "RHeel"};
+      "Nose", "Neck",    "RShoulder", "RElbow", "RWrist",  "LShoulder", "LElbow", "LWrist", "MidHip",
+      "RHip", "RKnee",   "RAnkle",    "LHip",   "LKnee",   "LAnkle",    "REye",   "LEye",   "REar",
+      "LEar", "LBigToe", "LSmallToe", "LHeel",  "RBigToe", "RSmallToe", "RHeel"};
   return names;
 }
 
@@ -126,8 +126,9 @@ Status ReadOpenPoseFolder(const std::string& folder, const std::vector<std::stri
   std::sort(files.begin(), files.end());
   for (size_t i = 1; i < files.size(); ++i)
     if (files[i].first == files[i - 1].first)
-      return FileError(files[i].second, "", "same frame number " + std::to_string(files[i].first) + " as " +
-                                                fs::path(files[i - 1].second).filename().string());
+      return FileError(files[i].second, "",
+                       "same frame number " + std::to_string(files[i].first) + " as " +
+                           fs::path(files[i - 1].second).filename().string());
   Points2d out;
   out.kind = Points2d::Kind::kPoints;
   out.has_confidence = true;

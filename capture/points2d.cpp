@@ -1,8 +1,8 @@
 #include "capture/points2d.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -26,7 +26,8 @@ void Split(std::string_view line, std::vector<std::string_view>* fields) {
   size_t begin = 0;
   while (true) {
     const size_t comma = line.find(',', begin);
-    fields->push_back(Trim(line.substr(begin, comma == std::string_view::npos ? std::string_view::npos : comma - begin)));
+    fields->push_back(
+        Trim(line.substr(begin, comma == std::string_view::npos ? std::string_view::npos : comma - begin)));
     if (comma == std::string_view::npos) break;
     begin = comma + 1;
   }
@@ -44,9 +45,7 @@ bool ParseInt(std::string_view s, int* v) {
   return !s.empty() && ec == std::errc() && end == s.data() + s.size();
 }
 
-bool BadLabel(std::string_view label) {
-  return label.find_first_of(",\"\r\n") != std::string_view::npos;
-}
+bool BadLabel(std::string_view label) { return label.find_first_of(",\"\r\n") != std::string_view::npos; }
 
 std::string Number(double v) {
   if (!std::isfinite(v)) return "nan";
@@ -68,7 +67,8 @@ Status Points2dReader::Open(const std::string& path) {
     // Same checks as every reader: a regular file that can be opened.
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec)) {
-      if (!std::filesystem::exists(path, ec)) return status_ = FileError(path, "", "cannot open: No such file or directory");
+      if (!std::filesystem::exists(path, ec))
+        return status_ = FileError(path, "", "cannot open: No such file or directory");
       return status_ = FileError(path, "", "not a regular file");
     }
   }
@@ -99,7 +99,8 @@ Status Points2dReader::Open(const std::string& path) {
     if (fields.size() != 4 && fields.size() != 5)
       return status_ = FileError(path, "line " + std::to_string(line_no_),
                                  "without a header a line must have 4 or 5 columns (frame,label,x,y[,confidence]), "
-                                 "not " + std::to_string(fields.size()));
+                                 "not " +
+                                     std::to_string(fields.size()));
     columns_ = static_cast<int>(fields.size());
     if (!Parse(line, &pending_point_)) return status_;
     pending_ = true;
@@ -117,7 +118,8 @@ bool Points2dReader::ReadLine(std::string* line) {
   line_buffer_.reset(data);
   if (n < 0) {
     if (std::ferror(file_))
-      status_ = FileError(path_, "line " + std::to_string(line_no_ + 1), std::string("read failed: ") + std::strerror(errno));
+      status_ =
+          FileError(path_, "line " + std::to_string(line_no_ + 1), std::string("read failed: ") + std::strerror(errno));
     return false;
   }
   ++line_no_;

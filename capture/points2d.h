@@ -28,10 +28,10 @@ namespace mocap {
 struct Point2d {
   int frame = 0;
   std::string label;
-  double x = 0, y = 0;           // pixels
-  double confidence = 1;         // [0, 1]
-  bool visible = true;           // truth only
-  double visible_fraction = 1;   // truth only
+  double x = 0, y = 0;          // pixels
+  double confidence = 1;        // [0, 1]
+  bool visible = true;          // truth only
+  double visible_fraction = 1;  // truth only
 };
 
 struct Points2d {
@@ -59,7 +59,7 @@ class Points2dReader {
   const std::string& path() const { return path_; }
 
  private:
-  bool ReadLine(std::string* line);  // the next line, trimmed; false at the end or on a read error
+  bool ReadLine(std::string* line);                     // the next line, trimmed; false at the end or on a read error
   bool Parse(const std::string& line, Point2d* point);  // one data line; false (status_ set) when bad
   std::string path_;
   std::FILE* file_ = nullptr;

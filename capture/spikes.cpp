@@ -45,7 +45,8 @@ Status RemoveSpikes(const MarkerSet& marker_set, const SpikeOptions& options, Ma
       if (!measured(f - 1, k) || !measured(f, k) || !measured(f + 1, k)) continue;
       Eigen::Vector3d expected;
       if (measured(f - 2, k) && measured(f + 2, k))
-        expected = (-m.position(f - 2, k) + 4 * m.position(f - 1, k) + 4 * m.position(f + 1, k) - m.position(f + 2, k)) / 6;
+        expected =
+            (-m.position(f - 2, k) + 4 * m.position(f - 1, k) + 4 * m.position(f + 1, k) - m.position(f + 2, k)) / 6;
       else
         expected = (m.position(f - 1, k) + m.position(f + 1, k)) / 2;
       departure[m.Index(f, k)] = (m.position(f, k) - expected).norm();

@@ -1,8 +1,5 @@
 #include "capture/track_pipeline.h"
 
-#include "capture/cloud_tracklets.h"
-#include "capture/label_tracklets.h"
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -13,7 +10,9 @@
 #include <opencv2/videoio.hpp>
 #include <thread>
 
+#include "capture/cloud_tracklets.h"
 #include "capture/frame_source.h"
+#include "capture/label_tracklets.h"
 #include "capture/points2d.h"
 
 namespace mocap {
@@ -103,9 +102,8 @@ std::string TrackSummary::OneLine() const {
                 "track: %d frames x %d cameras at %.6g Hz, %d blobs -> %d points (%d blobs unused), "
                 "%d labelled, %d ghost points rejected, %d swaps repaired, %d spikes removed, %d gap samples filled, "
                 "%.1f %% of samples valid",
-                frames, cameras, frame_rate, blobs, matching.points, matching.blobs_unused,
-                labelling.points_labelled, labelling.ghosts_rejected, labelling.swaps_repaired, spikes_removed,
-                gaps.samples_filled,
+                frames, cameras, frame_rate, blobs, matching.points, matching.blobs_unused, labelling.points_labelled,
+                labelling.ghosts_rejected, labelling.swaps_repaired, spikes_removed, gaps.samples_filled,
                 100 * coverage);
   return buf;
 }
@@ -120,8 +118,7 @@ Status FootageBlobChunks::Open(const std::string& footage_dir, const CameraRig& 
   std::vector<int> footage_of_camera(n, -1);
   for (size_t i = 0; i < footage.size(); ++i) {
     const int c = rig.Find(footage[i].name);
-    if (c < 0)
-      return FileError(footage[i].path, "", "no camera named '" + footage[i].name + "' in the calibration");
+    if (c < 0) return FileError(footage[i].path, "", "no camera named '" + footage[i].name + "' in the calibration");
     footage_of_camera[c] = static_cast<int>(i);
   }
   for (int c = 0; c < n; ++c)
@@ -135,8 +132,8 @@ Status FootageBlobChunks::Open(const std::string& footage_dir, const CameraRig& 
     if (sources_[c].width() != cam.width || sources_[c].height() != cam.height)
       return FileError(sources_[c].path(), "frame 0",
                        std::to_string(sources_[c].width()) + "x" + std::to_string(sources_[c].height()) +
-                           " pixels, but camera " + cam.name + " is calibrated at " + std::to_string(cam.width) +
-                           "x" + std::to_string(cam.height));
+                           " pixels, but camera " + cam.name + " is calibrated at " + std::to_string(cam.width) + "x" +
+                           std::to_string(cam.height));
     if (sources_[c].frame_count() != sources_[0].frame_count())
       return FileError(sources_[c].path(), "",
                        std::to_string(sources_[c].frame_count()) + " frames, but " + sources_[0].path() + " has " +
@@ -275,8 +272,8 @@ Status ReadAllChunks(BlobChunkSource* source, std::vector<FrameBlobs>* frames) {
 }  // namespace
 
 Status DetectFootageBlobs(const std::string& footage_dir, const CameraRig& rig, const BlobOptions& options,
-                          double min_quality, int threads, const TrackProgress& progress, std::vector<FrameBlobs>* frames,
-                          double* frame_rate, int* blob_count) {
+                          double min_quality, int threads, const TrackProgress& progress,
+                          std::vector<FrameBlobs>* frames, double* frame_rate, int* blob_count) {
   FootageBlobChunks source;
   MOCAP_RETURN_IF_ERROR(source.Open(footage_dir, rig, options, min_quality, threads));
   if (progress) progress("detect", 0, source.num_frames());
@@ -340,7 +337,8 @@ Status TrackClouds(const PointCloudSequence& clouds, const Skeleton& skeleton, c
   if (progress) progress("label", 0, s.frames);
   MarkerTrajectories labelled;
   if (s.matching.points == 0)
-    return failed("match", Status::Error("track: matching found no 3D point in any frame (" + s.matching.OneLine() + ")"));
+    return failed("match",
+                  Status::Error("track: matching found no 3D point in any frame (" + s.matching.OneLine() + ")"));
   const Status first = options.labeller == TrackLabeller::kTracklets
                            ? Status::Error("the tracklet labeller was asked for")
                            : LabelPointClouds(clouds, skeleton, marker_set, options.labelling, &labelled, &s.labelling);
@@ -438,7 +436,8 @@ Status TrackTake(const std::string& take_dir, const std::string& points2d_dir, c
       clouds.frames.emplace_back();
       match_status = matcher.Match(f, &clouds.frames.back());
       if (!match_status.ok()) {
-        match_status = Status::Error("frame " + std::to_string(clouds.num_frames() - 1) + ": " + match_status.message());
+        match_status =
+            Status::Error("frame " + std::to_string(clouds.num_frames() - 1) + ": " + match_status.message());
         break;
       }
     }

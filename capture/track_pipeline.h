@@ -151,8 +151,8 @@ class Points2dBlobChunks : public BlobChunkSource {
 // layout), frames[f][c] in rig order, blobs of quality >= min_quality. *frame_rate receives the first video's
 // container rate (0 for PNG folders).
 Status DetectFootageBlobs(const std::string& footage_dir, const CameraRig& rig, const BlobOptions& options,
-                          double min_quality, int threads, const TrackProgress& progress, std::vector<FrameBlobs>* frames,
-                          double* frame_rate, int* blob_count);
+                          double min_quality, int threads, const TrackProgress& progress,
+                          std::vector<FrameBlobs>* frames, double* frame_rate, int* blob_count);
 
 // The same as Points2dBlobChunks, every frame at once: frames[f][c].
 Status ReadPoints2dFolder(const std::string& dir, const CameraRig& rig, std::vector<FrameBlobs>* frames,

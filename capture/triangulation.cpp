@@ -56,8 +56,7 @@ bool ReprojectionJacobian(const CameraRig& rig, const std::vector<Observation2d>
       plus[k] += kStep;
       minus[k] -= kStep;
       Eigen::Vector2d p, m;
-      if (!Reproject(camera, plus, use_distortion, &p) || !Reproject(camera, minus, use_distortion, &m))
-        return false;
+      if (!Reproject(camera, plus, use_distortion, &p) || !Reproject(camera, minus, use_distortion, &m)) return false;
       jacobian->block<2, 1>(2 * i, k) = (p - m) / (2 * kStep);
     }
   }
@@ -142,8 +141,7 @@ int PopCount(uint64_t m) { return __builtin_popcountll(m); }
 bool TriangulationOptions::IsValid(std::string* error) const {
   if (!(max_reprojection_error_px > 0)) return *error = "max_reprojection_error_px must be > 0", false;
   if (min_cameras < 2) return *error = "min_cameras must be >= 2", false;
-  if (refine_iterations < 0 || refine_iterations > 100)
-    return *error = "refine_iterations must be in [0, 100]", false;
+  if (refine_iterations < 0 || refine_iterations > 100) return *error = "refine_iterations must be in [0, 100]", false;
   if (!(pixel_noise_px > 0) || !std::isfinite(pixel_noise_px))
     return *error = "pixel_noise_px must be positive and finite", false;
   return true;
@@ -268,15 +266,17 @@ Status TriangulateTracks(const CameraRig& rig, const std::vector<LabelledView>& 
     for (const Point2d& p : view.points.points) {
       if (view.points.kind == Points2d::Kind::kTruth && !p.visible) continue;
       if (p.label.empty())
-        return FileError(view.source, "frame " + std::to_string(p.frame), "an unlabelled point (triangulate needs labels)");
+        return FileError(view.source, "frame " + std::to_string(p.frame),
+                         "an unlabelled point (triangulate needs labels)");
       if (label_index.emplace(p.label, static_cast<int>(labels.size())).second) labels.push_back(p.label);
       if (!any || p.frame < first) first = p.frame;
       if (!any || p.frame > last) last = p.frame;
       any = true;
     }
   const int64_t span = any ? int64_t{last} - first + 1 : 0;
-  if (span > 1000000) return Status::Error("2D frames " + std::to_string(first) + " to " + std::to_string(last) +
-                                           ": more than 1e6 frames");
+  if (span > 1000000)
+    return Status::Error("2D frames " + std::to_string(first) + " to " + std::to_string(last) +
+                         ": more than 1e6 frames");
   const int num_frames = static_cast<int>(span);
   const int num_markers = static_cast<int>(labels.size());
   if (int64_t{num_frames} * num_markers > 200000000) return Status::Error("more than 2e8 samples");
@@ -290,16 +290,15 @@ Status TriangulateTracks(const CameraRig& rig, const std::vector<LabelledView>& 
       const size_t sample = static_cast<size_t>(p.frame - first) * num_markers + label_index.at(p.label);
       auto& list = obs[sample];
       if (!list.empty() && list.back().camera == static_cast<int>(c))
-        return FileError(view.source, "frame " + std::to_string(p.frame),
-                         "label '" + p.label + "' appears twice");
+        return FileError(view.source, "frame " + std::to_string(p.frame), "label '" + p.label + "' appears twice");
       if (!std::isfinite(p.x) || !std::isfinite(p.y)) continue;
       if (p.confidence < options.min_confidence || p.confidence <= 0) {
         // Remember the camera so a duplicate below the threshold is caught too.
         list.push_back({static_cast<int>(c), Eigen::Vector2d(p.x, p.y), -1.0});
         continue;
       }
-      list.push_back({static_cast<int>(c), Eigen::Vector2d(p.x, p.y),
-                      options.weight_by_confidence ? p.confidence : 1.0});
+      list.push_back(
+          {static_cast<int>(c), Eigen::Vector2d(p.x, p.y), options.weight_by_confidence ? p.confidence : 1.0});
     }
   }
   MarkerTrajectories out;
@@ -411,8 +410,8 @@ int FillShortGaps(int max_gap_frames, MarkerTrajectories* markers) {
       }
     if (x.size() < 2) continue;
     const bool spline = x.size() >= 4;
-    const std::vector<Eigen::Vector3d> second = spline ? NotAKnotSecondDerivatives(x, y)
-                                                       : std::vector<Eigen::Vector3d>(x.size(), Eigen::Vector3d::Zero());
+    const std::vector<Eigen::Vector3d> second =
+        spline ? NotAKnotSecondDerivatives(x, y) : std::vector<Eigen::Vector3d>(x.size(), Eigen::Vector3d::Zero());
     // Each interval between consecutive measured samples with a short gap inside.
     for (size_t i = 0; i + 1 < x.size(); ++i) {
       const int a = static_cast<int>(x[i]), b = static_cast<int>(x[i + 1]);

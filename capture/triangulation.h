@@ -47,29 +47,29 @@ namespace mocap {
 
 struct TriangulationOptions {
   enum class Search { kAllSubsets, kGreedy };
-  bool use_distortion = false;             // false = Pose2Sim's undistort_points false (see above)
-  double max_reprojection_error_px = 15;   // mean over the used cameras, > 0
-  int min_cameras = 2;                     // >= 2
-  Search search = Search::kAllSubsets;     // kAllSubsets falls back to kGreedy above 12 cameras
-  int refine_iterations = 0;               // Gauss–Newton steps after the DLT; 0 = none
-  double pixel_noise_px = 1.0;             // assumed 2D noise (1 sigma) for the covariance, > 0
+  bool use_distortion = false;            // false = Pose2Sim's undistort_points false (see above)
+  double max_reprojection_error_px = 15;  // mean over the used cameras, > 0
+  int min_cameras = 2;                    // >= 2
+  Search search = Search::kAllSubsets;    // kAllSubsets falls back to kGreedy above 12 cameras
+  int refine_iterations = 0;              // Gauss–Newton steps after the DLT; 0 = none
+  double pixel_noise_px = 1.0;            // assumed 2D noise (1 sigma) for the covariance, > 0
   bool IsValid(std::string* error) const;
 };
 
 struct Observation2d {
-  int camera = 0;           // index into CameraRig::cameras
-  Eigen::Vector2d pixel;    // as detected (distorted), pixels
-  double weight = 1;        // > 0; rows of the DLT are scaled by it
+  int camera = 0;         // index into CameraRig::cameras
+  Eigen::Vector2d pixel;  // as detected (distorted), pixels
+  double weight = 1;      // > 0; rows of the DLT are scaled by it
 };
 
 struct TriangulatedPoint {
-  bool ok = false;                         // false: too few cameras or error above the threshold
+  bool ok = false;  // false: too few cameras or error above the threshold
   Eigen::Vector3d point_in_world = Eigen::Vector3d::Constant(NAN);  // metres; the last try when !ok
-  double reprojection_error_px = INFINITY; // mean over `cameras`
-  std::vector<int> cameras;                // the cameras of the solution, ascending
-  int cameras_excluded = 0;                // observations given minus cameras used
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Constant(NAN);  // m^2; NaN when not ok or singular
-  double uncertainty_m = NAN;              // sqrt of covariance's largest eigenvalue (worst-direction 1 sigma)
+  double reprojection_error_px = INFINITY;                          // mean over `cameras`
+  std::vector<int> cameras;                                         // the cameras of the solution, ascending
+  int cameras_excluded = 0;                                         // observations given minus cameras used
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Constant(NAN);      // m^2; NaN when not ok or singular
+  double uncertainty_m = NAN;  // sqrt of covariance's largest eigenvalue (worst-direction 1 sigma)
 };
 
 // Triangulates one point. `observations` hold at most one entry per camera
@@ -81,8 +81,8 @@ TriangulatedPoint TriangulatePoint(const CameraRig& rig, const std::vector<Obser
 
 // The linear step alone: weighted DLT of the given observations (all used).
 // False when fewer than two observations or the solution is at infinity.
-bool TriangulateDlt(const CameraRig& rig, const std::vector<Observation2d>& observations,
-                    bool use_distortion, Eigen::Vector3d* point_in_world);
+bool TriangulateDlt(const CameraRig& rig, const std::vector<Observation2d>& observations, bool use_distortion,
+                    Eigen::Vector3d* point_in_world);
 
 // Ideal pinhole pixel of a detected pixel: undistorts with the camera's
 // Brown–Conrady coefficients (inverse of Camera::Project's distortion).
@@ -99,8 +99,8 @@ struct TrackTriangulationOptions {
   TriangulationOptions point;
   double min_confidence = 0.3;  // observations below are ignored (Pose2Sim's likelihood threshold)
   bool weight_by_confidence = true;
-  double frame_rate = 30;       // Hz of the output; the 2D sources carry none
-  int max_gap_frames = 9;       // gaps up to this many frames are filled by cubic interpolation; 0 = none
+  double frame_rate = 30;  // Hz of the output; the 2D sources carry none
+  int max_gap_frames = 9;  // gaps up to this many frames are filled by cubic interpolation; 0 = none
   // The marker order of the output; labels seen but not listed are appended in
   // order of first appearance. Empty: order of first appearance.
   std::vector<std::string> labels;
@@ -108,12 +108,12 @@ struct TrackTriangulationOptions {
 };
 
 struct TrackTriangulationSummary {
-  int samples = 0;            // frames x markers
-  int measured = 0;           // triangulated within the threshold
-  int filled = 0;             // by the gap filler
-  int failed = 0;             // had >= min_cameras observations but no solution within the threshold
-  int too_few_cameras = 0;    // fewer than min_cameras observations above min_confidence
-  int cameras_excluded = 0;   // summed over measured samples
+  int samples = 0;                            // frames x markers
+  int measured = 0;                           // triangulated within the threshold
+  int filled = 0;                             // by the gap filler
+  int failed = 0;                             // had >= min_cameras observations but no solution within the threshold
+  int too_few_cameras = 0;                    // fewer than min_cameras observations above min_confidence
+  int cameras_excluded = 0;                   // summed over measured samples
   double median_reprojection_error_px = NAN;  // over measured samples
   // Per sample (frame-major like MarkerTrajectories): mean reprojection error
   // in pixels and cameras used; NaN / 0 where not measured.

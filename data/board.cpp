@@ -78,8 +78,7 @@ Status BoardLayout::Validate() const {
     const long long id = ids.empty() ? static_cast<long long>(first_id) + i : ids[i];
     if (id < 0 || id >= f->num_codes)
       return Status::Error((ids.empty() ? std::string("first_id") : "ids[" + std::to_string(i) + "]") + ": id " +
-                           std::to_string(id) + " is outside " + family + "'s 0.." +
-                           std::to_string(f->num_codes - 1));
+                           std::to_string(id) + " is outside " + family + "'s 0.." + std::to_string(f->num_codes - 1));
     if (!seen.insert(static_cast<int>(id)).second)
       return Status::Error("ids[" + std::to_string(i) + "]: duplicate id " + std::to_string(id));
   }
@@ -120,8 +119,8 @@ Status ParseBoardJson(const std::string& name, const std::string& text, BoardLay
     return FileError(name, "", std::string("not valid JSON: ") + e.what());
   }
   if (!doc.is_object()) return FileError(name, "", "the top level must be a JSON object");
-  static const std::set<std::string> kKeys = {"format", "family", "tag_size_m", "cols", "rows",
-                                              "spacing_m", "margin_m", "first_id", "ids"};
+  static const std::set<std::string> kKeys = {"format",    "family",   "tag_size_m", "cols", "rows",
+                                              "spacing_m", "margin_m", "first_id",   "ids"};
   for (auto it = doc.begin(); it != doc.end(); ++it)
     if (!kKeys.count(it.key())) return FileError(name, "\"" + it.key() + "\"", "unknown key");
   if (!doc.contains("format") || doc["format"] != "mocap-board")

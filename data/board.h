@@ -51,10 +51,10 @@ struct BoardLayout {
   std::string family = "tag36h11";
   double tag_size = 0.12;  // edge of the black border square, m
   int cols = 6, rows = 4;
-  double spacing = 0.04;   // white gap between neighbouring black squares, m
-  double margin = 0.04;    // white sheet beyond the outer black squares, m
-  int first_id = 0;        // used when `ids` is empty
-  std::vector<int> ids;    // optional explicit row-major ids (cols * rows of them)
+  double spacing = 0.04;  // white gap between neighbouring black squares, m
+  double margin = 0.04;   // white sheet beyond the outer black squares, m
+  int first_id = 0;       // used when `ids` is empty
+  std::vector<int> ids;   // optional explicit row-major ids (cols * rows of them)
 
   int num_tags() const { return cols * rows; }
   double pitch() const { return tag_size + spacing; }

@@ -1,5 +1,7 @@
 #include "data/camera_files.h"
 
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -10,7 +12,6 @@
 #include <opencv2/core.hpp>
 #include <pugixml.hpp>
 #include <set>
-#include <toml++/toml.h>
 #include <vector>
 
 #include "data/io.h"
@@ -70,9 +71,7 @@ std::string SanitisedKey(const std::string& name) {
 }
 
 // Reserved top-level keys of our layout.
-bool IsReservedKey(const std::string& key) {
-  return key == "units" || key == "up_axis" || key == "camera_names";
-}
+bool IsReservedKey(const std::string& key) { return key == "units" || key == "up_axis" || key == "camera_names"; }
 
 // Numbers of a node: an opencv-matrix, a plain sequence, or a scalar.
 Status ReadNumbers(const std::string& path, const std::string& place, const cv::FileNode& node,
@@ -124,8 +123,8 @@ Status CheckIntrinsics(const std::string& path, const std::string& place, const 
   return Status::Ok();
 }
 
-Status ReadYamlCamera(const std::string& path, const std::string& key, const cv::FileNode& node,
-                      double metres_per_unit, bool z_up, Camera* camera) {
+Status ReadYamlCamera(const std::string& path, const std::string& key, const cv::FileNode& node, double metres_per_unit,
+                      bool z_up, Camera* camera) {
   const std::string where = "camera '" + key + "'";
   const cv::FileNode name = node["name"];
   if (name.empty() || name.isNone()) {
@@ -145,8 +144,8 @@ Status ReadYamlCamera(const std::string& path, const std::string& key, const cv:
   for (int i = 0; i < 9; ++i) camera->K(i / 3, i % 3) = v[i];
   MOCAP_RETURN_IF_ERROR(CheckIntrinsics(path, where + ", camera_matrix", camera->K));
 
-  MOCAP_RETURN_IF_ERROR(ReadNumbers(path, where + ", distortion_coefficients", node["distortion_coefficients"],
-                                    &v, &rows, &cols));
+  MOCAP_RETURN_IF_ERROR(
+      ReadNumbers(path, where + ", distortion_coefficients", node["distortion_coefficients"], &v, &rows, &cols));
   if ((rows != 1 && cols != 1) || (v.size() != 4 && v.size() != 5))
     return FileError(path, where + ", distortion_coefficients", "must be 1x5 (k1 k2 p1 p2 k3) or 1x4");
   camera->distortion = {};
@@ -182,10 +181,10 @@ Status ReadYaml(const std::string& path, const std::string& text, CameraRig* rig
     pugi::xml_document doc;
     const pugi::xml_parse_result ok = doc.load_buffer(text.data(), text.size());
     if (!ok)
-      return FileError(path, "byte " + std::to_string(ok.offset), std::string("not well-formed XML: ") + ok.description());
+      return FileError(path, "byte " + std::to_string(ok.offset),
+                       std::string("not well-formed XML: ") + ok.description());
   } else if (first != std::string::npos && text[first] == '{') {
-    if (nlohmann::json::parse(text, nullptr, false).is_discarded())
-      return FileError(path, "", "not well-formed JSON");
+    if (nlohmann::json::parse(text, nullptr, false).is_discarded()) return FileError(path, "", "not well-formed JSON");
   }
   try {
     cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
@@ -271,13 +270,12 @@ Status TomlNumbers(const std::string& path, const std::string& place, const toml
     values->push_back(*v);
   }
   if (count && values->size() != count)
-    return FileError(path, place, "expected " + std::to_string(count) + " numbers, got " +
-                                      std::to_string(values->size()));
+    return FileError(path, place,
+                     "expected " + std::to_string(count) + " numbers, got " + std::to_string(values->size()));
   return Status::Ok();
 }
 
-Status ReadTomlCamera(const std::string& path, const std::string& section, const toml::table& table,
-                      Camera* camera) {
+Status ReadTomlCamera(const std::string& path, const std::string& section, const toml::table& table, Camera* camera) {
   const std::string where = "[" + section + "]";
   if (const toml::node* name = table.get("name")) {
     const std::optional<std::string> s = name->value<std::string>();
@@ -377,8 +375,8 @@ Status ReadToml(const std::string& path, const std::string& text, CameraRig* rig
 // images the raw coefficients straighten the board (homography RMS 0.12-0.55 px)
 // where /64 is no better than no distortion at all (0.14-0.60 px).
 
-Status XmlNumber(const std::string& path, const std::string& place, const pugi::xml_node& node,
-                 const char* attribute, double* value) {
+Status XmlNumber(const std::string& path, const std::string& place, const pugi::xml_node& node, const char* attribute,
+                 double* value) {
   const pugi::xml_attribute a = node.attribute(attribute);
   if (!a) return FileError(path, place, std::string("no attribute ") + attribute);
   std::string_view s = a.value();
@@ -392,8 +390,7 @@ Status XmlNumber(const std::string& path, const std::string& place, const pugi::
   return Status::Ok();
 }
 
-Status ReadQcaCamera(const std::string& path, const std::string& where, const pugi::xml_node& node,
-                     Camera* camera) {
+Status ReadQcaCamera(const std::string& path, const std::string& where, const pugi::xml_node& node, Camera* camera) {
   double view_rotation = 0;
   if (node.attribute("viewrotation")) {
     MOCAP_RETURN_IF_ERROR(XmlNumber(path, where, node, "viewrotation", &view_rotation));
@@ -446,8 +443,7 @@ Status ReadQcaCamera(const std::string& path, const std::string& where, const pu
   MOCAP_RETURN_IF_ERROR(XmlNumber(path, tat, tr, "z", &centre_mm.z()));
   Rigid3d cam_from_file;
   const Eigen::Matrix3d r = Eigen::Vector3d(1, -1, -1).asDiagonal() * q;
-  if (!RotationFromMatrix(r, &cam_from_file.rotation))
-    return FileError(path, tat, "r11..r33 is not a rotation matrix");
+  if (!RotationFromMatrix(r, &cam_from_file.rotation)) return FileError(path, tat, "r11..r33 is not a rotation matrix");
   cam_from_file.translation = -(cam_from_file.rotation * (centre_mm * 1e-3));
   camera->cam_from_world = FromZupWorld(cam_from_file);
   return Status::Ok();
@@ -533,19 +529,23 @@ Status WriteCameraRig(const std::string& path, const CameraRig& rig) {
     return FileError(path, "", "cameras are written as OpenCV FileStorage (.yaml, .yml or .xml)");
   if (Status s = rig.Validate(); !s.ok()) return FileError(path, "cameras", s.message());
   for (const Camera& c : rig.cameras) {
-    const bool control = std::any_of(c.name.begin(), c.name.end(),
-                                     [](char ch) { return static_cast<unsigned char>(ch) < 0x20; });
+    const bool control =
+        std::any_of(c.name.begin(), c.name.end(), [](char ch) { return static_cast<unsigned char>(ch) < 0x20; });
     if (control || std::isspace(static_cast<unsigned char>(c.name.front())) ||
         std::isspace(static_cast<unsigned char>(c.name.back())))
-      return FileError(path, "cameras", "camera name '" + c.name +
-                                            "' has surrounding spaces or control characters (FileStorage drops them)");
+      return FileError(
+          path, "cameras",
+          "camera name '" + c.name + "' has surrounding spaces or control characters (FileStorage drops them)");
   }
   std::string text;
   try {
     cv::FileStorage fs(ext == ".xml" ? ".xml" : ".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
-    fs << "units" << "m";
-    fs << "up_axis" << "Y";
-    fs << "camera_names" << "[";
+    fs << "units"
+       << "m";
+    fs << "up_axis"
+       << "Y";
+    fs << "camera_names"
+       << "[";
     for (const Camera& c : rig.cameras) fs << c.name;
     fs << "]";
     std::set<std::string> used = {"units", "up_axis", "camera_names"};

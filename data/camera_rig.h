@@ -14,10 +14,10 @@ namespace mocap {
 
 struct Camera {
   std::string name;
-  int width = 0, height = 0;  // pixels
+  int width = 0, height = 0;                        // pixels
   Eigen::Matrix3d K = Eigen::Matrix3d::Identity();  // fx 0 cx; 0 fy cy; 0 0 1
-  std::array<double, 5> distortion{};  // k1 k2 p1 p2 k3
-  Rigid3d cam_from_world;              // world in metres, Y up
+  std::array<double, 5> distortion{};               // k1 k2 p1 p2 k3
+  Rigid3d cam_from_world;                           // world in metres, Y up
 
   Eigen::Vector3d center_in_world() const { return cam_from_world.Inverse().translation; }
   // Pixel of a world point (with distortion); false when behind the camera.

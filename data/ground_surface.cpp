@@ -44,8 +44,6 @@ Eigen::Vector3d GroundSurface::Up(const Eigen::Vector3d& p) const {
   return len > 1e-12 ? Eigen::Vector3d(to_centre / len) : Eigen::Vector3d::UnitY();
 }
 
-Eigen::Vector3d GroundSurface::Project(const Eigen::Vector3d& p) const {
-  return p - HeightAbove(p) * Up(p);
-}
+Eigen::Vector3d GroundSurface::Project(const Eigen::Vector3d& p) const { return p - HeightAbove(p) * Up(p); }
 
 }  // namespace mocap

@@ -20,9 +20,9 @@ namespace mocap {
 struct GroundSurface {
   enum class Kind { kPlane, kTorusInside };
   Kind kind = Kind::kPlane;
-  double height = 0;          // plane: y of the floor, metres
-  double major_radius = 0;    // torus: ring radius (Y axis to the tube's centre line), metres, > minor_radius
-  double minor_radius = 0;    // torus: tube radius, metres, > 0
+  double height = 0;        // plane: y of the floor, metres
+  double major_radius = 0;  // torus: ring radius (Y axis to the tube's centre line), metres, > minor_radius
+  double minor_radius = 0;  // torus: tube radius, metres, > 0
 
   static GroundSurface Plane(double y = 0) { return {Kind::kPlane, y, 0, 0}; }
   static GroundSurface TorusInside(double major, double minor) { return {Kind::kTorusInside, 0, major, minor}; }

@@ -1,10 +1,9 @@
 #include "data/io.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-#include <signal.h>
 
 #include <atomic>
 #include <cctype>
@@ -27,8 +26,9 @@ Status ReadFileBytes(const std::string& path, std::vector<uint8_t>* bytes, uint6
   }
   if (static_cast<uint64_t>(st.st_size) > max_bytes) {
     ::close(fd);
-    return FileError(path, "", "file is " + std::to_string(st.st_size) + " bytes, more than the " +
-                                   std::to_string(max_bytes) + " allowed");
+    return FileError(
+        path, "",
+        "file is " + std::to_string(st.st_size) + " bytes, more than the " + std::to_string(max_bytes) + " allowed");
   }
   bytes->resize(static_cast<size_t>(st.st_size));
   size_t done = 0;

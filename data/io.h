@@ -13,10 +13,8 @@
 namespace mocap {
 
 // Reads a whole file. Refuses files larger than max_bytes (default 2 GiB).
-Status ReadFileBytes(const std::string& path, std::vector<uint8_t>* bytes,
-                     uint64_t max_bytes = uint64_t{2} << 30);
-Status ReadFileText(const std::string& path, std::string* text,
-                    uint64_t max_bytes = uint64_t{2} << 30);
+Status ReadFileBytes(const std::string& path, std::vector<uint8_t>* bytes, uint64_t max_bytes = uint64_t{2} << 30);
+Status ReadFileText(const std::string& path, std::string* text, uint64_t max_bytes = uint64_t{2} << 30);
 
 // Writes `bytes` to `path` through "path.tmp-<pid>-<n>" + fsync + rename.
 // Creates no directories. On failure the target is untouched and the temporary removed.

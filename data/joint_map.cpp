@@ -62,14 +62,16 @@ bool IsAncestor(const Skeleton& s, int ancestor, int joint) {
 }  // namespace
 
 int JointMap::num_mapped() const {
-  return static_cast<int>(std::count_if(source_of_target.begin(), source_of_target.end(), [](int s) { return s >= 0; }));
+  return static_cast<int>(
+      std::count_if(source_of_target.begin(), source_of_target.end(), [](int s) { return s >= 0; }));
 }
 
 std::string JointNameKey(const std::string& name) {
   std::string base = name.substr(name.find_last_of(':') == std::string::npos ? 0 : name.find_last_of(':') + 1);
   std::string key;
   for (char c : base)
-    if (std::isalnum(static_cast<unsigned char>(c))) key += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (std::isalnum(static_cast<unsigned char>(c)))
+      key += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (key.rfind("mixamorig", 0) == 0 && key.size() > 9) key = key.substr(9);
   return key;
 }

@@ -16,8 +16,7 @@ namespace mocap {
 // hold num_joints entries. Parents precede children (Skeleton::Validate).
 template <typename T>
 void ForwardKinematics(const Skeleton& skeleton, const Eigen::Quaternion<T>* local_rotations,
-                       const Eigen::Matrix<T, 3, 1>* local_translations,
-                       Rigid3<T>* world_from_joint) {
+                       const Eigen::Matrix<T, 3, 1>* local_translations, Rigid3<T>* world_from_joint) {
   const int n = skeleton.num_joints();
   for (int j = 0; j < n; ++j) {
     const Rigid3<T> parent_from_joint(local_rotations[j], local_translations[j]);

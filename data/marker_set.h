@@ -13,9 +13,9 @@ struct Skeleton;
 
 struct MarkerDef {
   std::string name;
-  std::string segment;  // joint name in the skeleton
+  std::string segment;                               // joint name in the skeleton
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // marker_in_segment, m
-  double weight = 1.0;  // relative weight in the solve, > 0
+  double weight = 1.0;                               // relative weight in the solve, > 0
   // Spread of the subject calibration's prior on `offset`, m; 0: the
   // calibration's default (SubjectCalibrationOptions::offset_prior_sigma). A
   // marker on a bony landmark at a joint's level (a femoral epicondyle, a

@@ -34,15 +34,14 @@ Status MarkerTrajectories::Validate() const {
     return Status::Error("marker rate must be positive, got " + std::to_string(frame_rate));
   if (num_frames < 0) return Status::Error("negative frame count");
   const size_t n = static_cast<size_t>(num_frames) * labels.size();
-  if (positions.size() != n || states.size() != n)
-    return Status::Error("marker arrays do not match frames x markers");
+  if (positions.size() != n || states.size() != n) return Status::Error("marker arrays do not match frames x markers");
   if (!uncertainty.empty() && uncertainty.size() != n)
     return Status::Error("uncertainty array does not match frames x markers");
   for (size_t i = 0; i < n; ++i) {
     const bool missing = states[i] == SampleState::kMissing;
     if (!missing && !positions[i].allFinite())
-      return Status::Error("frame " + std::to_string(i / labels.size()) + " marker '" +
-                           labels[i % labels.size()] + "': position is not finite");
+      return Status::Error("frame " + std::to_string(i / labels.size()) + " marker '" + labels[i % labels.size()] +
+                           "': position is not finite");
   }
   return Status::Ok();
 }

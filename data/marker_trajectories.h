@@ -33,9 +33,7 @@ struct MarkerTrajectories {
 
   int num_markers() const { return static_cast<int>(labels.size()); }
   void Resize(int frames, int markers);  // all samples kMissing, NaN positions
-  size_t Index(int frame, int marker) const {
-    return static_cast<size_t>(frame) * labels.size() + marker;
-  }
+  size_t Index(int frame, int marker) const { return static_cast<size_t>(frame) * labels.size() + marker; }
   const Eigen::Vector3d& position(int frame, int marker) const { return positions[Index(frame, marker)]; }
   SampleState state(int frame, int marker) const { return states[Index(frame, marker)]; }
   bool valid(int frame, int marker) const { return state(frame, marker) != SampleState::kMissing; }

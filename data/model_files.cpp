@@ -73,8 +73,7 @@ Status ParseSkeletonJson(const std::string& name, const std::string& text, Skele
   std::string format;
   if (!StringField(doc, "format", "", &format) || format != "mocap-skeleton")
     return FileError(name, "\"format\"", "expected \"mocap-skeleton\"");
-  if (!doc.contains("joints") || !doc["joints"].is_array())
-    return FileError(name, "", "missing the \"joints\" array");
+  if (!doc.contains("joints") || !doc["joints"].is_array()) return FileError(name, "", "missing the \"joints\" array");
   Skeleton out;
   const json& joints = doc["joints"];
   for (size_t i = 0; i < joints.size(); ++i) {
@@ -89,8 +88,7 @@ Status ParseSkeletonJson(const std::string& name, const std::string& text, Skele
       if (!jj["parent"].is_string()) return FileError(name, where, "\"parent\" must be a joint name or null");
       joint.parent = out.FindJoint(jj["parent"].get<std::string>());
       if (joint.parent < 0)
-        return FileError(name, where, "parent '" + jj["parent"].get<std::string>() +
-                                          "' is not an earlier joint");
+        return FileError(name, where, "parent '" + jj["parent"].get<std::string>() + "' is not an earlier joint");
     }
     std::string why;
     if (!GetVec3(jj, "offset", &joint.rest_translation, &why, true)) return FileError(name, where, why);
@@ -99,8 +97,8 @@ Status ParseSkeletonJson(const std::string& name, const std::string& text, Skele
       if (!r.is_array() || r.size() != 4 || !r[0].is_number() || !r[1].is_number() || !r[2].is_number() ||
           !r[3].is_number())
         return FileError(name, where, "\"rotation\" must be a quaternion [w, x, y, z]");
-      joint.rest_rotation = Eigen::Quaterniond(r[0].get<double>(), r[1].get<double>(), r[2].get<double>(),
-                                               r[3].get<double>());
+      joint.rest_rotation =
+          Eigen::Quaterniond(r[0].get<double>(), r[1].get<double>(), r[2].get<double>(), r[3].get<double>());
       if (!joint.rest_rotation.coeffs().allFinite() || std::abs(joint.rest_rotation.norm() - 1.0) > 1e-6)
         return FileError(name, where, "\"rotation\" must be a unit quaternion");
     }
@@ -108,8 +106,7 @@ Status ParseSkeletonJson(const std::string& name, const std::string& text, Skele
     if (!StringField(jj, "type", "ball", &type)) return FileError(name, where, "\"type\" must be a string");
     if (!ParseJointType(type, &joint.type))
       return FileError(name, where, "unknown type '" + type + "' (free, ball, hinge, fixed)");
-    if (!GetVec3(jj, "axis", &joint.axis, &why, joint.type == JointType::kHinge))
-      return FileError(name, where, why);
+    if (!GetVec3(jj, "axis", &joint.axis, &why, joint.type == JointType::kHinge)) return FileError(name, where, why);
     if (joint.type == JointType::kHinge) {
       if (joint.axis.norm() < 1e-9) return FileError(name, where, "hinge axis is zero");
       joint.axis.normalize();
@@ -192,7 +189,8 @@ Status ParseMarkerSetJson(const std::string& name, const std::string& text, cons
       m.offset_sigma = mj["offset_sigma"].get<double>();
     }
     if (mj.contains("aliases")) {
-      if (!mj["aliases"].is_array()) return FileError(name, place + " '" + m.name + "'", "\"aliases\" must be an array");
+      if (!mj["aliases"].is_array())
+        return FileError(name, place + " '" + m.name + "'", "\"aliases\" must be an array");
       for (const json& a : mj["aliases"]) {
         if (!a.is_string()) return FileError(name, place + " '" + m.name + "'", "aliases must be strings");
         m.aliases.push_back(a.get<std::string>());

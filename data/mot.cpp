@@ -86,7 +86,8 @@ Status ParseMot(const std::string& name, const std::string& text, MotTable* tabl
   if (i >= lines.size()) return FileError(name, "line " + std::to_string(i + 1), "no column names after endheader");
   std::vector<std::string> head = Cells(lines[i]);
   if (head.empty() || head[0] != "time")
-    return FileError(name, "line " + std::to_string(i + 1), "first column is '" + (head.empty() ? "" : head[0]) + "', not 'time'");
+    return FileError(name, "line " + std::to_string(i + 1),
+                     "first column is '" + (head.empty() ? "" : head[0]) + "', not 'time'");
   if (n_columns >= 0 && static_cast<size_t>(n_columns) != head.size())
     return FileError(name, "line " + std::to_string(i + 1),
                      "nColumns=" + std::to_string(n_columns) + " but " + std::to_string(head.size()) + " columns");
@@ -112,7 +113,8 @@ Status ParseMot(const std::string& name, const std::string& text, MotTable* tabl
     }
   }
   if (n_rows >= 0 && static_cast<size_t>(n_rows) != table->times.size())
-    return FileError(name, "", "nRows=" + std::to_string(n_rows) + " but " + std::to_string(table->times.size()) + " rows");
+    return FileError(name, "",
+                     "nRows=" + std::to_string(n_rows) + " but " + std::to_string(table->times.size()) + " rows");
   return Status::Ok();
 }
 
@@ -124,8 +126,8 @@ Status ReadMot(const std::string& path, MotTable* table) {
 
 std::string SerializeMot(const MotTable& t) {
   std::string out;
-  out += t.name + "\nversion=1\nnRows=" + std::to_string(t.times.size()) + "\nnColumns=" +
-         std::to_string(t.columns.size() + 1) + "\ninDegrees=" + (t.in_degrees ? "yes" : "no") + "\n\n";
+  out += t.name + "\nversion=1\nnRows=" + std::to_string(t.times.size()) +
+         "\nnColumns=" + std::to_string(t.columns.size() + 1) + "\ninDegrees=" + (t.in_degrees ? "yes" : "no") + "\n\n";
   out += "Units are S.I. units (second, meters, Newtons, ...)\n";
   if (t.in_degrees) out += "Angles are in degrees.\n";
   out += "\nendheader\ntime";

@@ -19,11 +19,11 @@
 namespace mocap {
 
 struct MotTable {
-  std::string name = "Coordinates";   // the first header line
+  std::string name = "Coordinates";  // the first header line
   bool in_degrees = false;
-  std::vector<std::string> columns;   // without the leading "time"
-  std::vector<double> times;          // s
-  std::vector<double> values;         // row-major: times.size() x columns.size()
+  std::vector<std::string> columns;  // without the leading "time"
+  std::vector<double> times;         // s
+  std::vector<double> values;        // row-major: times.size() x columns.size()
 
   int num_rows() const { return static_cast<int>(times.size()); }
   int num_columns() const { return static_cast<int>(columns.size()); }

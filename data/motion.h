@@ -37,9 +37,7 @@ struct Motion {
   Status Validate(const Skeleton& skeleton) const;
 
  private:
-  size_t Index(int frame, int joint) const {
-    return static_cast<size_t>(frame) * num_joints + joint;
-  }
+  size_t Index(int frame, int joint) const { return static_cast<size_t>(frame) * num_joints + joint; }
 };
 
 }  // namespace mocap

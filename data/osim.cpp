@@ -238,8 +238,8 @@ std::vector<Eigen::Isometry3d> OsimBodyPoses(const OsimModel& model, const std::
     Eigen::Isometry3d p_from_m = Eigen::Isometry3d::Identity();
     p_from_m.linear() = r;
     p_from_m.translation() = t;
-    pose[j.child_body] = ground_from_parent_body * j.parent.body_from_frame * p_from_m *
-                         j.child.body_from_frame.inverse();
+    pose[j.child_body] =
+        ground_from_parent_body * j.parent.body_from_frame * p_from_m * j.child.body_from_frame.inverse();
   }
   return pose;
 }
@@ -341,9 +341,12 @@ class Reader {
   Status Bool(const pugi::xml_node& node, const char* child, bool* out) const {
     if (!node.child(child)) return Status::Ok();
     const std::string t = Trimmed(node.child(child).text().get());
-    if (t == "true" || t == "1") *out = true;
-    else if (t == "false" || t == "0") *out = false;
-    else return Error(node, std::string("<") + child + "> is '" + t + "', not true/false");
+    if (t == "true" || t == "1")
+      *out = true;
+    else if (t == "false" || t == "0")
+      *out = false;
+    else
+      return Error(node, std::string("<") + child + "> is '" + t + "', not true/false");
     return Status::Ok();
   }
   const std::string& file() const { return file_; }
@@ -436,8 +439,10 @@ std::vector<std::string> PathParts(const std::string& path) {
     cur.clear();
   };
   for (char ch : path) {
-    if (ch == '/') flush();
-    else cur += ch;
+    if (ch == '/')
+      flush();
+    else
+      cur += ch;
   }
   flush();
   return parts;
@@ -516,8 +521,8 @@ class ModelReader {
   }
 
   // A frame path as a joint or marker names it: ground, a body, or a joint's offset frame.
-  Status ResolveFrame(const pugi::xml_node& where, const std::string& path_in, const std::string& joint,
-                      OsimFrame* out, int depth = 0) {
+  Status ResolveFrame(const pugi::xml_node& where, const std::string& path_in, const std::string& joint, OsimFrame* out,
+                      int depth = 0) {
     const std::string path = Trimmed(path_in);
     if (path.empty()) return r_.Error(where, "missing frame (socket_parent_frame)");
     if (depth > 16) return r_.Error(where, "frame '" + path + "' nests too deeply");
@@ -613,9 +618,12 @@ class ModelReader {
       return r_.Error(c, "prescribed coordinates are not supported");
     if (c.child("motion_type")) {
       const std::string mt = Trimmed(c.child("motion_type").text().get());
-      if (mt == "translational") coord.rotational = false;
-      else if (mt == "rotational") coord.rotational = true;
-      else if (!mt.empty()) return r_.Error(c, "motion_type '" + mt + "' is not supported");
+      if (mt == "translational")
+        coord.rotational = false;
+      else if (mt == "rotational")
+        coord.rotational = true;
+      else if (!mt.empty())
+        return r_.Error(c, "motion_type '" + mt + "' is not supported");
     }
     joint->coordinates.push_back(static_cast<int>(m_->coordinates.size()));
     m_->coordinates.push_back(coord);
@@ -626,8 +634,8 @@ class ModelReader {
     joint->name = j.attribute("name").value();
     joint->type = j.name();
     const std::string& type = joint->type;
-    static const char* kTypes[] = {"CustomJoint", "PinJoint", "WeldJoint", "BallJoint", "UniversalJoint",
-                                   "SliderJoint", "FreeJoint", "PlanarJoint"};
+    static const char* kTypes[] = {"CustomJoint",    "PinJoint",    "WeldJoint", "BallJoint",
+                                   "UniversalJoint", "SliderJoint", "FreeJoint", "PlanarJoint"};
     if (std::find_if(std::begin(kTypes), std::end(kTypes), [&](const char* t) { return type == t; }) ==
         std::end(kTypes))
       return r_.Error(j, "unsupported joint type '" + type + "'");
@@ -656,13 +664,20 @@ class ModelReader {
     };
     // (axis slot, axis direction) per coordinate, for the fixed joint types.
     std::vector<std::pair<int, Eigen::Vector3d>> slots;
-    if (type == "PinJoint") slots = {{2, Z}};
-    else if (type == "WeldJoint") slots = {};
-    else if (type == "SliderJoint") slots = {{3, X}};
-    else if (type == "UniversalJoint") slots = {{0, X}, {1, Y}};
-    else if (type == "BallJoint") slots = {{0, X}, {1, Y}, {2, Z}};
-    else if (type == "FreeJoint") slots = {{0, X}, {1, Y}, {2, Z}, {3, X}, {4, Y}, {5, Z}};
-    else if (type == "PlanarJoint") slots = {{2, Z}, {3, X}, {4, Y}};
+    if (type == "PinJoint")
+      slots = {{2, Z}};
+    else if (type == "WeldJoint")
+      slots = {};
+    else if (type == "SliderJoint")
+      slots = {{3, X}};
+    else if (type == "UniversalJoint")
+      slots = {{0, X}, {1, Y}};
+    else if (type == "BallJoint")
+      slots = {{0, X}, {1, Y}, {2, Z}};
+    else if (type == "FreeJoint")
+      slots = {{0, X}, {1, Y}, {2, Z}, {3, X}, {4, Y}, {5, Z}};
+    else if (type == "PlanarJoint")
+      slots = {{2, Z}, {3, X}, {4, Y}};
     if (type != "CustomJoint") {
       MOCAP_RETURN_IF_ERROR(expect(slots.size()));
       for (size_t k = 0; k < slots.size(); ++k) {
@@ -678,7 +693,8 @@ class ModelReader {
     // CustomJoint: the coordinate's kind follows the first axis that uses it.
     const pugi::xml_node st = j.child("SpatialTransform");
     if (!st) return r_.Error(j, "missing <SpatialTransform>");
-    static const char* kAxisNames[] = {"rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"};
+    static const char* kAxisNames[] = {"rotation1",    "rotation2",    "rotation3",
+                                       "translation1", "translation2", "translation3"};
     std::vector<pugi::xml_node> axis_nodes(6);
     for (pugi::xml_node t : st.children()) {
       if (t.type() != pugi::node_element) continue;
@@ -739,7 +755,8 @@ class ModelReader {
     for (size_t i = 0; i < joints->size(); ++i) {
       const int b = (*joints)[i].child_body;
       if (parent_joint[b] >= 0)
-        return r_.Error(model, "body '" + m_->bodies[b] + "' is the child of two joints (closed loops are not supported)");
+        return r_.Error(model,
+                        "body '" + m_->bodies[b] + "' is the child of two joints (closed loops are not supported)");
       parent_joint[b] = static_cast<int>(i);
     }
     std::vector<OsimJoint> sorted;
@@ -785,8 +802,8 @@ Status ParseOsimModel(const std::string& name, const std::string& text, OsimMode
   if (!root) return FileError(name, "", "not an OpenSim document (no <OpenSimDocument>)");
   const int version = root.attribute("Version").as_int(0);
   if (version < 40000)
-    return FileError(name, "OpenSimDocument", "Version " + std::to_string(version) +
-                                                   " is not supported (need >= 40000, an OpenSim 4 model)");
+    return FileError(name, "OpenSimDocument",
+                     "Version " + std::to_string(version) + " is not supported (need >= 40000, an OpenSim 4 model)");
   const pugi::xml_node m = root.child("Model");
   if (!m) return FileError(name, "OpenSimDocument", "no <Model>");
   Reader r(name);

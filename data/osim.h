@@ -63,8 +63,8 @@ struct OsimFunction {
   std::vector<double> x, y;          // splines: knots (x strictly increasing)
   // Splines: per-interval cubic y + b dx + c dx^2 + d dx^3, filled by Prepare().
   std::vector<double> b, c, d;
-  double scale = 1.0;                // kMultiplier
-  std::vector<OsimFunction> inner;   // kMultiplier: exactly one
+  double scale = 1.0;               // kMultiplier
+  std::vector<OsimFunction> inner;  // kMultiplier: exactly one
 
   // Computes spline coefficients (recursively); readers call it. Asserts valid knots.
   void Prepare();
@@ -111,7 +111,7 @@ struct OsimJoint {
 
 struct OsimMarker {
   std::string name;
-  int body = -1;  // -1 = ground
+  int body = -1;                                       // -1 = ground
   Eigen::Vector3d location = Eigen::Vector3d::Zero();  // in the body frame, m
 };
 
@@ -131,15 +131,15 @@ struct OsimCoupler {
 
 struct OsimModel {
   std::string name;
-  std::vector<std::string> bodies;        // Ground is not listed (index -1)
+  std::vector<std::string> bodies;          // Ground is not listed (index -1)
   std::vector<OsimCoordinate> coordinates;  // model order (joint order, as OpenSim reports)
-  std::vector<OsimJoint> joints;          // topological: a joint's parent body precedes it
+  std::vector<OsimJoint> joints;            // topological: a joint's parent body precedes it
   std::vector<OsimMarker> markers;
   std::vector<OsimCoupler> couplers;  // enforced ones; no dependent is another's independent
 
   int FindCoordinate(const std::string& name) const;  // -1 if absent
   int FindMarker(const std::string& name) const;
-  int FindBody(const std::string& name) const;        // -1 ground or absent
+  int FindBody(const std::string& name) const;  // -1 ground or absent
   std::vector<double> DefaultValues() const;
 };
 
@@ -164,14 +164,14 @@ struct OsimIkCoordinateTask {
   bool apply = true;
   double weight = 1.0;
   std::string value_type = "default_value";  // "default_value" or "manual_value"
-  double value = 0.0;                         // manual_value, in the coordinate's unit (rad / m)
+  double value = 0.0;                        // manual_value, in the coordinate's unit (rad / m)
 };
 struct OsimIkSetup {
   std::string name;
-  std::string model_file;   // as written in the file (relative to the setup's folder)
+  std::string model_file;  // as written in the file (relative to the setup's folder)
   std::string marker_file;
   std::string output_motion_file;
-  std::string directory;    // folder of the setup file ("" for ParseOsimIkSetup)
+  std::string directory;  // folder of the setup file ("" for ParseOsimIkSetup)
   // The model's constraints: Inf (OpenSim's default) enforces them exactly,
   // a finite weight w adds w * error^2 per constraint to the objective.
   double constraint_weight = std::numeric_limits<double>::infinity();

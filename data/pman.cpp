@@ -14,9 +14,20 @@ struct Proportions {
   double ankle, shin, thigh, hip_drop, hip_side, spine, torso, neck, head;
   double shoulder_side, shoulder_up, upper_arm, lower_arm, foot;
   explicit Proportions(double h)
-      : ankle(0.045 * h), shin(0.235 * h), thigh(0.235 * h), hip_drop(0.04 * h), hip_side(0.05 * h),
-        spine(0.03 * h), torso(0.26 * h), neck(0.05 * h), head(0.105 * h), shoulder_side(0.1 * h),
-        shoulder_up(0.24 * h), upper_arm(0.17 * h), lower_arm(0.15 * h), foot(0.08 * h) {}
+      : ankle(0.045 * h),
+        shin(0.235 * h),
+        thigh(0.235 * h),
+        hip_drop(0.04 * h),
+        hip_side(0.05 * h),
+        spine(0.03 * h),
+        torso(0.26 * h),
+        neck(0.05 * h),
+        head(0.105 * h),
+        shoulder_side(0.1 * h),
+        shoulder_up(0.24 * h),
+        upper_arm(0.17 * h),
+        lower_arm(0.15 * h),
+        foot(0.08 * h) {}
   double pelvis_height() const { return ankle + shin + thigh + hip_drop; }
 };
 
@@ -52,8 +63,8 @@ Skeleton PmanSkeleton(double height) {
     const std::string suffix = side == 0 ? "_l" : "_r";
     const int shoulder = Add(&s, "shoulder" + suffix, spine, JointType::kBall, {x * p.shoulder_side, p.shoulder_up, 0});
     // Flexion brings the forearm forward (+Z) with the arm hanging down, as the humanoid's elbows.
-    const int elbow = Add(&s, "elbow" + suffix, shoulder, JointType::kHinge, {x * p.upper_arm, 0, 0},
-                          Eigen::Vector3d(0, -x, 0));
+    const int elbow =
+        Add(&s, "elbow" + suffix, shoulder, JointType::kHinge, {x * p.upper_arm, 0, 0}, Eigen::Vector3d(0, -x, 0));
     Add(&s, "wrist" + suffix, elbow, JointType::kFixed, {x * p.lower_arm, 0, 0});
   }
   for (int side = 0; side < 2; ++side) {
@@ -69,14 +80,22 @@ Skeleton PmanSkeleton(double height) {
 
 bool PmanWalkOptions::IsValid(std::string* error) const {
   std::ostringstream e;
-  if (!InRange(height, 0.3, 3.0)) e << "height must be in [0.3, 3] m";
-  else if (!InRange(step_angle, 1e-3, 0.8)) e << "step_angle must be in (0, 0.8] rad";
-  else if (!InRange(step_seconds, 0.1, 5.0)) e << "step_seconds must be in [0.1, 5]";
-  else if (!InRange(clearance, 0.0, 0.25 * height)) e << "clearance must be in [0, 0.25 * height] m";
-  else if (!InRange(arm_swing, 0.0, 1.5)) e << "arm_swing must be in [0, 1.5] rad";
-  else if (!InRange(elbow_bend, 0.0, 2.0)) e << "elbow_bend must be in [0, 2] rad";
-  else if (!(std::isfinite(seconds) && seconds > 0 && seconds <= 600)) e << "seconds must be in (0, 600]";
-  else if (!InRange(frame_rate, 1.0, 1000.0)) e << "frame_rate must be in [1, 1000]";
+  if (!InRange(height, 0.3, 3.0))
+    e << "height must be in [0.3, 3] m";
+  else if (!InRange(step_angle, 1e-3, 0.8))
+    e << "step_angle must be in (0, 0.8] rad";
+  else if (!InRange(step_seconds, 0.1, 5.0))
+    e << "step_seconds must be in [0.1, 5]";
+  else if (!InRange(clearance, 0.0, 0.25 * height))
+    e << "clearance must be in [0, 0.25 * height] m";
+  else if (!InRange(arm_swing, 0.0, 1.5))
+    e << "arm_swing must be in [0, 1.5] rad";
+  else if (!InRange(elbow_bend, 0.0, 2.0))
+    e << "elbow_bend must be in [0, 2] rad";
+  else if (!(std::isfinite(seconds) && seconds > 0 && seconds <= 600))
+    e << "seconds must be in (0, 600]";
+  else if (!InRange(frame_rate, 1.0, 1000.0))
+    e << "frame_rate must be in [1, 1000]";
   if (error) *error = e.str();
   return e.str().empty();
 }
@@ -112,8 +131,8 @@ Status PmanWalk(const PmanWalkOptions& options, Skeleton* skeleton_out, Motion* 
   const double side_x[2] = {p.hip_side, -p.hip_side};
 
   // Step k: stance foot = k % 2 (left first), planted at z = (2k + 1) L sin A.
-  double body_z = 0.0;       // pelvis z, advanced by the lectures' rule
-  double old_theta = A;      // stance angle at the previous frame
+  double body_z = 0.0;   // pelvis z, advanced by the lectures' rule
+  double old_theta = A;  // stance angle at the previous frame
   int old_step = 0;
   for (int frame = 0; frame < frames; ++frame) {
     const double t = frame / options.frame_rate;
@@ -167,8 +186,8 @@ Status PmanWalk(const PmanWalkOptions& options, Skeleton* skeleton_out, Motion* 
       const double arm = (1.0 - w) * (-options.arm_swing) + w * options.arm_swing;
       const double down = side == 0 ? -M_PI / 2 : M_PI / 2;  // T-pose arm to hanging
       motion.rotation(frame, shoulder[side]) = RotX(-arm) * RotZ(down);
-      motion.rotation(frame, elbow[side]) = Eigen::Quaterniond(
-          Eigen::AngleAxisd(options.elbow_bend, skeleton.joints[elbow[side]].axis));
+      motion.rotation(frame, elbow[side]) =
+          Eigen::Quaterniond(Eigen::AngleAxisd(options.elbow_bend, skeleton.joints[elbow[side]].axis));
     }
 
     // Truth, from the plants (not from the pelvis path above).

@@ -40,24 +40,24 @@ namespace mocap {
 Skeleton PmanSkeleton(double height = 1.75);
 
 struct PmanWalkOptions {
-  double height = 1.75;        // metres, in [0.3, 3]
-  double step_angle = 0.35;    // A: stance hip angle at heel strike, radians, in (0, 0.8]
-  double step_seconds = 0.5;   // one step (half a gait cycle), seconds, in [0.1, 5]
-  double clearance = 0.06;     // swing ankle lift at mid-swing, metres, in [0, 0.25 height]
-  double arm_swing = 0.45;     // arm extreme angle about X, radians, in [0, 1.5]
-  double elbow_bend = 0.25;    // constant elbow flexion, radians, in [0, 2]
-  double seconds = 4.0;        // clip length, in (0, 600]
-  double frame_rate = 60.0;    // frames per second, in [1, 1000]
+  double height = 1.75;       // metres, in [0.3, 3]
+  double step_angle = 0.35;   // A: stance hip angle at heel strike, radians, in (0, 0.8]
+  double step_seconds = 0.5;  // one step (half a gait cycle), seconds, in [0.1, 5]
+  double clearance = 0.06;    // swing ankle lift at mid-swing, metres, in [0, 0.25 height]
+  double arm_swing = 0.45;    // arm extreme angle about X, radians, in [0, 1.5]
+  double elbow_bend = 0.25;   // constant elbow flexion, radians, in [0, 2]
+  double seconds = 4.0;       // clip length, in (0, 600]
+  double frame_rate = 60.0;   // frames per second, in [1, 1000]
   bool IsValid(std::string* error) const;
 };
 
 // Analytic truth per frame; index 0 = left, 1 = right.
 struct PmanWalkTruth {
-  double leg_length = 0;    // L = thigh + shin, metres
-  double ankle_height = 0;  // ankle above the sole while flat, metres
-  std::vector<Eigen::Vector3d> ankle[2];   // world ankle joint positions, metres
-  std::vector<Eigen::Vector3d> toe[2];     // world toe end-site positions (sole front), metres
-  std::vector<Eigen::Vector3d> pelvis;     // world root positions, metres
+  double leg_length = 0;                  // L = thigh + shin, metres
+  double ankle_height = 0;                // ankle above the sole while flat, metres
+  std::vector<Eigen::Vector3d> ankle[2];  // world ankle joint positions, metres
+  std::vector<Eigen::Vector3d> toe[2];    // world toe end-site positions (sole front), metres
+  std::vector<Eigen::Vector3d> pelvis;    // world root positions, metres
   // 1 while the foot is the stance foot (flat on y = 0, not moving); the swing
   // foot leaves the floor at the step's start and lands at its end.
   std::vector<uint8_t> planted[2];

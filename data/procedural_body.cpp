@@ -27,9 +27,13 @@ void AddCapsule(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radiu
 
   // Rows of rings from the near pole (a - r axis) to the far pole (b + r axis):
   // cap rings around a, then cap rings around b. `t` is the position along the bone.
-  struct Row { double along; double ring_radius; double normal_axial; };
+  struct Row {
+    double along;
+    double ring_radius;
+    double normal_axial;
+  };
   std::vector<Row> rows;
-  for (int i = 0; i <= rings; ++i) {  // near cap: i = 0 is the pole
+  for (int i = 0; i <= rings; ++i) {                                       // near cap: i = 0 is the pole
     const double phi = M_PI / 2 * (1.0 - static_cast<double>(i) / rings);  // pi/2 at the pole, 0 at the equator
     rows.push_back({-radius * std::sin(phi), radius * std::cos(phi), -std::sin(phi)});
   }
@@ -85,10 +89,9 @@ struct PartShape {
   double radius, end_length;
 };
 constexpr PartShape kParts[] = {
-    {"pelvis", 0.115, 0}, {"spine", 0.11, 0},    {"chest", 0.125, 0},    {"neck", 0.05, 0},
-    {"head", 0.095, 0.2}, {"clavicle", 0.055, 0}, {"shoulder", 0.05, 0}, {"elbow", 0.04, 0},
-    {"wrist", 0.035, 0.09}, {"hip", 0.075, 0},   {"knee", 0.053, 0},     {"ankle", 0.042, 0.13},
-    {"toe", 0.032, 0.05}};
+    {"pelvis", 0.115, 0},   {"spine", 0.11, 0},     {"chest", 0.125, 0}, {"neck", 0.05, 0},      {"head", 0.095, 0.2},
+    {"clavicle", 0.055, 0}, {"shoulder", 0.05, 0},  {"elbow", 0.04, 0},  {"wrist", 0.035, 0.09}, {"hip", 0.075, 0},
+    {"knee", 0.053, 0},     {"ankle", 0.042, 0.13}, {"toe", 0.032, 0.05}};
 
 const PartShape* PartOf(const std::string& role) {
   if (role.empty()) return nullptr;
@@ -156,8 +159,8 @@ Status HumanBodyOptions(const Skeleton& skeleton, const std::vector<std::string>
       const PartShape* above = PartOf(roles[parent]);
       const bool finger = (above && std::string(above->role) == "wrist") || finger_joint[parent];
       finger_joint[j] = finger;
-      o.radius_by_joint[j] = finger ? std::min(o.radius_by_joint[parent], 0.012 * scale * girth)
-                                    : o.radius_by_joint[parent];
+      o.radius_by_joint[j] =
+          finger ? std::min(o.radius_by_joint[parent], 0.012 * scale * girth) : o.radius_by_joint[parent];
     }
   }
   o.min_radius = std::min(o.min_radius, 0.02 * scale);

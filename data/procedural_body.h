@@ -21,11 +21,11 @@
 namespace mocap {
 
 struct ProceduralBodyOptions {
-  double radius_fraction = 0.12;  // capsule radius / bone length
-  double min_radius = 0.035;      // metres
-  double max_radius = 0.065;      // metres
-  double min_bone_length = 0.005; // shorter bones (coincident joints, zero end sites) get no capsule, metres
-  double blend = 0.25;            // fraction of the bone length ramped at each end; 0 = rigid
+  double radius_fraction = 0.12;   // capsule radius / bone length
+  double min_radius = 0.035;       // metres
+  double max_radius = 0.065;       // metres
+  double min_bone_length = 0.005;  // shorter bones (coincident joints, zero end sites) get no capsule, metres
+  double blend = 0.25;             // fraction of the bone length ramped at each end; 0 = rigid
   // Optional per-joint radius (metres) for the capsules starting at that joint;
   // empty, or 0 for a joint, falls back to the clamped fraction of the bone length.
   std::vector<double> radius_by_joint;
@@ -37,8 +37,8 @@ struct ProceduralBodyOptions {
   // A capsule onto a leaf joint stops its radius short of it, so the skin ends
   // at the leaf (a rig's head-top, fingertip and toe-tip end joints).
   bool ends_at_leaves = false;
-  int segments = 16;              // around the axis, >= 3
-  int rings = 4;                  // per hemispherical cap, >= 1
+  int segments = 16;                                   // around the axis, >= 3
+  int rings = 4;                                       // per hemispherical cap, >= 1
   std::array<float, 4> color{0.8f, 0.8f, 0.8f, 1.0f};  // base_color_factor
   bool IsValid(std::string* error) const;
 };

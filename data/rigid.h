@@ -13,14 +13,11 @@ struct Rigid3 {
   Eigen::Matrix<T, 3, 1> translation = Eigen::Matrix<T, 3, 1>::Zero();
 
   Rigid3() = default;
-  Rigid3(const Eigen::Quaternion<T>& r, const Eigen::Matrix<T, 3, 1>& t)
-      : rotation(r), translation(t) {}
+  Rigid3(const Eigen::Quaternion<T>& r, const Eigen::Matrix<T, 3, 1>& t) : rotation(r), translation(t) {}
 
   static Rigid3 Identity() { return Rigid3(); }
 
-  Eigen::Matrix<T, 3, 1> operator*(const Eigen::Matrix<T, 3, 1>& p) const {
-    return rotation * p + translation;
-  }
+  Eigen::Matrix<T, 3, 1> operator*(const Eigen::Matrix<T, 3, 1>& p) const { return rotation * p + translation; }
   Rigid3 operator*(const Rigid3& other) const {
     return Rigid3(rotation * other.rotation, rotation * other.translation + translation);
   }

@@ -7,10 +7,14 @@ namespace mocap {
 
 const char* JointTypeName(JointType type) {
   switch (type) {
-    case JointType::kFree: return "free";
-    case JointType::kBall: return "ball";
-    case JointType::kHinge: return "hinge";
-    case JointType::kFixed: return "fixed";
+    case JointType::kFree:
+      return "free";
+    case JointType::kBall:
+      return "ball";
+    case JointType::kHinge:
+      return "hinge";
+    case JointType::kFixed:
+      return "fixed";
   }
   return "?";
 }
@@ -56,8 +60,7 @@ Status Skeleton::Validate() const {
       return Status::Error(where + ": rest rotation is not a unit quaternion");
     if (joint.type == JointType::kHinge && std::abs(joint.axis.norm() - 1.0) > 1e-6)
       return Status::Error(where + ": hinge axis is not a unit vector");
-    if (joint.type == JointType::kFree && j != 0)
-      return Status::Error(where + ": only the root may be a free joint");
+    if (joint.type == JointType::kFree && j != 0) return Status::Error(where + ": only the root may be a free joint");
     if (joint.has_limits) {
       if (!joint.limit_min.allFinite() || !joint.limit_max.allFinite() ||
           (joint.limit_min.array() > joint.limit_max.array()).any())

@@ -28,7 +28,7 @@ bool ParseJointType(const std::string& name, JointType* type);
 struct Joint {
   std::string name;
   int parent = -1;  // index into Skeleton::joints; -1 for the root. Parents come first.
-  Eigen::Vector3d rest_translation = Eigen::Vector3d::Zero();  // in the parent frame, m
+  Eigen::Vector3d rest_translation = Eigen::Vector3d::Zero();         // in the parent frame, m
   Eigen::Quaterniond rest_rotation = Eigen::Quaterniond::Identity();  // parent_from_joint
   JointType type = JointType::kBall;
   Eigen::Vector3d axis = Eigen::Vector3d::UnitX();  // hinge axis, joint frame

@@ -26,8 +26,8 @@ Status SkinnedMesh::Validate(int num_skeleton_joints) const {
     float sum = 0;
     for (int k = 0; k < 4; ++k) {
       if (weights[v][k] > 0 && joints[v][k] >= num_skeleton_joints)
-        return Status::Error(where + ": vertex " + std::to_string(v) + " names joint " +
-                             std::to_string(joints[v][k]) + " of " + std::to_string(num_skeleton_joints));
+        return Status::Error(where + ": vertex " + std::to_string(v) + " names joint " + std::to_string(joints[v][k]) +
+                             " of " + std::to_string(num_skeleton_joints));
       sum += weights[v][k];
     }
     if (!positions[v].allFinite() || std::abs(sum - 1.0f) > 1e-2f)

@@ -16,12 +16,12 @@ namespace mocap {
 struct SkinnedMesh {
   std::string name;
   std::vector<Eigen::Vector3f> positions;
-  std::vector<Eigen::Vector3f> normals;   // empty or one per vertex
-  std::vector<Eigen::Vector2f> texcoords; // empty or one per vertex
-  std::vector<Eigen::Vector4f> tangents;  // empty or one per vertex: unit xyz, w = +-1 (bitangent sign)
+  std::vector<Eigen::Vector3f> normals;         // empty or one per vertex
+  std::vector<Eigen::Vector2f> texcoords;       // empty or one per vertex
+  std::vector<Eigen::Vector4f> tangents;        // empty or one per vertex: unit xyz, w = +-1 (bitangent sign)
   std::vector<std::array<uint16_t, 4>> joints;  // skeleton joint indices
   std::vector<std::array<float, 4>> weights;    // sum to 1
-  std::vector<uint32_t> indices;  // triangles
+  std::vector<uint32_t> indices;                // triangles
   // One per skeleton joint: joint_from_bind (the glTF inverse bind matrix).
   std::vector<Eigen::Matrix4d> inverse_bind;
   // Base colour texture as encoded image bytes (PNG/JPEG), with its MIME type; may be empty.

@@ -39,15 +39,14 @@ inline std::string OneLineExcerpt(const std::string& text, size_t max_chars = 40
   return out;
 }
 
-inline Status FileError(const std::string& path, const std::string& place,
-                        const std::string& cause) {
+inline Status FileError(const std::string& path, const std::string& place, const std::string& cause) {
   if (place.empty()) return Status::Error(path + ": " + OneLineExcerpt(cause));
   return Status::Error(path + ": " + OneLineExcerpt(place) + ": " + OneLineExcerpt(cause));
 }
 
-#define MOCAP_RETURN_IF_ERROR(expr)        \
-  do {                                     \
-    ::mocap::Status _mocap_status = (expr); \
+#define MOCAP_RETURN_IF_ERROR(expr)                \
+  do {                                             \
+    ::mocap::Status _mocap_status = (expr);        \
     if (!_mocap_status.ok()) return _mocap_status; \
   } while (0)
 

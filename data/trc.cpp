@@ -82,8 +82,7 @@ bool ParseNumber(std::string_view cell, double* value) {
 // A count in [0, INT_MAX], written as an integer ("151") or an integral float ("151.0").
 bool ParseCount(std::string_view cell, int* value) {
   double v = 0;
-  if (!ParseNumber(cell, &v) || !std::isfinite(v) || v < 0 || v > INT_MAX || v != std::floor(v))
-    return false;
+  if (!ParseNumber(cell, &v) || !std::isfinite(v) || v < 0 || v > INT_MAX || v != std::floor(v)) return false;
   *value = static_cast<int>(v);
   return true;
 }
@@ -196,8 +195,9 @@ Status ParseTrc(const std::string& name, const std::string& text, MarkerTrajecto
   for (size_t i = 2; i < cells.size(); ++i)
     if (!cells[i].empty()) labels.emplace_back(cells[i]);
   if (static_cast<int>(labels.size()) != parsed.num_markers)
-    return FileError(name, "line 4", "NumMarkers says " + std::to_string(parsed.num_markers) +
-                                         ", the name row has " + std::to_string(labels.size()) + " names");
+    return FileError(name, "line 4",
+                     "NumMarkers says " + std::to_string(parsed.num_markers) + ", the name row has " +
+                         std::to_string(labels.size()) + " names");
 
   // Line 5 is the X1 Y1 Z1 row; a file without it goes straight to the data.
   size_t first_data = 4;
@@ -220,9 +220,9 @@ Status ParseTrc(const std::string& name, const std::string& text, MarkerTrajecto
     if (IsBlank(lines[li])) continue;
     SplitCells(lines[li], &cells);
     if (cells.size() < expected_cells)
-      return FileError(name, line_place(li), "frame row has " + std::to_string(cells.size()) +
-                                                 " cells, expected " + std::to_string(expected_cells) +
-                                                 " (Frame#, Time, 3 per marker)");
+      return FileError(name, line_place(li),
+                       "frame row has " + std::to_string(cells.size()) + " cells, expected " +
+                           std::to_string(expected_cells) + " (Frame#, Time, 3 per marker)");
     double frame_number = 0, time = 0;
     if (!ParseNumber(cells[0], &frame_number) || !std::isfinite(frame_number))
       return FileError(name, line_place(li), "Frame# '" + std::string(cells[0]) + "' is not a number");
@@ -242,15 +242,14 @@ Status ParseTrc(const std::string& name, const std::string& text, MarkerTrajecto
           continue;
         }
         if (!ParseNumber(cell, &p[k]))
-          return FileError(name, line_place(li), "marker '" + labels[m] + "': '" + std::string(cell) +
-                                                     "' is not a number");
-        if (std::isinf(p[k]))
-          return FileError(name, line_place(li), "marker '" + labels[m] + "': infinite coordinate");
+          return FileError(name, line_place(li),
+                           "marker '" + labels[m] + "': '" + std::string(cell) + "' is not a number");
+        if (std::isinf(p[k])) return FileError(name, line_place(li), "marker '" + labels[m] + "': infinite coordinate");
         if (!std::isnan(p[k])) ++present;
       }
       if (present != 0 && present != 3)
-        return FileError(name, line_place(li), "marker '" + labels[m] +
-                                                   "': sample is partly missing (some of x, y, z empty or NaN)");
+        return FileError(name, line_place(li),
+                         "marker '" + labels[m] + "': sample is partly missing (some of x, y, z empty or NaN)");
       if (present == 3) {
         Eigen::Vector3d q = p * metres_per_unit;
         if (options.up_axis == "Z") q = Eigen::Vector3d(q.x(), q.z(), -q.y());
@@ -264,8 +263,9 @@ Status ParseTrc(const std::string& name, const std::string& text, MarkerTrajecto
     ++rows;
   }
   if (rows != parsed.num_frames)
-    return FileError(name, "data", "NumFrames says " + std::to_string(parsed.num_frames) + ", the file has " +
-                                       std::to_string(rows) + " rows");
+    return FileError(
+        name, "data",
+        "NumFrames says " + std::to_string(parsed.num_frames) + ", the file has " + std::to_string(rows) + " rows");
 
   MarkerTrajectories result;
   result.frame_rate = parsed.data_rate;
@@ -343,19 +343,18 @@ Status WriteTrc(const std::string& path, const MarkerTrajectories& markers, cons
     return FileError(path, "options", "units must be mm, cm or m, got \"" + options.units + "\"");
   if (options.up_axis != "Y" && options.up_axis != "Z")
     return FileError(path, "options", "up_axis must be \"Y\" or \"Z\", got \"" + options.up_axis + "\"");
-  if (!std::isfinite(options.first_time))
-    return FileError(path, "options", "first_time is not finite");
+  if (!std::isfinite(options.first_time)) return FileError(path, "options", "first_time is not finite");
   if (Status s = markers.Validate(); !s.ok()) return FileError(path, "markers", s.message());
   for (int m = 0; m < markers.num_markers(); ++m)
     if (CleanLabel(markers.labels[m], m) != markers.labels[m])
-      return FileError(path, "markers", "label '" + markers.labels[m] +
-                                            "' is empty, has surrounding spaces, or holds a tab or newline");
+      return FileError(path, "markers",
+                       "label '" + markers.labels[m] + "' is empty, has surrounding spaces, or holds a tab or newline");
   for (size_t i = 0; i < markers.positions.size(); ++i)
     if (markers.states[i] != SampleState::kMissing && markers.positions[i].cwiseAbs().maxCoeff() > 1e9)
       return FileError(path, "markers", "a position is farther than 1e9 m from the origin");
   const size_t slash = path.find_last_of('/');
-  return WriteFileAtomic(path, SerializeTrc(markers, slash == std::string::npos ? path : path.substr(slash + 1),
-                                            options));
+  return WriteFileAtomic(path,
+                         SerializeTrc(markers, slash == std::string::npos ? path : path.substr(slash + 1), options));
 }
 
 }  // namespace mocap

@@ -39,13 +39,13 @@ struct TrcInfo {
   double first_time = 0.0;  // seconds, the Time column of the first row
 };
 
-Status ParseTrc(const std::string& name, const std::string& text, MarkerTrajectories* out,
-                TrcInfo* info = nullptr, const TrcReadOptions& options = {});
+Status ParseTrc(const std::string& name, const std::string& text, MarkerTrajectories* out, TrcInfo* info = nullptr,
+                const TrcReadOptions& options = {});
 Status ReadTrc(const std::string& path, MarkerTrajectories* out, TrcInfo* info = nullptr,
                const TrcReadOptions& options = {});
 
 struct TrcWriteOptions {
-  std::string units = "mm";  // "mm" or "m"
+  std::string units = "mm";   // "mm" or "m"
   std::string up_axis = "Y";  // "Y" or "Z": the inverse of the reader's mapping
   double first_time = 0.0;    // seconds, the Time of the first row
 };
@@ -53,7 +53,6 @@ struct TrcWriteOptions {
 // hold tabs/newlines or are empty are cleaned (WriteTrc refuses them).
 std::string SerializeTrc(const MarkerTrajectories& markers, const std::string& file_name,
                          const TrcWriteOptions& options = {});
-Status WriteTrc(const std::string& path, const MarkerTrajectories& markers,
-                const TrcWriteOptions& options = {});
+Status WriteTrc(const std::string& path, const MarkerTrajectories& markers, const TrcWriteOptions& options = {});
 
 }  // namespace mocap

@@ -25,9 +25,9 @@ namespace mocap {
 
 template <typename T>
 struct TwoBoneIkSolution {
-  Eigen::Matrix<T, 3, 1> mid;   // middle joint (knee) position
-  Eigen::Matrix<T, 3, 1> end;   // end joint (ankle) position: the goal when reached
-  bool reached = true;          // false when the goal was out of the (margin-shrunk) reach and was clamped
+  Eigen::Matrix<T, 3, 1> mid;  // middle joint (knee) position
+  Eigen::Matrix<T, 3, 1> end;  // end joint (ankle) position: the goal when reached
+  bool reached = true;         // false when the goal was out of the (margin-shrunk) reach and was clamped
 };
 
 template <typename T>
@@ -35,8 +35,8 @@ TwoBoneIkSolution<T> SolveTwoBoneIk(const Eigen::Matrix<T, 3, 1>& root, T l1, T 
                                     const Eigen::Matrix<T, 3, 1>& bend_direction,
                                     const Eigen::Matrix<T, 3, 1>& fallback_bend = Eigen::Matrix<T, 3, 1>::UnitZ(),
                                     T margin = T(1e-4)) {
-  using std::acos;
   using std::abs;
+  using std::acos;
   using std::cos;
   using std::sin;
   using std::sqrt;

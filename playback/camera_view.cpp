@@ -4,8 +4,7 @@
 
 namespace mocap {
 
-Eigen::Matrix4d ProjectionFromIntrinsics(const Eigen::Matrix3d& K, int width, int height, double near,
-                                         double far) {
+Eigen::Matrix4d ProjectionFromIntrinsics(const Eigen::Matrix3d& K, int width, int height, double near, double far) {
   // x_ndc = 2 (u + 0.5) / W - 1 and y_ndc = 1 - 2 (v + 0.5) / H, multiplied through by w = z.
   const double W = width, H = height;
   Eigen::Matrix4d P = Eigen::Matrix4d::Zero();
@@ -21,9 +20,9 @@ Eigen::Matrix4d ProjectionFromIntrinsics(const Eigen::Matrix3d& K, int width, in
 }
 
 Rigid3d CamFromWorldLookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up) {
-  const Eigen::Vector3d z = (target - eye).normalized();   // forward
-  const Eigen::Vector3d x = z.cross(up).normalized();      // right
-  const Eigen::Vector3d y = z.cross(x);                    // down
+  const Eigen::Vector3d z = (target - eye).normalized();  // forward
+  const Eigen::Vector3d x = z.cross(up).normalized();     // right
+  const Eigen::Vector3d y = z.cross(x);                   // down
   Eigen::Matrix3d world_from_cam;
   world_from_cam << x, y, z;
   const Eigen::Quaterniond cam_from_world(world_from_cam.transpose());
@@ -33,8 +32,8 @@ Rigid3d CamFromWorldLookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& ta
 Status MakeGlCamera(const Camera& camera, double near, double far, GlCamera* out) {
   const std::string where = "camera '" + camera.name + "'";
   if (camera.width <= 0 || camera.height <= 0 || camera.width > 16384 || camera.height > 16384)
-    return Status::Error(where + ": image size " + std::to_string(camera.width) + "x" +
-                         std::to_string(camera.height) + " is out of range 1..16384");
+    return Status::Error(where + ": image size " + std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+                         " is out of range 1..16384");
   if (!camera.K.allFinite() || !(camera.K(0, 0) > 0) || !(camera.K(1, 1) > 0))
     return Status::Error(where + ": focal lengths must be positive and finite");
   if (!camera.cam_from_world.translation.allFinite() || !camera.cam_from_world.rotation.coeffs().allFinite() ||

@@ -24,7 +24,7 @@
 namespace mocap {
 
 struct GlCamera {
-  int width = 0, height = 0;        // output pixels (the camera's)
+  int width = 0, height = 0;                                 // output pixels (the camera's)
   Eigen::Matrix4f view = Eigen::Matrix4f::Identity();        // cam_from_world (OpenCV frame)
   Eigen::Matrix4f projection = Eigen::Matrix4f::Identity();  // OpenCV frame -> clip
   Eigen::Vector3f eye_in_world = Eigen::Vector3f::Zero();    // camera centre, metres
@@ -32,8 +32,7 @@ struct GlCamera {
 };
 
 // The projection alone (double precision, for tests and other callers).
-Eigen::Matrix4d ProjectionFromIntrinsics(const Eigen::Matrix3d& K, int width, int height, double near,
-                                         double far);
+Eigen::Matrix4d ProjectionFromIntrinsics(const Eigen::Matrix3d& K, int width, int height, double near, double far);
 
 // cam_from_world of an OpenCV camera at `eye` looking at `target` (world,
 // metres) with `up` (world) pointing up in the image (-y in the camera frame).

@@ -18,8 +18,8 @@ bool g_loaded = false;
 
 Status LoadFunctions(ProcAddressFn get) {
   if (g_loaded) return Status::Ok();
-#define MOCAP_GL_LOAD(type, name)                                                          \
-  name = reinterpret_cast<type>(get("gl" #name));                                          \
+#define MOCAP_GL_LOAD(type, name)                 \
+  name = reinterpret_cast<type>(get("gl" #name)); \
   if (name == nullptr) return Status::Error("OpenGL: entry point gl" #name " is missing");
   MOCAP_GL_FUNCTIONS(MOCAP_GL_LOAD)
 #undef MOCAP_GL_LOAD
@@ -36,12 +36,23 @@ Status CheckError(const char* what) {
   }
   const char* name = "unknown";
   switch (first) {
-    case GL_INVALID_ENUM: name = "GL_INVALID_ENUM"; break;
-    case GL_INVALID_VALUE: name = "GL_INVALID_VALUE"; break;
-    case GL_INVALID_OPERATION: name = "GL_INVALID_OPERATION"; break;
-    case GL_INVALID_FRAMEBUFFER_OPERATION: name = "GL_INVALID_FRAMEBUFFER_OPERATION"; break;
-    case GL_OUT_OF_MEMORY: name = "GL_OUT_OF_MEMORY"; break;
-    default: break;
+    case GL_INVALID_ENUM:
+      name = "GL_INVALID_ENUM";
+      break;
+    case GL_INVALID_VALUE:
+      name = "GL_INVALID_VALUE";
+      break;
+    case GL_INVALID_OPERATION:
+      name = "GL_INVALID_OPERATION";
+      break;
+    case GL_INVALID_FRAMEBUFFER_OPERATION:
+      name = "GL_INVALID_FRAMEBUFFER_OPERATION";
+      break;
+    case GL_OUT_OF_MEMORY:
+      name = "GL_OUT_OF_MEMORY";
+      break;
+    default:
+      break;
   }
   char code[16];
   std::snprintf(code, sizeof(code), "0x%04x", first);
@@ -82,13 +93,26 @@ GlHandle GlHandle::Make(GlObjectKind kind) {
   if (!gl::FunctionsLoaded()) return GlHandle();
   GLuint id = 0;
   switch (kind) {
-    case GlObjectKind::kBuffer: gl::GenBuffers(1, &id); break;
-    case GlObjectKind::kVertexArray: gl::GenVertexArrays(1, &id); break;
-    case GlObjectKind::kTexture: gl::GenTextures(1, &id); break;
-    case GlObjectKind::kFramebuffer: gl::GenFramebuffers(1, &id); break;
-    case GlObjectKind::kRenderbuffer: gl::GenRenderbuffers(1, &id); break;
-    case GlObjectKind::kProgram: id = gl::CreateProgram(); break;
-    case GlObjectKind::kShader: break;  // needs a stage: made with glCreateShader by ShaderProgram
+    case GlObjectKind::kBuffer:
+      gl::GenBuffers(1, &id);
+      break;
+    case GlObjectKind::kVertexArray:
+      gl::GenVertexArrays(1, &id);
+      break;
+    case GlObjectKind::kTexture:
+      gl::GenTextures(1, &id);
+      break;
+    case GlObjectKind::kFramebuffer:
+      gl::GenFramebuffers(1, &id);
+      break;
+    case GlObjectKind::kRenderbuffer:
+      gl::GenRenderbuffers(1, &id);
+      break;
+    case GlObjectKind::kProgram:
+      id = gl::CreateProgram();
+      break;
+    case GlObjectKind::kShader:
+      break;  // needs a stage: made with glCreateShader by ShaderProgram
   }
   return GlHandle(kind, id);
 }
@@ -99,13 +123,27 @@ void GlHandle::reset() {
   id_ = 0;
   if (!gl::FunctionsLoaded()) return;
   switch (kind_) {
-    case GlObjectKind::kBuffer: gl::DeleteBuffers(1, &id); break;
-    case GlObjectKind::kVertexArray: gl::DeleteVertexArrays(1, &id); break;
-    case GlObjectKind::kTexture: gl::DeleteTextures(1, &id); break;
-    case GlObjectKind::kFramebuffer: gl::DeleteFramebuffers(1, &id); break;
-    case GlObjectKind::kRenderbuffer: gl::DeleteRenderbuffers(1, &id); break;
-    case GlObjectKind::kProgram: gl::DeleteProgram(id); break;
-    case GlObjectKind::kShader: gl::DeleteShader(id); break;
+    case GlObjectKind::kBuffer:
+      gl::DeleteBuffers(1, &id);
+      break;
+    case GlObjectKind::kVertexArray:
+      gl::DeleteVertexArrays(1, &id);
+      break;
+    case GlObjectKind::kTexture:
+      gl::DeleteTextures(1, &id);
+      break;
+    case GlObjectKind::kFramebuffer:
+      gl::DeleteFramebuffers(1, &id);
+      break;
+    case GlObjectKind::kRenderbuffer:
+      gl::DeleteRenderbuffers(1, &id);
+      break;
+    case GlObjectKind::kProgram:
+      gl::DeleteProgram(id);
+      break;
+    case GlObjectKind::kShader:
+      gl::DeleteShader(id);
+      break;
   }
 }
 

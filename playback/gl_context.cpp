@@ -21,8 +21,8 @@ Status GlContext::QueryVersion(const char* backend) {
   Status s = QueryGlVersion(&major_, &minor_, &core_, &max_samples_, &version_, &renderer_);
   if (!s.ok()) return Status::Error(std::string(backend) + ": " + s.message());
   if (major_ * 10 + minor_ < 33 || !core_)
-    return Status::Error(std::string(backend) + ": got OpenGL " + version_ +
-                         (core_ ? "" : " (not a core profile)") + "; 3.3 core or newer is required");
+    return Status::Error(std::string(backend) + ": got OpenGL " + version_ + (core_ ? "" : " (not a core profile)") +
+                         "; 3.3 core or newer is required");
   return Status::Ok();
 }
 
@@ -40,21 +40,35 @@ class OsMesaContext final : public GlContext {
                            " is out of range 1..16384");
     width_ = width;
     height_ = height;
-    const int attribs[] = {OSMESA_FORMAT,          OSMESA_RGBA,
-                           OSMESA_DEPTH_BITS,      24,
-                           OSMESA_STENCIL_BITS,    0,
-                           OSMESA_ACCUM_BITS,      0,
-                           OSMESA_PROFILE,         OSMESA_CORE_PROFILE,
-                           OSMESA_CONTEXT_MAJOR_VERSION, 4,
-                           OSMESA_CONTEXT_MINOR_VERSION, 5,
+    const int attribs[] = {OSMESA_FORMAT,
+                           OSMESA_RGBA,
+                           OSMESA_DEPTH_BITS,
+                           24,
+                           OSMESA_STENCIL_BITS,
+                           0,
+                           OSMESA_ACCUM_BITS,
+                           0,
+                           OSMESA_PROFILE,
+                           OSMESA_CORE_PROFILE,
+                           OSMESA_CONTEXT_MAJOR_VERSION,
+                           4,
+                           OSMESA_CONTEXT_MINOR_VERSION,
+                           5,
                            0};
     context_ = OSMesaCreateContextAttribs(attribs, nullptr);
     if (context_ == nullptr) {
       // Older Mesa may refuse 4.5: 3.3 core is all the renderer needs.
-      const int fallback[] = {OSMESA_FORMAT,  OSMESA_RGBA,         OSMESA_DEPTH_BITS,
-                              24,             OSMESA_PROFILE,      OSMESA_CORE_PROFILE,
-                              OSMESA_CONTEXT_MAJOR_VERSION, 3, OSMESA_CONTEXT_MINOR_VERSION,
-                              3,              0};
+      const int fallback[] = {OSMESA_FORMAT,
+                              OSMESA_RGBA,
+                              OSMESA_DEPTH_BITS,
+                              24,
+                              OSMESA_PROFILE,
+                              OSMESA_CORE_PROFILE,
+                              OSMESA_CONTEXT_MAJOR_VERSION,
+                              3,
+                              OSMESA_CONTEXT_MINOR_VERSION,
+                              3,
+                              0};
       context_ = OSMesaCreateContextAttribs(fallback, nullptr);
     }
     if (context_ == nullptr)

@@ -35,9 +35,11 @@ class GlContext {
   int major_version() const { return major_; }
   int minor_version() const { return minor_; }
   bool core_profile() const { return core_; }
-  const std::string& version_string() const { return version_; }    // GL_VERSION
-  const std::string& renderer_string() const { return renderer_; }  // GL_RENDERER, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)"
-  int max_samples() const { return max_samples_; }                  // GL_MAX_SAMPLES (4 on llvmpipe)
+  const std::string& version_string() const { return version_; }  // GL_VERSION
+  const std::string& renderer_string() const {
+    return renderer_;
+  }                                                 // GL_RENDERER, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)"
+  int max_samples() const { return max_samples_; }  // GL_MAX_SAMPLES (4 on llvmpipe)
 
  protected:
   // Fills the version fields from the current context; fails below 3.3 core.

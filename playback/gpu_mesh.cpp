@@ -35,12 +35,10 @@ size_t Bytes(const std::vector<T>& v) {
 
 }  // namespace
 
-Status GpuMesh::UploadArrays(const std::vector<Eigen::Vector3f>& positions,
-                             const std::vector<Eigen::Vector3f>& normals,
+Status GpuMesh::UploadArrays(const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
                              const std::vector<Eigen::Vector2f>& texcoords,
                              const std::vector<std::array<uint16_t, 4>>& joints,
-                             const std::vector<std::array<float, 4>>& weights,
-                             const std::vector<uint32_t>& indices) {
+                             const std::vector<std::array<float, 4>>& weights, const std::vector<uint32_t>& indices) {
   static_assert(sizeof(Eigen::Vector3f) == 12 && sizeof(Eigen::Vector2f) == 8, "packed Eigen vectors");
   if (!gl::FunctionsLoaded()) return Status::Error("mesh upload: no OpenGL context");
   if (positions.empty() || indices.empty()) return Status::Error("mesh upload: no vertices or no triangles");
@@ -61,7 +59,8 @@ Status GpuMesh::UploadArrays(const std::vector<Eigen::Vector3f>& positions,
                              Bytes(positions) + Bytes(normals) + Bytes(texcoords) + Bytes(joints) + Bytes(weights)};
   gl::BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(offsets[5]), nullptr, GL_STATIC_DRAW);
   auto section = [&](int i, const void* data, size_t bytes) {
-    if (bytes > 0) gl::BufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(offsets[i]), static_cast<GLsizeiptr>(bytes), data);
+    if (bytes > 0)
+      gl::BufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(offsets[i]), static_cast<GLsizeiptr>(bytes), data);
   };
   section(0, positions.data(), Bytes(positions));
   section(1, normals.data(), Bytes(normals));

@@ -32,9 +32,9 @@ class GpuMesh {
   // Binds the vertex array and sets constants for absent attributes (they are
   // context state, not vertex-array state).
   void Bind() const;
-  void Draw() const;                         // Bind + glDrawElements
+  void Draw() const;                                 // Bind + glDrawElements
   void DrawRange(int first_index, int count) const;  // Bind + glDrawElements of indices [first, first + count)
-  void DrawInstanced(int instances) const;   // Bind + glDrawElementsInstanced
+  void DrawInstanced(int instances) const;           // Bind + glDrawElementsInstanced
 
   unsigned vertex_array() const { return vao_.id(); }
   int num_indices() const { return num_indices_; }
@@ -45,8 +45,7 @@ class GpuMesh {
 
  private:
   Status UploadArrays(const std::vector<Eigen::Vector3f>& positions, const std::vector<Eigen::Vector3f>& normals,
-                      const std::vector<Eigen::Vector2f>& texcoords,
-                      const std::vector<std::array<uint16_t, 4>>& joints,
+                      const std::vector<Eigen::Vector2f>& texcoords, const std::vector<std::array<uint16_t, 4>>& joints,
                       const std::vector<std::array<float, 4>>& weights, const std::vector<uint32_t>& indices);
   GlHandle vao_, vbo_, ebo_;
   int num_indices_ = 0, num_vertices_ = 0;
@@ -75,7 +74,7 @@ struct GpuSkinnedMesh {
   GpuMesh mesh;
   GpuTexture base_color;  // empty when the mesh has no image
   std::array<float, 4> base_color_factor{1, 1, 1, 1};
-  int num_joints = 0;     // the skeleton's; the skin-matrix count Renderer expects
+  int num_joints = 0;  // the skeleton's; the skin-matrix count Renderer expects
 
   // Uploads geometry and decodes the embedded base-colour image, if any.
   Status Upload(const SkinnedMesh& mesh, int num_skeleton_joints);

@@ -42,20 +42,19 @@ void main() {
 Status CheckFramebuffer(const char* what) {
   const GLenum status = gl::CheckFramebufferStatus(GL_FRAMEBUFFER);
   if (status != GL_FRAMEBUFFER_COMPLETE)
-    return Status::Error(std::string("render target: ") + what + " framebuffer is incomplete (status 0x" +
-                         [&] {
-                           char b[8];
-                           std::snprintf(b, sizeof(b), "%04x", status);
-                           return std::string(b);
-                         }() + ")");
+    return Status::Error(std::string("render target: ") + what + " framebuffer is incomplete (status 0x" + [&] {
+      char b[8];
+      std::snprintf(b, sizeof(b), "%04x", status);
+      return std::string(b);
+    }() + ")");
   return Status::Ok();
 }
 
 GlHandle MakeTexture(GLenum internal_format, GLenum format, int width, int height) {
   GlHandle tex = GlHandle::Make(GlObjectKind::kTexture);
   gl::BindTexture(GL_TEXTURE_2D, tex.id());
-  gl::TexImage2D(GL_TEXTURE_2D, 0, static_cast<GLint>(internal_format), width, height, 0, format,
-                 GL_UNSIGNED_BYTE, nullptr);
+  gl::TexImage2D(GL_TEXTURE_2D, 0, static_cast<GLint>(internal_format), width, height, 0, format, GL_UNSIGNED_BYTE,
+                 nullptr);
   gl::TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   gl::TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   gl::TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
@@ -65,8 +64,8 @@ GlHandle MakeTexture(GLenum internal_format, GLenum format, int width, int heigh
   return tex;
 }
 
-Status MakeTextureFbo(const char* what, GLenum internal_format, GLenum format, int width, int height,
-                      GlHandle* fbo, GlHandle* tex) {
+Status MakeTextureFbo(const char* what, GLenum internal_format, GLenum format, int width, int height, GlHandle* fbo,
+                      GlHandle* tex) {
   *tex = MakeTexture(internal_format, format, width, height);
   *fbo = GlHandle::Make(GlObjectKind::kFramebuffer);
   gl::BindFramebuffer(GL_FRAMEBUFFER, fbo->id());
@@ -137,10 +136,9 @@ Status RenderTarget::Create(const RenderTargetOptions& options) {
   if (options.msaa_samples > 0)
     MOCAP_RETURN_IF_ERROR(MakeTextureFbo("resolve", GL_RGBA8, GL_RGBA, rw, rh, &resolve_fbo_, &resolve_color_));
   if (options.supersample > 1)
-    MOCAP_RETURN_IF_ERROR(MakeTextureFbo("downsample", GL_RGBA8, GL_RGBA, options.width, options.height,
-                                         &rgba_fbo_, &rgba_color_));
-  MOCAP_RETURN_IF_ERROR(
-      MakeTextureFbo("grey", GL_R8, GL_RED, options.width, options.height, &grey_fbo_, &grey_color_));
+    MOCAP_RETURN_IF_ERROR(
+        MakeTextureFbo("downsample", GL_RGBA8, GL_RGBA, options.width, options.height, &rgba_fbo_, &rgba_color_));
+  MOCAP_RETURN_IF_ERROR(MakeTextureFbo("grey", GL_R8, GL_RED, options.width, options.height, &grey_fbo_, &grey_color_));
   gl::BindFramebuffer(GL_FRAMEBUFFER, 0);
 
   empty_vao_ = GlHandle::Make(GlObjectKind::kVertexArray);

@@ -64,7 +64,7 @@ class RenderTarget {
 
   RenderTargetOptions options_;
   bool created_ = false;
-  bool pack_invert_ = false;  // GL_MESA_pack_invert present
+  bool pack_invert_ = false;                     // GL_MESA_pack_invert present
   GlHandle draw_fbo_, draw_color_, draw_depth_;  // draw_color_: texture, or renderbuffer with MSAA
   GlHandle resolve_fbo_, resolve_color_;         // MSAA only: single-sample full-size texture
   GlHandle rgba_fbo_, rgba_color_;               // supersample > 1: output-size RGBA8

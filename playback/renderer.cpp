@@ -165,8 +165,10 @@ Status Renderer::DrawSkinned(const GlCamera& camera, const GpuSkinnedMesh& mesh,
   ShaderProgram::Set(mesh_.texture, 0);
   gl::ActiveTexture(GL_TEXTURE0);
   gl::BindTexture(GL_TEXTURE_2D, textured ? mesh.base_color.id() : 0);
-  if (shading.cull_back_faces) gl::Enable(GL_CULL_FACE);
-  else gl::Disable(GL_CULL_FACE);
+  if (shading.cull_back_faces)
+    gl::Enable(GL_CULL_FACE);
+  else
+    gl::Disable(GL_CULL_FACE);
   gl::CullFace(GL_BACK);
   gl::FrontFace(GL_CCW);
   mesh.mesh.Draw();
@@ -179,8 +181,10 @@ void Renderer::DrawRigid(const GlCamera& camera, const GpuMesh& mesh, const Eige
   SetCommon(mesh_, camera, shading);
   ShaderProgram::SetMatrices(mesh_.skin, &world_from_mesh, 1);
   ShaderProgram::Set(mesh_.textured, 0);
-  if (shading.cull_back_faces) gl::Enable(GL_CULL_FACE);
-  else gl::Disable(GL_CULL_FACE);
+  if (shading.cull_back_faces)
+    gl::Enable(GL_CULL_FACE);
+  else
+    gl::Disable(GL_CULL_FACE);
   gl::CullFace(GL_BACK);
   gl::FrontFace(GL_CCW);
   mesh.Draw();

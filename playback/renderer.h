@@ -22,12 +22,12 @@
 namespace mocap {
 
 struct Shading {
-  bool lit = true;                                       // false: flat colour (masks, markers)
-  Eigen::Vector4f color = Eigen::Vector4f::Ones();       // multiplies base colour / texture / instance colour
-  bool textured = true;                                  // use the mesh's base-colour texture if it has one
+  bool lit = true;                                  // false: flat colour (masks, markers)
+  Eigen::Vector4f color = Eigen::Vector4f::Ones();  // multiplies base colour / texture / instance colour
+  bool textured = true;                             // use the mesh's base-colour texture if it has one
   Eigen::Vector3f light_in_world = Eigen::Vector3f(0.3f, 1.0f, 0.5f);  // direction towards the light
   float ambient = 0.3f, diffuse = 0.7f, specular = 0.15f, shininess = 32.0f;
-  bool cull_back_faces = false;                          // meshes only (glTF may be double-sided)
+  bool cull_back_faces = false;  // meshes only (glTF may be double-sided)
 };
 
 class Renderer {
@@ -48,8 +48,8 @@ class Renderer {
  private:
   struct MeshProgram {
     ShaderProgram program;
-    int skin = -1, view = -1, projection = -1, color = -1, lit = -1, textured = -1, texture = -1, light = -1,
-        eye = -1, terms = -1;
+    int skin = -1, view = -1, projection = -1, color = -1, lit = -1, textured = -1, texture = -1, light = -1, eye = -1,
+        terms = -1;
   };
   void SetCommon(const MeshProgram& p, const GlCamera& camera, const Shading& shading) const;
   MeshProgram mesh_;

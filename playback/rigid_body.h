@@ -17,8 +17,8 @@
 namespace mocap {
 
 struct RigidBody {
-  double mass = 1.0;                                             // kg, > 0
-  Eigen::Matrix3d inertia_body = Eigen::Matrix3d::Identity();    // kg m^2, symmetric positive definite
+  double mass = 1.0;                                           // kg, > 0
+  Eigen::Matrix3d inertia_body = Eigen::Matrix3d::Identity();  // kg m^2, symmetric positive definite
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
   Eigen::Vector3d linear_momentum = Eigen::Vector3d::Zero();

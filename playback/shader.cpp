@@ -19,8 +19,10 @@ std::string FoldLog(const std::string& log) {
     line.clear();
   };
   for (char c : log) {
-    if (c == '\n' || c == '\0') flush();
-    else line += c;
+    if (c == '\n' || c == '\0')
+      flush();
+    else
+      line += c;
   }
   flush();
   return out.empty() ? std::string("(no log)") : out;

@@ -13,8 +13,8 @@ namespace mocap {
 class ShaderProgram {
  public:
   // Needs a current context. `name` is used only in error messages.
-  static Status Build(const std::string& name, const std::string& vertex_source,
-                      const std::string& fragment_source, ShaderProgram* out);
+  static Status Build(const std::string& name, const std::string& vertex_source, const std::string& fragment_source,
+                      ShaderProgram* out);
 
   void Use() const;
   // -1 when the program has no active uniform `name` (setting -1 is a no-op in GL).

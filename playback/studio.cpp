@@ -26,9 +26,9 @@
 #include "data/joint_map.h"
 #include "data/kinematics.h"
 #include "data/model_files.h"
+#include "data/procedural_body.h"
 #include "data/rotation.h"
 #include "playback/camera_view.h"
-#include "data/procedural_body.h"
 #include "playback/studio_board.h"
 
 namespace mocap {
@@ -43,9 +43,7 @@ uint64_t Mix(uint64_t x) {
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
   return x ^ (x >> 31);
 }
-uint64_t Key(uint64_t a, uint64_t b, uint64_t c = 0, uint64_t d = 0) {
-  return Mix(Mix(Mix(Mix(a) ^ b) ^ c) ^ d);
-}
+uint64_t Key(uint64_t a, uint64_t b, uint64_t c = 0, uint64_t d = 0) { return Mix(Mix(Mix(Mix(a) ^ b) ^ c) ^ d); }
 double Uniform(uint64_t key) { return (Mix(key) >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
 double Gaussian(uint64_t key) {
   const double u1 = 1.0 - Uniform(key), u2 = Uniform(key ^ 0x5851f42d4c957f2dull);
@@ -117,7 +115,8 @@ bool StudioOptions::IsValid(std::string* error) const {
 }
 
 bool MarkerImageOptions::IsValid(std::string* error) const {
-  if (!(marker_radius > 0) || supersample < 1 || supersample > 16 || !(background >= 0 && peak > background && peak <= 255)) {
+  if (!(marker_radius > 0) || supersample < 1 || supersample > 16 ||
+      !(background >= 0 && peak > background && peak <= 255)) {
     *error = "marker image options: need radius > 0, supersample 1..16, 0 <= background < peak <= 255";
     return false;
   }
@@ -238,7 +237,8 @@ MarkerTrajectories ResampleMarkers(const MarkerTrajectories& markers, double rat
       const bool va = markers.valid(a, m), vb = markers.valid(b, m);
       if (!va || (!vb && t > 0)) continue;
       out.positions[out.Index(f, m)] =
-          t > 0 ? Eigen::Vector3d((1 - t) * markers.position(a, m) + t * markers.position(b, m)) : markers.position(a, m);
+          t > 0 ? Eigen::Vector3d((1 - t) * markers.position(a, m) + t * markers.position(b, m))
+                : markers.position(a, m);
       out.states[out.Index(f, m)] = SampleState::kMeasured;
     }
   }
@@ -251,9 +251,9 @@ namespace {
 
 double DefaultRadius(const std::string& name) {
   static const std::vector<std::pair<std::string, double>> table = {
-      {"pelvis", 0.10}, {"spine", 0.10}, {"chest", 0.11},    {"neck", 0.05},  {"head", 0.085},
+      {"pelvis", 0.10},    {"spine", 0.10},     {"chest", 0.11},  {"neck", 0.05},   {"head", 0.085},
       {"clavicle", 0.045}, {"shoulder", 0.045}, {"elbow", 0.038}, {"wrist", 0.035}, {"hip", 0.07},
-      {"knee", 0.05},   {"ankle", 0.04}, {"toe", 0.03}};
+      {"knee", 0.05},      {"ankle", 0.04},     {"toe", 0.03}};
   for (const auto& [prefix, r] : table)
     if (name.rfind(prefix, 0) == 0) return r;
   return 0.04;
@@ -290,10 +290,14 @@ Status BuildStudioBody(const Skeleton& skeleton, const MarkerSet& markers, doubl
     if (!skeleton.Children(j).empty()) continue;
     const std::string& name = skeleton.joints[j].name;
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-    if (name.rfind("head", 0) == 0) offset = Eigen::Vector3d(0, 0.13, 0.02);
-    else if (name.rfind("wrist", 0) == 0) offset = skeleton.joints[j].rest_translation.normalized() * 0.08;
-    else if (name.rfind("toe", 0) == 0) offset = Eigen::Vector3d(0, 0, 0.05);
-    else continue;
+    if (name.rfind("head", 0) == 0)
+      offset = Eigen::Vector3d(0, 0.13, 0.02);
+    else if (name.rfind("wrist", 0) == 0)
+      offset = skeleton.joints[j].rest_translation.normalized() * 0.08;
+    else if (name.rfind("toe", 0) == 0)
+      offset = Eigen::Vector3d(0, 0, 0.05);
+    else
+      continue;
     Joint end;
     end.name = name + "_end";
     end.parent = j;
@@ -368,8 +372,10 @@ void MarkerImager::Integrate(const std::vector<Eigen::Vector3d>& positions, int 
   centre_px += jitter;
   const double f = std::max(camera_.K(0, 0), camera_.K(1, 1));
   const double reach = 1.5 * f * r / (c.z() - r) + 2.0;
-  const int x0 = static_cast<int>(std::floor(centre_px.x() - reach)), x1 = static_cast<int>(std::ceil(centre_px.x() + reach));
-  const int y0 = static_cast<int>(std::floor(centre_px.y() - reach)), y1 = static_cast<int>(std::ceil(centre_px.y() + reach));
+  const int x0 = static_cast<int>(std::floor(centre_px.x() - reach)),
+            x1 = static_cast<int>(std::ceil(centre_px.x() + reach));
+  const int y0 = static_cast<int>(std::floor(centre_px.y() - reach)),
+            y1 = static_cast<int>(std::ceil(centre_px.y() + reach));
   if (x1 < -1 || y1 < -1 || x0 > camera_.width || y0 > camera_.height || x1 - x0 > 4096 || y1 - y0 > 4096) return;
 
   // Occluders that can cross the line of sight to this marker.
@@ -510,8 +516,8 @@ void MarkerImager::Render(const std::vector<std::vector<Eigen::Vector3d>>& posit
       if (drawable) {
         double v2 = 0, a2 = 0;
         for (const auto& sample : positions)
-          Integrate(sample, m, occluders, jitter_px.empty() ? Eigen::Vector2d::Zero() : jitter_px[m], weight, true,
-                    &v2, &a2);
+          Integrate(sample, m, occluders, jitter_px.empty() ? Eigen::Vector2d::Zero() : jitter_px[m], weight, true, &v2,
+                    &a2);
       }
     }
     view.visible_fraction = all > 0 ? vis / all : 0.0;
@@ -534,7 +540,7 @@ namespace {
 
 struct TakeData {
   CameraRig rig;
-  MarkerTrajectories truth;              // world, m
+  MarkerTrajectories truth;                     // world, m
   std::vector<std::vector<Capsule>> occluders;  // per frame
   bool has_body = false;
   Skeleton skeleton;
@@ -651,7 +657,8 @@ Status RenderCamera(const StudioOptions& o, const TakeData& take, int cam, const
     auto u = [&](int k) { return Uniform(Key(o.seed, kGhosts, cam * 1000 + g, k)); };
     const double gx = u(0) * (w - 1), gy = u(1) * (h - 1), gr = 0.8 + 1.2 * u(2), amp = 80 + 140 * u(3);
     for (int y = std::max(0, static_cast<int>(gy - gr - 1)); y <= std::min(h - 1, static_cast<int>(gy + gr + 1)); ++y)
-      for (int x = std::max(0, static_cast<int>(gx - gr - 1)); x <= std::min(w - 1, static_cast<int>(gx + gr + 1)); ++x) {
+      for (int x = std::max(0, static_cast<int>(gx - gr - 1)); x <= std::min(w - 1, static_cast<int>(gx + gr + 1));
+           ++x) {
         int hits = 0;
         for (int b = 0; b < 8; ++b)
           for (int a = 0; a < 8; ++a) {
@@ -666,7 +673,8 @@ Status RenderCamera(const StudioOptions& o, const TakeData& take, int cam, const
   if (o.sensor_noise > 0) {
     noise.resize(pixels);
     for (size_t i = 0; i < pixels; ++i)
-      noise[i] = static_cast<int8_t>(std::clamp(std::lround(o.sensor_noise * Gaussian(Key(o.seed, kNoise, cam, i))), -127l, 127l));
+      noise[i] = static_cast<int8_t>(
+          std::clamp(std::lround(o.sensor_noise * Gaussian(Key(o.seed, kNoise, cam, i))), -127l, 127l));
   }
 
   cv::VideoWriter writer;
@@ -699,8 +707,8 @@ Status RenderCamera(const StudioOptions& o, const TakeData& take, int cam, const
     samples.assign(blur, now);
     if (blur > 1) {
       for (int b = 0; b < blur; ++b) {
-        const double x = std::clamp(f + o.exposure * truth.frame_rate * (b / (blur - 1.0) - 0.5), 0.0,
-                                    truth.num_frames - 1.0);
+        const double x =
+            std::clamp(f + o.exposure * truth.frame_rate * (b / (blur - 1.0) - 0.5), 0.0, truth.num_frames - 1.0);
         const int a = static_cast<int>(std::floor(x)), c = std::min(a + 1, truth.num_frames - 1);
         const double t = x - a;
         for (int m = 0; m < num; ++m)
@@ -778,8 +786,8 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
   std::vector<std::string> notes;
   const Eigen::AlignedBox3d volume = CaptureVolume(take.truth, DefaultBoard());
   if (volume.isEmpty()) return FileError(options.motion_path, "", "no marker position to frame the cameras on");
-  MOCAP_RETURN_IF_ERROR(PlaceStudioCameras(volume, options.num_cameras, options.width, options.height,
-                                           options.fov_deg, options.seed, &take.rig));
+  MOCAP_RETURN_IF_ERROR(PlaceStudioCameras(volume, options.num_cameras, options.width, options.height, options.fov_deg,
+                                           options.seed, &take.rig));
   const BoardLayout board = StudioBoardFor(take.rig, volume.center(), &notes);
   const double marker_diameter = options.marker_diameter;
   std::string median_camera;
@@ -828,7 +836,8 @@ Status RenderStudioTake(const StudioOptions& options, const StudioProgress& prog
   // Marker footage: cameras in parallel, each thread owning whole cameras.
   const int cams = static_cast<int>(take.rig.cameras.size());
   const int total = cams * take.truth.num_frames;
-  int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int threads =
+      options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   threads = std::min(threads, cams);
   std::vector<std::string> csv(cams);
   std::vector<double> visible(cams, 0.0);

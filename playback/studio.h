@@ -48,11 +48,11 @@
 #include <string>
 #include <vector>
 
+#include "data/board.h"
 #include "data/camera_rig.h"
 #include "data/marker_set.h"
 #include "data/marker_trajectories.h"
 #include "data/motion.h"
-#include "data/board.h"
 #include "data/skeleton.h"
 #include "data/skinned_mesh.h"
 #include "data/status.h"
@@ -65,22 +65,22 @@ struct StudioOptions {
   std::string markerset_path;  // optional marker-set JSON; "" = the built-in full-body set
   int num_cameras = 8;         // 1..64
   int width = 1280, height = 1024;
-  double fov_deg = 60;         // horizontal field of view, degrees
-  double fps = 0;              // camera rate; 0 = the motion's own rate
-  double seconds = 0;          // > 0: at most this long
+  double fov_deg = 60;  // horizontal field of view, degrees
+  double fps = 0;       // camera rate; 0 = the motion's own rate
+  double seconds = 0;   // > 0: at most this long
   // m; where it spans under kMinMarkerPixels the studio says so (a note),
   // see StudioMarkerPixels.
   double marker_diameter = 0.014;
-  double noise_px = 0;         // see above, pixels
-  double sensor_noise = 0;     // grey levels
-  int ghosts = 0;              // per camera
-  double exposure = 0;         // seconds, 0 = none
-  uint64_t seed = 1;           // cameras, noise, ghosts, calibration poses
-  int supersample = 8;         // s x s rays per pixel, 1..16
+  double noise_px = 0;                // see above, pixels
+  double sensor_noise = 0;            // grey levels
+  int ghosts = 0;                     // per camera
+  double exposure = 0;                // seconds, 0 = none
+  uint64_t seed = 1;                  // cameras, noise, ghosts, calibration poses
+  int supersample = 8;                // s x s rays per pixel, 1..16
   double background = 8, peak = 235;  // grey levels
-  bool png = false;            // PNG folders instead of FFV1 videos
-  bool calibration = true;     // also render the AprilTag calibration footage
-  int threads = 0;             // 0 = hardware concurrency
+  bool png = false;                   // PNG folders instead of FFV1 videos
+  bool calibration = true;            // also render the AprilTag calibration footage
+  int threads = 0;                    // 0 = hardware concurrency
   bool IsValid(std::string* error) const;
 };
 
@@ -90,8 +90,8 @@ struct StudioSummary {
   double visible_fraction = 0;  // of marker samples, over all cameras
   double render_seconds = 0;    // marker footage, wall clock
   double calibration_seconds = 0;
-  double marker_diameter = 0;   // m, as rendered
-  BoardLayout board;            // the calibration board (StudioBoardFor), as written to board.json
+  double marker_diameter = 0;      // m, as rendered
+  BoardLayout board;               // the calibration board (StudioBoardFor), as written to board.json
   std::vector<std::string> notes;  // what the studio could not make as asked (markers or tags too small)
 };
 
@@ -167,8 +167,8 @@ Status StudioBodyMesh(const StudioBody& body, int num_skeleton_joints, SkinnedMe
 // Where one marker landed in one camera's image.
 struct MarkerView {
   Eigen::Vector2d pixel = Eigen::Vector2d::Constant(NAN);  // Camera::Project of the centre; NaN behind
-  double visible_fraction = 0;  // unoccluded / whole disc area, inside the image
-  bool visible = false;         // visible_fraction >= 0.5
+  double visible_fraction = 0;                             // unoccluded / whole disc area, inside the image
+  bool visible = false;                                    // visible_fraction >= 0.5
 };
 
 struct MarkerImageOptions {
@@ -197,8 +197,7 @@ class MarkerImager {
   // Accumulates coverage of marker m at `positions` into patch_ (weight per hit);
   // returns hits (unoccluded, occluded-or-not) counted over the whole disc.
   void Integrate(const std::vector<Eigen::Vector3d>& positions, int m, const std::vector<Capsule>& occluders,
-                 const Eigen::Vector2d& jitter, double weight, bool accumulate, double* visible_hits,
-                 double* all_hits);
+                 const Eigen::Vector2d& jitter, double weight, bool accumulate, double* visible_hits, double* all_hits);
 
   Camera camera_;
   MarkerImageOptions options_;

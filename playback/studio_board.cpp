@@ -89,7 +89,8 @@ int TagsInView(const Camera& cam, double max_r2, const BoardLayout& board, const
   Eigen::Vector2d px;
   for (int t = 0; t < board.num_tags(); ++t) {
     bool all = true;
-    for (const Eigen::Vector3d& c : board.TagCorners(t)) all = all && InImage(cam, max_r2, world_from_board * c, 0.0, &px);
+    for (const Eigen::Vector3d& c : board.TagCorners(t))
+      all = all && InImage(cam, max_r2, world_from_board * c, 0.0, &px);
     n += all;
   }
   return n;
@@ -144,15 +145,24 @@ Eigen::Matrix3d FrameWithNormal(const Eigen::Vector3d& normal) {
 // (the outer fifth across the edge), or the middle fifth for the centre.
 bool InTargetRegion(int k, double u, double v) {
   switch (k) {
-    case 0: return u < 0.2 && v < 0.2;
-    case 1: return u > 0.8 && v < 0.2;
-    case 2: return u > 0.8 && v > 0.8;
-    case 3: return u < 0.2 && v > 0.8;
-    case 4: return v < 0.2;
-    case 5: return u > 0.8;
-    case 6: return v > 0.8;
-    case 7: return u < 0.2;
-    default: return std::abs(u - 0.5) < 0.1 && std::abs(v - 0.5) < 0.1;
+    case 0:
+      return u < 0.2 && v < 0.2;
+    case 1:
+      return u > 0.8 && v < 0.2;
+    case 2:
+      return u > 0.8 && v > 0.8;
+    case 3:
+      return u < 0.2 && v > 0.8;
+    case 4:
+      return v < 0.2;
+    case 5:
+      return u > 0.8;
+    case 6:
+      return v > 0.8;
+    case 7:
+      return u < 0.2;
+    default:
+      return std::abs(u - 0.5) < 0.1 && std::abs(v - 0.5) < 0.1;
   }
 }
 
@@ -169,9 +179,9 @@ Rigid3d CoveragePose(const Camera& cam, double max_r2, const BoardLayout& board,
                                             {0.78, 0.5},  {0.5, 0.78},  {0.22, 0.5},  {0.5, 0.5}};
   const double m = board.margin, sheet_w = board.width() + 2 * m, sheet_h = board.height() + 2 * m;
   const Eigen::Vector3d centre_in_board(board.width() / 2, 0, board.height() / 2);
-  const std::array<Eigen::Vector3d, 4> sheet = {
-      Eigen::Vector3d(-m, 0, -m), Eigen::Vector3d(board.width() + m, 0, -m),
-      Eigen::Vector3d(board.width() + m, 0, board.height() + m), Eigen::Vector3d(-m, 0, board.height() + m)};
+  const std::array<Eigen::Vector3d, 4> sheet = {Eigen::Vector3d(-m, 0, -m), Eigen::Vector3d(board.width() + m, 0, -m),
+                                                Eigen::Vector3d(board.width() + m, 0, board.height() + m),
+                                                Eigen::Vector3d(-m, 0, board.height() + m)};
   const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
   const Eigen::Vector3d eye = cam.center_in_world();
   const double f = std::sqrt(cam.K(0, 0) * cam.K(1, 1));
@@ -238,8 +248,7 @@ bool CalibrationFootageOptions::IsValid(std::string* error) const {
   if (coverage_poses_per_camera < 0 || coverage_poses_per_camera > 9)
     return fail("coverage_poses_per_camera must be in 0..9");
   if (!(coverage_fill > 0 && coverage_fill <= 1)) return fail("coverage_fill must be in (0, 1]");
-  if (!volume_center_in_world.allFinite() || !std::isfinite(volume_radius))
-    return fail("the volume must be finite");
+  if (!volume_center_in_world.allFinite() || !std::isfinite(volume_radius)) return fail("the volume must be finite");
   if (!(min_height > 0) || !(max_height >= min_height) || !std::isfinite(max_height))
     return fail("need 0 < min_height <= max_height");
   if (supersample < 1 || supersample > 8) return fail("supersample must be in 1..8");
@@ -252,8 +261,8 @@ bool CalibrationFootageOptions::IsValid(std::string* error) const {
   return true;
 }
 
-Status CalibrationBoardPoses(const CameraRig& rig, const BoardLayout& board,
-                             const CalibrationFootageOptions& options, std::vector<Rigid3d>* world_from_board) {
+Status CalibrationBoardPoses(const CameraRig& rig, const BoardLayout& board, const CalibrationFootageOptions& options,
+                             std::vector<Rigid3d>* world_from_board) {
   std::string why;
   if (!options.IsValid(&why)) return Status::Error(why);
   MOCAP_RETURN_IF_ERROR(rig.Validate());
@@ -264,9 +273,9 @@ Status CalibrationBoardPoses(const CameraRig& rig, const BoardLayout& board,
   for (const Camera& cam : rig.cameras) max_r2.push_back(MaxImageRadius2(cam));
   const Eigen::Vector3d centre_in_board(board.width() / 2, 0, board.height() / 2);
   const double m = board.margin;
-  const std::array<Eigen::Vector3d, 4> sheet = {
-      Eigen::Vector3d(-m, 0, -m), Eigen::Vector3d(board.width() + m, 0, -m),
-      Eigen::Vector3d(board.width() + m, 0, board.height() + m), Eigen::Vector3d(-m, 0, board.height() + m)};
+  const std::array<Eigen::Vector3d, 4> sheet = {Eigen::Vector3d(-m, 0, -m), Eigen::Vector3d(board.width() + m, 0, -m),
+                                                Eigen::Vector3d(board.width() + m, 0, board.height() + m),
+                                                Eigen::Vector3d(-m, 0, board.height() + m)};
 
   SplitMix64 rng(Mix(options.seed, 0xB0A2D));
   world_from_board->clear();
@@ -370,8 +379,8 @@ Status BoardImager::Create(const Camera& camera, const BoardLayout& board, const
   for (int t = 0; t < board.num_tags() && status.ok(); ++t) {
     image_u8_t* im = apriltag_to_image(family, board.IdAt(t));
     if (!im || im->width != info->total_width || im->height != info->total_width) {
-      status = Status::Error("board: apriltag gave no image for " + board.family + " id " +
-                             std::to_string(board.IdAt(t)));
+      status =
+          Status::Error("board: apriltag gave no image for " + board.family + " id " + std::to_string(board.IdAt(t)));
     } else {
       bits_[t].resize(cells_ * cells_);
       for (int r = 0; r < cells_; ++r)

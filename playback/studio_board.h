@@ -68,9 +68,9 @@
 namespace mocap {
 
 struct CalibrationFootageOptions {
-  int poses_per_camera = 6;   // carried poses aimed at each camera in turn, >= 0
-  int floor_frames = 4;       // identity-pose frames at the end, >= 0 (need poses + floor >= 1)
-  double max_tilt_deg = 50;   // [0, 80]
+  int poses_per_camera = 6;           // carried poses aimed at each camera in turn, >= 0
+  int floor_frames = 4;               // identity-pose frames at the end, >= 0 (need poses + floor >= 1)
+  double max_tilt_deg = 50;           // [0, 80]
   int coverage_poses_per_camera = 4;  // 0..9: corners, then edge midpoints, then the centre
   double coverage_fill = 0.3;         // (0, 1]: the sheet's share of the image area in coverage poses
   // Capture volume the board centre moves through (world, metres). A radius
@@ -78,7 +78,7 @@ struct CalibrationFootageOptions {
   // optical axes (least squares; its height clamped into [min_height, max_height]),
   // the radius a quarter of the median horizontal camera distance from it.
   Eigen::Vector3d volume_center_in_world = Eigen::Vector3d(0, 1, 0);
-  double volume_radius = 0;  // horizontal, m
+  double volume_radius = 0;                   // horizontal, m
   double min_height = 0.6, max_height = 1.8;  // board centre height, m
 
   int supersample = 4;        // s x s samples per edge pixel, 1..8
@@ -98,16 +98,16 @@ struct CalibrationFootageOptions {
 };
 
 struct CalibrationFootageSummary {
-  int frames = 0;                        // per camera
-  int coverage_frame_begin = 0;          // first coverage pose (after the volume poses)
-  int floor_frame_begin = 0;             // first floor frame
-  std::vector<int> frames_board_whole;   // per camera: frames in which every tag faces it inside its image
+  int frames = 0;                       // per camera
+  int coverage_frame_begin = 0;         // first coverage pose (after the volume poses)
+  int floor_frame_begin = 0;            // first floor frame
+  std::vector<int> frames_board_whole;  // per camera: frames in which every tag faces it inside its image
 };
 
 // world_from_board for every frame (carried poses then floor frames), from the
 // seed. Fails on invalid options, board or rig.
-Status CalibrationBoardPoses(const CameraRig& rig, const BoardLayout& board,
-                             const CalibrationFootageOptions& options, std::vector<Rigid3d>* world_from_board);
+Status CalibrationBoardPoses(const CameraRig& rig, const BoardLayout& board, const CalibrationFootageOptions& options,
+                             std::vector<Rigid3d>* world_from_board);
 
 // Renders one camera's view of the board, frame after frame, into caller-owned
 // memory (width * height bytes, row-major, OpenCV pixel (u, v) at v * width + u).
@@ -132,10 +132,10 @@ class BoardImager {
   BoardLayout board_;
   CalibrationFootageOptions options_;
   int width_ = 0, height_ = 0;
-  std::vector<double> corner_rays_;          // (width+1) x (height+1) nodes: xn, yn (NaN: no inverse)
-  std::vector<int> node_labels_;             // per frame, same nodes
-  std::vector<std::vector<uint8_t>> bits_;   // per tag: width_at_border^2 cells, 1 = white, row-major
-  int cells_ = 8;                            // width_at_border
+  std::vector<double> corner_rays_;         // (width+1) x (height+1) nodes: xn, yn (NaN: no inverse)
+  std::vector<int> node_labels_;            // per frame, same nodes
+  std::vector<std::vector<uint8_t>> bits_;  // per tag: width_at_border^2 cells, 1 = white, row-major
+  int cells_ = 8;                           // width_at_border
   int labels_x_ = 0, labels_z_ = 0;
   // Per frame: camera centre in the board frame and board_from_cam rotation.
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
@@ -151,8 +151,7 @@ class BoardImager {
 // the built-in size (tags of 0.36 m, a 2.6 m sheet). Where the cap leaves a
 // camera below the bound, a line naming it is appended to *notes.
 constexpr double kMinTagPixels = 24.0, kMaxBoardScale = 3.0;
-BoardLayout StudioBoardFor(const CameraRig& rig, const Eigen::Vector3d& volume_centre,
-                           std::vector<std::string>* notes);
+BoardLayout StudioBoardFor(const CameraRig& rig, const Eigen::Vector3d& volume_centre, std::vector<std::string>* notes);
 
 // Renders the footage of every camera of `rig` and writes take_dir as above.
 // Fails (one line) on an invalid rig, board or options, or an unwritable

@@ -34,10 +34,14 @@ Rigid3d TorusFrame::RingFrame(double u) const {
 
 // ---------------------------------------------------------------- BouncingLight
 
-BouncingLight::BouncingLight(const TorusFrame& torus, const Eigen::Vector3d& position,
-                             const Eigen::Vector3d& velocity, double restitution, double radius)
-    : torus_(torus), ground_(torus.Ground()), position_(position), velocity_(velocity),
-      restitution_(restitution), radius_(radius) {}
+BouncingLight::BouncingLight(const TorusFrame& torus, const Eigen::Vector3d& position, const Eigen::Vector3d& velocity,
+                             double restitution, double radius)
+    : torus_(torus),
+      ground_(torus.Ground()),
+      position_(position),
+      velocity_(velocity),
+      restitution_(restitution),
+      radius_(radius) {}
 
 double BouncingLight::Clearance(const Eigen::Vector3d& p) const { return ground_.HeightAbove(p) - radius_; }
 
@@ -88,9 +92,12 @@ void BouncingLight::Animate(double, double dt) {
 
 bool RollingBallOptions::IsValid(const TorusFrame& torus, std::string* error) const {
   std::string e;
-  if (!(radius > 0 && radius < 0.5 * torus.minor)) e = "radius must be in (0, minor / 2)";
-  else if (!std::isfinite(u0) || !std::isfinite(u_rate)) e = "u0 and u_rate must be finite";
-  else if (v_keys.size() != v_key_times.size() || v_keys.size() < 2) e = "needs >= 2 (time, v) keys";
+  if (!(radius > 0 && radius < 0.5 * torus.minor))
+    e = "radius must be in (0, minor / 2)";
+  else if (!std::isfinite(u0) || !std::isfinite(u_rate))
+    e = "u0 and u_rate must be finite";
+  else if (v_keys.size() != v_key_times.size() || v_keys.size() < 2)
+    e = "needs >= 2 (time, v) keys";
   else
     for (double v : v_keys)
       if (!(std::abs(v) < 1.4)) e = "v keys must be within +-1.4 rad of the tube bottom";
@@ -163,18 +170,30 @@ Status WrapMotionOntoRing(const TorusFrame& torus, double u0, Motion* motion, do
 
 bool TorusJumpOptions::IsValid(std::string* error) const {
   std::string e;
-  if (!(trigger_distance >= 0 && trigger_distance < 100)) e = "trigger_distance must be in [0, 100) m";
-  else if (!(flight_seconds > 0.05 && flight_seconds < 10)) e = "flight_seconds must be in (0.05, 10)";
-  else if (!(jump_distance >= 0 && jump_distance < 10)) e = "jump_distance must be in [0, 10) m";
-  else if (!std::isfinite(spin) || std::abs(spin) > 100) e = "spin must be within +-100 rad/s";
-  else if (!(settle_seconds > 0 && settle_seconds < 60)) e = "settle_seconds must be in (0, 60)";
-  else if (!(cooldown_seconds >= settle_seconds && cooldown_seconds < 600)) e = "cooldown_seconds must be >= settle_seconds";
-  else if (!(mass > 0 && mass < 1e4)) e = "mass must be in (0, 1e4) kg";
-  else if (!scripted_direction.allFinite()) e = "scripted_direction must be finite";
-  else if (!(contact_height >= 0 && contact_height < 1)) e = "contact_height must be in [0, 1) m";
-  else if (!(max_jump_distance > 0 && max_jump_distance < 20)) e = "max_jump_distance must be in (0, 20) m";
-  else if (!(release_seconds > 0 && release_seconds < 10)) e = "release_seconds must be in (0, 10) s";
-  else if (!space_time_options.IsValid(&e)) e = "space_time_options: " + e;
+  if (!(trigger_distance >= 0 && trigger_distance < 100))
+    e = "trigger_distance must be in [0, 100) m";
+  else if (!(flight_seconds > 0.05 && flight_seconds < 10))
+    e = "flight_seconds must be in (0.05, 10)";
+  else if (!(jump_distance >= 0 && jump_distance < 10))
+    e = "jump_distance must be in [0, 10) m";
+  else if (!std::isfinite(spin) || std::abs(spin) > 100)
+    e = "spin must be within +-100 rad/s";
+  else if (!(settle_seconds > 0 && settle_seconds < 60))
+    e = "settle_seconds must be in (0, 60)";
+  else if (!(cooldown_seconds >= settle_seconds && cooldown_seconds < 600))
+    e = "cooldown_seconds must be >= settle_seconds";
+  else if (!(mass > 0 && mass < 1e4))
+    e = "mass must be in (0, 1e4) kg";
+  else if (!scripted_direction.allFinite())
+    e = "scripted_direction must be finite";
+  else if (!(contact_height >= 0 && contact_height < 1))
+    e = "contact_height must be in [0, 1) m";
+  else if (!(max_jump_distance > 0 && max_jump_distance < 20))
+    e = "max_jump_distance must be in (0, 20) m";
+  else if (!(release_seconds > 0 && release_seconds < 10))
+    e = "release_seconds must be in (0, 10) s";
+  else if (!space_time_options.IsValid(&e))
+    e = "space_time_options: " + e;
   if (error) *error = e;
   return e.empty();
 }
@@ -251,7 +270,8 @@ Eigen::Matrix3d TorusCharacter::InertiaAboutCentreOfMass(const std::vector<Rigid
     const Eigen::Vector3d a = axis.norm() > 0 ? Eigen::Vector3d(axis.normalized()) : Eigen::Vector3d::UnitY();
     const Eigen::Vector3d r = R.transpose() * (0.5 * (w[g.from].translation + w[g.to].translation) - c);
     I += g.mass * g.length * g.length / 12.0 * (id - a * a.transpose()) +
-         g.mass * g.radius * g.radius / 4.0 * (id + a * a.transpose()) + g.mass * (r.squaredNorm() * id - r * r.transpose());
+         g.mass * g.radius * g.radius / 4.0 * (id + a * a.transpose()) +
+         g.mass * (r.squaredNorm() * id - r * r.transpose());
   }
   return 0.5 * (I + I.transpose());
 }
@@ -481,8 +501,7 @@ void TorusCharacter::StartPushOff(double t) {
   // The ballistic blend on the same samples: the walk's path to the trigger,
   // then launched at once.
   std::vector<Eigen::Vector3d> blend = {phase.start - phase.start_velocity * h, phase.start};
-  const Eigen::Vector3d v = (LandingCentre(t + options_.flight_seconds, pose) - phase.start) /
-                                options_.flight_seconds -
+  const Eigen::Vector3d v = (LandingCentre(t + options_.flight_seconds, pose) - phase.start) / options_.flight_seconds -
                             0.5 * kGravityVector * options_.flight_seconds;
   blend.push_back(phase.start + v * h + 0.5 * kGravityVector * h * h);
   last_ballistic_effort_ = PathEffort(blend, h);
@@ -557,12 +576,10 @@ void TorusCharacter::Pose(std::vector<Rigid3d>* world_from_joint) const {
   // its centre of mass on the body's position. Settling: the turn and the
   // centre of mass's offset from the clip's fade out together. Space-time
   // push-off and landing: the centre of mass on the planned path.
-  const double settle = time_ - land_time_ < options_.settle_seconds
-                            ? 1.0 - (time_ - land_time_) / options_.settle_seconds
-                            : 0.0;
-  const double offset_weight = time_ - offset_time_ < options_.settle_seconds
-                                   ? 1.0 - (time_ - offset_time_) / options_.settle_seconds
-                                   : 0.0;
+  const double settle =
+      time_ - land_time_ < options_.settle_seconds ? 1.0 - (time_ - land_time_) / options_.settle_seconds : 0.0;
+  const double offset_weight =
+      time_ - offset_time_ < options_.settle_seconds ? 1.0 - (time_ - offset_time_) / options_.settle_seconds : 0.0;
   Eigen::Vector3d centre;
   bool place = true;
   if (in_flight_) {

@@ -28,8 +28,8 @@
 #include "data/skeleton.h"
 #include "data/status.h"
 #include "playback/engine.h"
-#include "playback/spacetime_jump.h"
 #include "playback/rigid_body.h"
+#include "playback/spacetime_jump.h"
 #include "playback/spline.h"
 
 namespace mocap {
@@ -147,19 +147,19 @@ Status WrapMotionOntoRing(const TorusFrame& torus, double u0, Motion* motion, do
 // uniform density, its mass at the bone's midpoint, scaled so all bones weigh
 // `mass`; bones shorter than 5 mm weigh nothing.
 struct TorusJumpOptions {
-  double trigger_distance = 1.6;   // metres, ball centre to root
+  double trigger_distance = 1.6;  // metres, ball centre to root
   double flight_seconds = 0.7;
-  double jump_distance = 0.9;      // metres sideways
-  double spin = 0.0;               // rad/s about the up axis at take-off
+  double jump_distance = 0.9;  // metres sideways
+  double spin = 0.0;           // rad/s about the up axis at take-off
   double settle_seconds = 1.2;
-  double cooldown_seconds = 2.0;   // after landing, before the next jump
-  double mass = 70.0;              // kg
-  Eigen::Vector3d scripted_direction = Eigen::Vector3d::Zero();     // world; zero = away from the ball
+  double cooldown_seconds = 2.0;                                 // after landing, before the next jump
+  double mass = 70.0;                                            // kg
+  Eigen::Vector3d scripted_direction = Eigen::Vector3d::Zero();  // world; zero = away from the ball
   bool enabled = true;
   bool space_time = false;
   SpaceTimeJumpOptions space_time_options;
-  double contact_height = 0.03;   // m above the lower ankle's height: that ankle stands too
-  double release_seconds = 0.2;   // after the landing's absorption, the feet return to the clip
+  double contact_height = 0.03;    // m above the lower ankle's height: that ankle stands too
+  double release_seconds = 0.2;    // after the landing's absorption, the feet return to the clip
   double max_jump_distance = 3.0;  // m: a jump to a point (RequestJumpTo) lands at most this far
   std::array<std::array<int, 3>, 2> legs{{{-1, -1, -1}, {-1, -1, -1}}};  // hip, knee, ankle; -1: by name
   bool IsValid(std::string* error) const;

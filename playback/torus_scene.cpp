@@ -110,7 +110,8 @@ void SphereMesh(int slices, int stacks, std::vector<Eigen::Vector3f>* p, std::ve
 
 bool TorusSceneOptions::IsValid(std::string* error) const {
   std::string e;
-  if (!(torus.minor > 0 && torus.major > torus.minor && std::isfinite(torus.major))) e = "torus needs major > minor > 0";
+  if (!(torus.minor > 0 && torus.major > torus.minor && std::isfinite(torus.major)))
+    e = "torus needs major > minor > 0";
   else if (ring_segments < 8 || tube_segments < 8 || ring_segments > 4096 || tube_segments > 4096)
     e = "segments must be in [8, 4096]";
   if (error) *error = e;
@@ -469,9 +470,12 @@ bool ParseTorusCamera(const std::string& name, TorusCameraKind* kind) {
 
 const char* TorusCameraName(TorusCameraKind kind) {
   switch (kind) {
-    case TorusCameraKind::kPov: return "pov";
-    case TorusCameraKind::kOrbit: return "orbit";
-    case TorusCameraKind::kFollow: return "follow";
+    case TorusCameraKind::kPov:
+      return "pov";
+    case TorusCameraKind::kOrbit:
+      return "orbit";
+    case TorusCameraKind::kFollow:
+      return "follow";
   }
   return "pov";
 }
@@ -580,8 +584,7 @@ Status TorusPlayer::Render(unsigned char* rgba, size_t bytes) {
       if (x < 0 || y < 0 || x >= options_.width || y >= options_.height) continue;
       unsigned char* out = rgba + (static_cast<size_t>(y) * options_.width + x) * 4;
       const bool inside = x >= x0 && y >= y0 && x < x0 + iw && y < y0 + ih;
-      const unsigned char* in =
-          inside ? &inset_rgba_[(static_cast<size_t>(y - y0) * iw + (x - x0)) * 4] : nullptr;
+      const unsigned char* in = inside ? &inset_rgba_[(static_cast<size_t>(y - y0) * iw + (x - x0)) * 4] : nullptr;
       for (int c = 0; c < 4; ++c) out[c] = inside ? in[c] : 255;
     }
   return Status::Ok();

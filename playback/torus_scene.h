@@ -40,7 +40,7 @@ namespace mocap {
 struct TorusLight {
   Eigen::Vector3f position = Eigen::Vector3f::Zero();  // world, m
   Eigen::Vector3f color = Eigen::Vector3f::Ones();     // linear RGB intensity
-  float radius = 0.08f;                                 // marker sphere, m
+  float radius = 0.08f;                                // marker sphere, m
 };
 
 struct TorusShadingOptions {
@@ -86,8 +86,7 @@ class TorusScene {
   ShaderProgram program_;
   GpuMesh room_, sphere_;
   int loc_model_ = -1, loc_view_ = -1, loc_projection_ = -1, loc_mode_ = -1, loc_eye_ = -1, loc_terms_ = -1,
-      loc_attenuation_ = -1, loc_pattern_ = -1, loc_albedo_a_ = -1, loc_albedo_b_ = -1,
-      loc_color_ = -1;
+      loc_attenuation_ = -1, loc_pattern_ = -1, loc_albedo_a_ = -1, loc_albedo_b_ = -1, loc_color_ = -1;
   int loc_light_pos_[2] = {-1, -1}, loc_light_color_[2] = {-1, -1};
 };
 
@@ -134,12 +133,12 @@ struct TorusPlayerOptions {
   int width = 640, height = 360;
   int msaa_samples = 0, supersample = 1;
   TorusCameraKind camera = TorusCameraKind::kPov;
-  double hfov = 1.3;                    // rad
-  double dt = 1.0 / 240.0;              // engine step, s
+  double hfov = 1.3;        // rad
+  double dt = 1.0 / 240.0;  // engine step, s
   TorusSceneOptions scene;
   RollingBallOptions ball;
   TorusJumpOptions jump;
-  double character_u0 = 0.0;            // where the clip starts on the ring (WrapMotionOntoRing is the caller's)
+  double character_u0 = 0.0;  // where the clip starts on the ring (WrapMotionOntoRing is the caller's)
   // The orbit camera: one lap per orbit_period s, starting orbit_behind rad
   // of ring behind the character, so a walker at ~1.2 m/s stays in its view
   // for the first laps' seconds.

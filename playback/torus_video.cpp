@@ -38,7 +38,8 @@ Status TorusFrameWriter::Open(const std::string& path, int width, int height, do
   if (m.open) return Status::Error(path + ": writer already open");
   if (width < 1 || height < 1 || !(fps > 0)) return Status::Error(path + ": bad frame size or rate");
   std::string ext;
-  for (char c : fs::path(path).extension().string()) ext += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (char c : fs::path(path).extension().string())
+    ext += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   m.out = path;
   m.width = width;
   m.height = height;

@@ -36,8 +36,8 @@ Status PlaybackWindow::Open(const std::string& title, int width, int height) {
   if (SDL_InitSubSystem(SDL_INIT_VIDEO) != 0)
     return Status::Error(std::string("window: cannot open the display: ") + SDL_GetError());
   impl_->video = true;
-  impl_->window = SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED, width, height,
-                                   SDL_WINDOW_SHOWN);
+  impl_->window =
+      SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED, width, height, SDL_WINDOW_SHOWN);
   if (!impl_->window) return Status::Error(std::string("window: cannot create it: ") + SDL_GetError());
   impl_->width = width;
   impl_->height = height;

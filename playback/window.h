@@ -17,10 +17,10 @@ struct WindowInput {
   struct Click {
     int x = 0, y = 0;  // pixels of the frame, top row 0
   };
-  std::vector<Click> clicks;  // left-button presses since the last poll
-  bool quit = false;          // window closed, Escape or Q
-  bool toggle_camera = false; // C
-  bool toggle_pause = false;  // space
+  std::vector<Click> clicks;   // left-button presses since the last poll
+  bool quit = false;           // window closed, Escape or Q
+  bool toggle_camera = false;  // C
+  bool toggle_pause = false;   // space
 };
 
 class PlaybackWindow {

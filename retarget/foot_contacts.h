@@ -23,7 +23,7 @@ namespace mocap {
 
 struct FootContactOptions {
   double height_on = 0.02, height_off = 0.03;  // metres above the foot's floor level
-  double speed_on = 0.15, speed_off = 0.2;      // m/s
+  double speed_on = 0.15, speed_off = 0.2;     // m/s
   int min_frames = 3;
   double floor_percentile = 0.25;  // in [0, 1): about the share of the clip a foot is surely down
   bool IsValid(std::string* error) const;
@@ -35,11 +35,11 @@ struct ContactInterval {
 
 struct FootContactTrack {
   std::vector<ContactInterval> contacts;
-  double floor_level = 0;           // metres: the lowest of the points' floor levels (the sole's offset)
+  double floor_level = 0;                  // metres: the lowest of the points' floor levels (the sole's offset)
   std::vector<double> point_floor_levels;  // per point, metres
-  std::vector<double> height;       // per frame: highest point height above its floor level, m
-  std::vector<double> lowest;       // per frame: lowest point height above the ground (raw), m
-  std::vector<double> speed;        // per frame, m/s
+  std::vector<double> height;              // per frame: highest point height above its floor level, m
+  std::vector<double> lowest;              // per frame: lowest point height above the ground (raw), m
+  std::vector<double> speed;               // per frame, m/s
 };
 
 // points[frame] = the foot's points at that frame (same count every frame, >= 1).

@@ -1,12 +1,11 @@
 #include "retarget/joint_mapping.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <map>
 #include <set>
-
-#include <Eigen/Geometry>
 
 #include "data/joint_map.h"
 
@@ -49,14 +48,16 @@ std::vector<std::string> Tokens(const std::string& name) {
 
 const std::set<std::string>& KnownWords() {
   static const std::set<std::string> words = {
-      "hips", "pelvis", "hip", "head", "collar", "clavicle", "shoulder", "arm", "uparm", "upperarm", "humerus",
-      "forearm", "lowerarm", "elbow", "radius", "wrist", "hand", "upleg", "upperleg", "thigh", "femur", "leg",
-      "lowerleg", "knee", "shin", "calf", "tibia", "foot", "ankle", "toebase", "toe", "toes", "ball"};
+      "hips",     "pelvis",  "hip",     "head",     "collar",   "clavicle", "shoulder", "arm",  "uparm",
+      "upperarm", "humerus", "forearm", "lowerarm", "elbow",    "radius",   "wrist",    "hand", "upleg",
+      "upperleg", "thigh",   "femur",   "leg",      "lowerleg", "knee",     "shin",     "calf", "tibia",
+      "foot",     "ankle",   "toebase", "toe",      "toes",     "ball"};
   return words;
 }
 
 NameParts Parse(const std::string& name) {
-  static const std::set<std::string> noise = {"def", "org", "mch", "bip", "bip01", "j", "jnt", "bn", "bone", "mixamorig"};
+  static const std::set<std::string> noise = {"def", "org", "mch", "bip",  "bip01",
+                                              "j",   "jnt", "bn",  "bone", "mixamorig"};
   NameParts parts;
   std::vector<std::string> kept;
   for (const std::string& t : Tokens(name)) {
@@ -163,9 +164,9 @@ std::vector<Eigen::Vector3d> RestPositions(const Skeleton& s) {
 // (CesiumMan's "leg_joint_L_1"), with `up` as the rig's up: the feet are the
 // two lowest leaves, the pelvis their common ancestor, the head the highest
 // leaf, the hands the two leaves farthest from the line through the pelvis
-// along `up`; forward is where the toes point, left = up x forward. *level: how far apart the feet stand in height, as a fraction of the
-// feet-to-head height (about 0 on the rig's true up; large on a wrong axis,
-// where a hand or the head comes out as a foot).
+// along `up`; forward is where the toes point, left = up x forward. *level: how far apart the feet stand in height, as
+// a fraction of the feet-to-head height (about 0 on the rig's true up; large on a wrong axis, where a hand or the head
+// comes out as a foot).
 std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<Eigen::Vector3d>& pos,
                                            const Eigen::Vector3d& up, double* level) {
   const int n = s.num_joints();
@@ -221,8 +222,9 @@ std::vector<BodyRole> ClassifyByShapeAlong(const Skeleton& s, const std::vector<
   roles[pelvis] = BodyRole::kPelvis;
   roles[head] = BodyRole::kHead;
   auto set_leg = [&](const std::vector<int>& l, bool is_left) {
-    const BodyRole r[4] = {is_left ? BodyRole::kThighL : BodyRole::kThighR, is_left ? BodyRole::kShinL : BodyRole::kShinR,
-                           is_left ? BodyRole::kFootL : BodyRole::kFootR, is_left ? BodyRole::kToeL : BodyRole::kToeR};
+    const BodyRole r[4] = {is_left ? BodyRole::kThighL : BodyRole::kThighR,
+                           is_left ? BodyRole::kShinL : BodyRole::kShinR, is_left ? BodyRole::kFootL : BodyRole::kFootR,
+                           is_left ? BodyRole::kToeL : BodyRole::kToeR};
     for (size_t i = 0; i < 4 && i < l.size(); ++i) roles[l[i]] = r[i];
   };
   set_leg(leg_a, a_left);
@@ -285,28 +287,50 @@ std::vector<BodyRole> ClassifyChains(const Skeleton& skeleton, std::vector<BodyR
 
 const char* BodyRoleName(BodyRole role) {
   switch (role) {
-    case BodyRole::kNone: return "";
-    case BodyRole::kPelvis: return "pelvis";
-    case BodyRole::kSpine: return "spine";
-    case BodyRole::kChest: return "chest";
-    case BodyRole::kNeck: return "neck";
-    case BodyRole::kHead: return "head";
-    case BodyRole::kClavicleL: return "clavicle_l";
-    case BodyRole::kUpperArmL: return "shoulder_l";
-    case BodyRole::kForearmL: return "elbow_l";
-    case BodyRole::kHandL: return "wrist_l";
-    case BodyRole::kThighL: return "hip_l";
-    case BodyRole::kShinL: return "knee_l";
-    case BodyRole::kFootL: return "ankle_l";
-    case BodyRole::kToeL: return "toe_l";
-    case BodyRole::kClavicleR: return "clavicle_r";
-    case BodyRole::kUpperArmR: return "shoulder_r";
-    case BodyRole::kForearmR: return "elbow_r";
-    case BodyRole::kHandR: return "wrist_r";
-    case BodyRole::kThighR: return "hip_r";
-    case BodyRole::kShinR: return "knee_r";
-    case BodyRole::kFootR: return "ankle_r";
-    case BodyRole::kToeR: return "toe_r";
+    case BodyRole::kNone:
+      return "";
+    case BodyRole::kPelvis:
+      return "pelvis";
+    case BodyRole::kSpine:
+      return "spine";
+    case BodyRole::kChest:
+      return "chest";
+    case BodyRole::kNeck:
+      return "neck";
+    case BodyRole::kHead:
+      return "head";
+    case BodyRole::kClavicleL:
+      return "clavicle_l";
+    case BodyRole::kUpperArmL:
+      return "shoulder_l";
+    case BodyRole::kForearmL:
+      return "elbow_l";
+    case BodyRole::kHandL:
+      return "wrist_l";
+    case BodyRole::kThighL:
+      return "hip_l";
+    case BodyRole::kShinL:
+      return "knee_l";
+    case BodyRole::kFootL:
+      return "ankle_l";
+    case BodyRole::kToeL:
+      return "toe_l";
+    case BodyRole::kClavicleR:
+      return "clavicle_r";
+    case BodyRole::kUpperArmR:
+      return "shoulder_r";
+    case BodyRole::kForearmR:
+      return "elbow_r";
+    case BodyRole::kHandR:
+      return "wrist_r";
+    case BodyRole::kThighR:
+      return "hip_r";
+    case BodyRole::kShinR:
+      return "knee_r";
+    case BodyRole::kFootR:
+      return "ankle_r";
+    case BodyRole::kToeR:
+      return "toe_r";
   }
   return "";
 }
@@ -342,11 +366,13 @@ std::vector<BodyRole> ClassifyJoints(const Skeleton& skeleton) {
     assign(pick(side, has_arm_word ? std::vector<std::string>{"collar", "clavicle", "shoulder"}
                                    : std::vector<std::string>{"collar", "clavicle"}),
            left ? BodyRole::kClavicleL : BodyRole::kClavicleR);
-    assign(pick(side, {"upperarm", "uparm", "arm", "humerus", "shoulder"}), left ? BodyRole::kUpperArmL : BodyRole::kUpperArmR);
+    assign(pick(side, {"upperarm", "uparm", "arm", "humerus", "shoulder"}),
+           left ? BodyRole::kUpperArmL : BodyRole::kUpperArmR);
     assign(pick(side, {"forearm", "lowerarm", "elbow", "radius"}), left ? BodyRole::kForearmL : BodyRole::kForearmR);
     assign(pick(side, {"wrist", "hand"}), left ? BodyRole::kHandL : BodyRole::kHandR);
     assign(pick(side, {"upleg", "upperleg", "thigh", "femur", "hip"}), left ? BodyRole::kThighL : BodyRole::kThighR);
-    assign(pick(side, {"leg", "lowerleg", "shin", "calf", "tibia", "knee"}), left ? BodyRole::kShinL : BodyRole::kShinR);
+    assign(pick(side, {"leg", "lowerleg", "shin", "calf", "tibia", "knee"}),
+           left ? BodyRole::kShinL : BodyRole::kShinR);
     assign(pick(side, {"foot", "ankle"}), left ? BodyRole::kFootL : BodyRole::kFootR);
     assign(pick(side, {"toebase", "toe", "toes", "ball"}), left ? BodyRole::kToeL : BodyRole::kToeR);
   }
@@ -371,7 +397,8 @@ std::vector<BodyRole> ClassifyJoints(const Skeleton& skeleton) {
   chain({BodyRole::kThighR, BodyRole::kShinR, BodyRole::kFootR, BodyRole::kToeR});
 
   bool legs = true;
-  for (BodyRole r : {BodyRole::kThighL, BodyRole::kShinL, BodyRole::kFootL, BodyRole::kThighR, BodyRole::kShinR, BodyRole::kFootR})
+  for (BodyRole r :
+       {BodyRole::kThighL, BodyRole::kShinL, BodyRole::kFootL, BodyRole::kThighR, BodyRole::kShinR, BodyRole::kFootR})
     legs = legs && FindRole(roles, r) >= 0;
   if (pelvis < 0 || !legs) {
     std::vector<BodyRole> shape = ClassifyByShape(skeleton);

@@ -38,9 +38,28 @@ namespace mocap {
 // Body parts a humanoid's joints are recognised as (canonical names = the
 // built-in humanoid's).
 enum class BodyRole {
-  kNone, kPelvis, kSpine, kChest, kNeck, kHead,
-  kClavicleL, kUpperArmL, kForearmL, kHandL, kThighL, kShinL, kFootL, kToeL,
-  kClavicleR, kUpperArmR, kForearmR, kHandR, kThighR, kShinR, kFootR, kToeR,
+  kNone,
+  kPelvis,
+  kSpine,
+  kChest,
+  kNeck,
+  kHead,
+  kClavicleL,
+  kUpperArmL,
+  kForearmL,
+  kHandL,
+  kThighL,
+  kShinL,
+  kFootL,
+  kToeL,
+  kClavicleR,
+  kUpperArmR,
+  kForearmR,
+  kHandR,
+  kThighR,
+  kShinR,
+  kFootR,
+  kToeR,
 };
 const char* BodyRoleName(BodyRole role);  // "pelvis", "hip_l", ... (the humanoid's names), "" for kNone
 
@@ -64,7 +83,6 @@ Eigen::Quaterniond UprightRotation(const Skeleton& skeleton, const std::vector<B
 // or by shape; a quadruped's or a single bone's rest has none), or when the
 // target's pelvis finds no source joint.
 Status MapJoints(const Skeleton& source, const Skeleton& target,
-                 const std::vector<std::pair<std::string, std::string>>& overrides,
-                 std::vector<int>* source_of_target);
+                 const std::vector<std::pair<std::string, std::string>>& overrides, std::vector<int>* source_of_target);
 
 }  // namespace mocap

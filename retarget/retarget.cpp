@@ -222,7 +222,8 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
       // A known floor (the skin's soles) becomes y = 0 of the rest pose.
       if (!std::isnan(options.target_floor_height)) j.rest_translation.y() -= options.target_floor_height;
     }
-  if (Status s = source_motion.Validate(source); !s.ok()) return Status::Error("retarget: source motion: " + s.message());
+  if (Status s = source_motion.Validate(source); !s.ok())
+    return Status::Error("retarget: source motion: " + s.message());
   if (source_motion.num_frames < 1) return Status::Error("retarget: source motion has no frames");
 
   std::vector<int> m;
@@ -252,10 +253,12 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
   // (thighs, else upper arms) lies along the source's.
   Quat yaw = Quat::Identity();
   Vec3 src_left = Vec3::UnitX();
-  for (auto [l_role, r_role] : {std::pair{BodyRole::kThighL, BodyRole::kThighR}, std::pair{BodyRole::kUpperArmL, BodyRole::kUpperArmR}}) {
+  for (auto [l_role, r_role] :
+       {std::pair{BodyRole::kThighL, BodyRole::kThighR}, std::pair{BodyRole::kUpperArmL, BodyRole::kUpperArmR}}) {
     const int l = FindRole(rt, l_role), r = FindRole(rt, r_role);
     if (l < 0 || r < 0 || m[l] < 0 || m[r] < 0) continue;
-    Vec3 dt = tgt_rest[l].translation - tgt_rest[r].translation, ds = src_rest[m[l]].translation - src_rest[m[r]].translation;
+    Vec3 dt = tgt_rest[l].translation - tgt_rest[r].translation,
+         ds = src_rest[m[l]].translation - src_rest[m[r]].translation;
     dt.y() = 0;
     ds.y() = 0;
     if (dt.norm() < 1e-9 || ds.norm() < 1e-9) continue;
@@ -277,8 +280,10 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
       if (dt.norm() > 1e-6 && ds.norm() > 1e-6) a.push_back(dt), b.push_back(ds);
     }
     Quat c = Quat::Identity();
-    if (a.size() == 1) c = Quat::FromTwoVectors(a[0], b[0]);
-    else if (a.size() >= 2) c = BestRotation(a, b);
+    if (a.size() == 1)
+      c = Quat::FromTwoVectors(a[0], b[0]);
+    else if (a.size() >= 2)
+      c = BestRotation(a, b);
     goal[j] = (c * yaw * tgt_rest[j].rotation).normalized();
   }
 
@@ -345,8 +350,9 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
     v_scale = hs > 1e-9 && ht > 1e-9 ? ht / hs : h_scale;
   }
   if (do_ik)
-    a_t = target_on_floor ? 0.5 * (tgt_rest[tgt_leg[0].foot].translation.y() + tgt_rest[tgt_leg[1].foot].translation.y())
-                          : v_scale * a_s;
+    a_t = target_on_floor
+              ? 0.5 * (tgt_rest[tgt_leg[0].foot].translation.y() + tgt_rest[tgt_leg[1].foot].translation.y())
+              : v_scale * a_s;
 
   // Pass 1: rotations in the common world frame + the scaled pelvis path.
   Motion out;
@@ -387,7 +393,7 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
       double l1 = 0, l2 = 0;
       std::vector<Vec3> lock_pos;
       std::vector<Quat> lock_rot;
-      std::vector<std::vector<Quat>> lock_locals;   // local rotations of the joints below the foot at the lock
+      std::vector<std::vector<Quat>> lock_locals;  // local rotations of the joints below the foot at the lock
       std::vector<double> weight;
       std::vector<int> contact;
     } st[2];
@@ -434,7 +440,8 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
         const Rigid3d& foot = tgt_world[r][tl.foot];
         const Vec3 src_ankle = src_world[r][sl.foot].translation;
         const Quat q = (Quat::FromTwoVectors(options.source_ground.Up(src_ankle), options.ground.Up(foot.translation)) *
-                        foot.rotation).normalized();
+                        foot.rotation)
+                           .normalized();
         const double want = a_t + v_scale * (options.source_ground.HeightAbove(src_ankle) - a_s);
         // Position: the transferred ankle's mean over the contact, so the
         // source's own slide is split between the contact's two ends (the leg
@@ -544,43 +551,44 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
     // goals are in reach.
     std::vector<double> total_drop(frames, 0.0);
     for (int pass = 0; pass < 6; ++pass) {
-    compute_goals();
-    std::vector<double> drop(frames, 0.0);
-    for (int f = 0; f < frames; ++f) {
-      for (int side = 0; side < 2; ++side) {
-        const Vec3 g = goal_pos_all[side][f];
-        const Vec3 hip = tgt_world[f][tgt_leg[side].thigh].translation;
-        // As far as the transferred leg itself reached at this frame (never
-        // further than the IK's own limit), and at least 99.5 % of the leg.
-        const double length = st[side].l1 + st[side].l2;
-        const double fk_reach = (tgt_world[f][tgt_leg[side].foot].translation - hip).norm();
-        const double reach = std::max(0.995 * length, std::min(fk_reach, (1 - 2e-4) * length));
-        const Vec3 v = g - hip;
-        if (v.norm() <= reach) continue;
-        const Vec3 up = options.ground.Up(hip);
-        // |v + d up| = reach, smallest d > 0 (v.up < 0: the foot is below the hip).
-        const double b = v.dot(up), disc = b * b - v.squaredNorm() + reach * reach;
-        const double d = disc >= 0 ? -b - std::sqrt(disc) : -b;
-        drop[f] = std::max(drop[f], std::max(0.0, d));
+      compute_goals();
+      std::vector<double> drop(frames, 0.0);
+      for (int f = 0; f < frames; ++f) {
+        for (int side = 0; side < 2; ++side) {
+          const Vec3 g = goal_pos_all[side][f];
+          const Vec3 hip = tgt_world[f][tgt_leg[side].thigh].translation;
+          // As far as the transferred leg itself reached at this frame (never
+          // further than the IK's own limit), and at least 99.5 % of the leg.
+          const double length = st[side].l1 + st[side].l2;
+          const double fk_reach = (tgt_world[f][tgt_leg[side].foot].translation - hip).norm();
+          const double reach = std::max(0.995 * length, std::min(fk_reach, (1 - 2e-4) * length));
+          const Vec3 v = g - hip;
+          if (v.norm() <= reach) continue;
+          const Vec3 up = options.ground.Up(hip);
+          // |v + d up| = reach, smallest d > 0 (v.up < 0: the foot is below the hip).
+          const double b = v.dot(up), disc = b * b - v.squaredNorm() + reach * reach;
+          const double d = disc >= 0 ? -b - std::sqrt(disc) : -b;
+          drop[f] = std::max(drop[f], std::max(0.0, d));
+        }
       }
-    }
-    const int radius = std::max(1, options.blend_frames * 3 / 4);  // the drop ramps over 1.5 blends
-    std::vector<double> widened(frames, 0.0), smooth(frames, 0.0);
-    for (int f = 0; f < frames; ++f)
-      for (int g = std::max(0, f - radius); g <= std::min(frames - 1, f + radius); ++g) widened[f] = std::max(widened[f], drop[g]);
-    for (int f = 0; f < frames; ++f) {
-      double total = 0;
-      int count = 0;
-      for (int g = std::max(0, f - radius); g <= std::min(frames - 1, f + radius); ++g) total += widened[g], ++count;
-      smooth[f] = total / count;
-    }
-    for (int f = 0; f < frames; ++f) {
-      if (smooth[f] <= 0) continue;
-      out.translation(f, 0) -= smooth[f] * options.ground.Up(tgt_world[f][tp].translation);
-      total_drop[f] += smooth[f];
-      FkFrame(target, out, f, &tgt_world[f]);
-    }
-    if (*std::max_element(drop.begin(), drop.end()) < 1e-5) break;
+      const int radius = std::max(1, options.blend_frames * 3 / 4);  // the drop ramps over 1.5 blends
+      std::vector<double> widened(frames, 0.0), smooth(frames, 0.0);
+      for (int f = 0; f < frames; ++f)
+        for (int g = std::max(0, f - radius); g <= std::min(frames - 1, f + radius); ++g)
+          widened[f] = std::max(widened[f], drop[g]);
+      for (int f = 0; f < frames; ++f) {
+        double total = 0;
+        int count = 0;
+        for (int g = std::max(0, f - radius); g <= std::min(frames - 1, f + radius); ++g) total += widened[g], ++count;
+        smooth[f] = total / count;
+      }
+      for (int f = 0; f < frames; ++f) {
+        if (smooth[f] <= 0) continue;
+        out.translation(f, 0) -= smooth[f] * options.ground.Up(tgt_world[f][tp].translation);
+        total_drop[f] += smooth[f];
+        FkFrame(target, out, f, &tgt_world[f]);
+      }
+      if (*std::max_element(drop.begin(), drop.end()) < 1e-5) break;
     }
     const std::vector<double>& smooth = total_drop;
     sum.max_pelvis_drop_mm = 1000 * *std::max_element(smooth.begin(), smooth.end());
@@ -609,7 +617,9 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
         const TwoBoneIkSolution<double> sol = SolveTwoBoneIk<double>(hip, s.l1, s.l2, goal_pos, bend, thigh_forward);
         Quat d_root, d_mid;
         TwoBoneIkRotations<double>(hip, knee, ankle, sol, &d_root, &d_mid);
-        auto parent_world = [&](int j) { return target.joints[j].parent < 0 ? identity : W[target.joints[j].parent].rotation; };
+        auto parent_world = [&](int j) {
+          return target.joints[j].parent < 0 ? identity : W[target.joints[j].parent].rotation;
+        };
         const Quat thigh_world = d_root * W[tl.thigh].rotation;
         out.rotation(f, tl.thigh) = Canonical((parent_world(tl.thigh).conjugate() * thigh_world).normalized());
         const Quat shin_parent = d_root * parent_world(tl.shin);
@@ -665,7 +675,8 @@ Status RetargetMotion(const Skeleton& source, const Motion& source_motion, const
   for (int f = 0; f < frames; ++f) {
     for (int side = 0; side < 2; ++side) {
       for (int j : tgt_leg[side].points)
-        sum.max_penetration_mm = std::max(sum.max_penetration_mm, -1000 * options.ground.HeightAbove(final_world[f][j].translation));
+        sum.max_penetration_mm =
+            std::max(sum.max_penetration_mm, -1000 * options.ground.HeightAbove(final_world[f][j].translation));
       for (const auto& [i, in_joint] : tgt_leg[side].soles)
         sum.max_penetration_mm =
             std::max(sum.max_penetration_mm,

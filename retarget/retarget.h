@@ -69,9 +69,9 @@ namespace mocap {
 struct RetargetOptions {
   GroundSurface ground = GroundSurface::Plane();         // the target's floor (lock, penetration)
   GroundSurface source_ground = GroundSurface::Plane();  // the floor the source clip walks on (contacts, root height)
-  bool foot_ik = true;  // false: rotation transfer + root scaling only
-  FootContactOptions contacts;  // detection on the source (retarget/foot_contacts.h)
-  int blend_frames = 16;        // fade of each lock in and out, frames (>= 0); 12 and 8 let the knee jump
+  bool foot_ik = true;                                   // false: rotation transfer + root scaling only
+  FootContactOptions contacts;                           // detection on the source (retarget/foot_contacts.h)
+  int blend_frames = 16;  // fade of each lock in and out, frames (>= 0); 12 and 8 let the knee jump
   // Root scaling; <= 0: automatic (leg-length ratio horizontally, pelvis-height
   // ratio vertically).
   double horizontal_scale = 0.0;
@@ -102,17 +102,17 @@ struct RetargetSummary {
   int num_mapped = 0;
   double horizontal_scale = 0, vertical_scale = 0;
   struct Contact {
-    int foot = 0;  // 0 left, 1 right
+    int foot = 0;                         // 0 left, 1 right
     int first_frame = 0, last_frame = 0;  // inclusive
     double skate_mm = 0;  // max distance of the target ankle from its lock over the contact's full-weight frames
   };
   std::vector<Contact> contacts;
   double mean_skate_mm = 0, max_skate_mm = 0;
-  double max_penetration_mm = 0;          // deepest any foot point goes below the floor, >= 0
+  double max_penetration_mm = 0;            // deepest any foot point goes below the floor, >= 0
   double max_deviation_outside_ik_deg = 0;  // world rotation of mapped joints outside the leg chains vs the source's
-  double max_pelvis_drop_mm = 0;           // lowering of the pelvis where a locked foot was out of reach
-  double root_speed_ratio = 0;             // target mean horizontal root speed / source's
-  double upright_turn_deg = 0;             // turn that stood the target's rest upright (90: a Z-up export)
+  double max_pelvis_drop_mm = 0;            // lowering of the pelvis where a locked foot was out of reach
+  double root_speed_ratio = 0;              // target mean horizontal root speed / source's
+  double upright_turn_deg = 0;              // turn that stood the target's rest upright (90: a Z-up export)
   std::string OneLine() const;
 };
 

@@ -23,7 +23,7 @@ struct Proportions {
   double height = 1.75;
   double leg = 1, arm = 1, torso = 1, head = 1, width = 1;
   bool a_pose = false;
-  bool bone_axes = false;  // local +Y along the bone (Blender), else world-aligned frames
+  bool bone_axes = false;                    // local +Y along the bone (Blender), else world-aligned frames
   std::map<std::string, std::string> names;  // humanoid name -> preset name
   std::array<float, 4> color{0.8f, 0.8f, 0.8f, 1.0f};
   double girth = 1.0;  // HumanBodyOptions: the body's thickness against an average adult's
@@ -50,35 +50,65 @@ Status PresetProportions(const std::string& name, Proportions* p) {
     q.girth = 0.95;
     q.bone_axes = true;
     q.color = {0.55f, 0.65f, 0.85f, 1.0f};
-    q.names = SidedNames(
-        {{"pelvis", "mixamorig:Hips"}, {"spine", "mixamorig:Spine"}, {"chest", "mixamorig:Spine1"},
-         {"neck", "mixamorig:Neck"}, {"head", "mixamorig:Head"}, {"head_end", "mixamorig:HeadTop_End"}},
-        {{"clavicle_l", "mixamorig:LeftShoulder"}, {"shoulder_l", "mixamorig:LeftArm"}, {"elbow_l", "mixamorig:LeftForeArm"},
-         {"wrist_l", "mixamorig:LeftHand"}, {"hand_end_l", "mixamorig:LeftHandMiddle4"}, {"hip_l", "mixamorig:LeftUpLeg"},
-         {"knee_l", "mixamorig:LeftLeg"}, {"ankle_l", "mixamorig:LeftFoot"}, {"toe_l", "mixamorig:LeftToeBase"},
-         {"toe_end_l", "mixamorig:LeftToe_End"}},
-        "Left", "Right");
+    q.names = SidedNames({{"pelvis", "mixamorig:Hips"},
+                          {"spine", "mixamorig:Spine"},
+                          {"chest", "mixamorig:Spine1"},
+                          {"neck", "mixamorig:Neck"},
+                          {"head", "mixamorig:Head"},
+                          {"head_end", "mixamorig:HeadTop_End"}},
+                         {{"clavicle_l", "mixamorig:LeftShoulder"},
+                          {"shoulder_l", "mixamorig:LeftArm"},
+                          {"elbow_l", "mixamorig:LeftForeArm"},
+                          {"wrist_l", "mixamorig:LeftHand"},
+                          {"hand_end_l", "mixamorig:LeftHandMiddle4"},
+                          {"hip_l", "mixamorig:LeftUpLeg"},
+                          {"knee_l", "mixamorig:LeftLeg"},
+                          {"ankle_l", "mixamorig:LeftFoot"},
+                          {"toe_l", "mixamorig:LeftToeBase"},
+                          {"toe_end_l", "mixamorig:LeftToe_End"}},
+                         "Left", "Right");
   } else if (name == "child") {
     q.height = 1.2;
     q.leg = 0.85, q.arm = 0.9, q.torso = 0.95, q.head = 1.45, q.width = 0.9;
     q.girth = 1.05;
     q.color = {0.9f, 0.7f, 0.4f, 1.0f};
-    q.names = SidedNames({{"pelvis", "pelvis"}, {"spine", "spine_01"}, {"chest", "spine_02"}, {"neck", "neck_01"},
-                          {"head", "head"}, {"head_end", "head_end"}},
-                         {{"clavicle_l", "clavicle_l"}, {"shoulder_l", "upperarm_l"}, {"elbow_l", "lowerarm_l"},
-                          {"wrist_l", "hand_l"}, {"hand_end_l", "middle_03_l"}, {"hip_l", "thigh_l"}, {"knee_l", "calf_l"},
-                          {"ankle_l", "foot_l"}, {"toe_l", "ball_l"}, {"toe_end_l", "ball_end_l"}},
+    q.names = SidedNames({{"pelvis", "pelvis"},
+                          {"spine", "spine_01"},
+                          {"chest", "spine_02"},
+                          {"neck", "neck_01"},
+                          {"head", "head"},
+                          {"head_end", "head_end"}},
+                         {{"clavicle_l", "clavicle_l"},
+                          {"shoulder_l", "upperarm_l"},
+                          {"elbow_l", "lowerarm_l"},
+                          {"wrist_l", "hand_l"},
+                          {"hand_end_l", "middle_03_l"},
+                          {"hip_l", "thigh_l"},
+                          {"knee_l", "calf_l"},
+                          {"ankle_l", "foot_l"},
+                          {"toe_l", "ball_l"},
+                          {"toe_end_l", "ball_end_l"}},
                          "_l", "_r");
   } else if (name == "stocky") {
     q.height = 1.6;
     q.leg = 0.7, q.torso = 1.1, q.width = 1.35, q.arm = 0.95;
     q.girth = 1.45;
     q.color = {0.6f, 0.8f, 0.5f, 1.0f};
-    q.names = SidedNames({{"pelvis", "hips"}, {"spine", "spine"}, {"chest", "chest"}, {"neck", "neck"},
-                          {"head", "head"}, {"head_end", "headEnd"}},
-                         {{"clavicle_l", "leftShoulder"}, {"shoulder_l", "leftUpperArm"}, {"elbow_l", "leftLowerArm"},
-                          {"wrist_l", "leftHand"}, {"hand_end_l", "leftMiddleDistal"}, {"hip_l", "leftUpperLeg"},
-                          {"knee_l", "leftLowerLeg"}, {"ankle_l", "leftFoot"}, {"toe_l", "leftToes"},
+    q.names = SidedNames({{"pelvis", "hips"},
+                          {"spine", "spine"},
+                          {"chest", "chest"},
+                          {"neck", "neck"},
+                          {"head", "head"},
+                          {"head_end", "headEnd"}},
+                         {{"clavicle_l", "leftShoulder"},
+                          {"shoulder_l", "leftUpperArm"},
+                          {"elbow_l", "leftLowerArm"},
+                          {"wrist_l", "leftHand"},
+                          {"hand_end_l", "leftMiddleDistal"},
+                          {"hip_l", "leftUpperLeg"},
+                          {"knee_l", "leftLowerLeg"},
+                          {"ankle_l", "leftFoot"},
+                          {"toe_l", "leftToes"},
                           {"toe_end_l", "leftToesEnd"}},
                          "left", "right");
   } else if (name == "longarms") {
@@ -86,11 +116,22 @@ Status PresetProportions(const std::string& name, Proportions* p) {
     q.arm = 1.35;
     q.a_pose = true;
     q.color = {0.8f, 0.5f, 0.6f, 1.0f};
-    q.names = SidedNames({{"pelvis", "hips"}, {"spine", "spine"}, {"chest", "chest"}, {"neck", "neck"},
-                          {"head", "head"}, {"head_end", "head.end"}},
-                         {{"clavicle_l", "shoulder.L"}, {"shoulder_l", "upper_arm.L"}, {"elbow_l", "forearm.L"},
-                          {"wrist_l", "hand.L"}, {"hand_end_l", "hand.end.L"}, {"hip_l", "thigh.L"}, {"knee_l", "shin.L"},
-                          {"ankle_l", "foot.L"}, {"toe_l", "toe.L"}, {"toe_end_l", "toe.end.L"}},
+    q.names = SidedNames({{"pelvis", "hips"},
+                          {"spine", "spine"},
+                          {"chest", "chest"},
+                          {"neck", "neck"},
+                          {"head", "head"},
+                          {"head_end", "head.end"}},
+                         {{"clavicle_l", "shoulder.L"},
+                          {"shoulder_l", "upper_arm.L"},
+                          {"elbow_l", "forearm.L"},
+                          {"wrist_l", "hand.L"},
+                          {"hand_end_l", "hand.end.L"},
+                          {"hip_l", "thigh.L"},
+                          {"knee_l", "shin.L"},
+                          {"ankle_l", "foot.L"},
+                          {"toe_l", "toe.L"},
+                          {"toe_end_l", "toe.end.L"}},
                          ".L", ".R");
   } else {
     return Status::Error("rig preset: unknown preset '" + name + "' (tall, child, stocky, longarms, pman)");
@@ -246,14 +287,24 @@ Status BuildRigPreset(const std::string& name, double height, Animation* rig) {
       Vec3 offset = b.world[j] - b.world[parent];
       double f = 1;
       switch (SegmentOf(b.names[j])) {
-        case Segment::kLeg: f = p.leg; break;
-        case Segment::kArm: f = p.arm; break;
-        case Segment::kHead: f = p.head; break;
-        case Segment::kTorso: f = p.torso; break;
-        case Segment::kRoot: break;
+        case Segment::kLeg:
+          f = p.leg;
+          break;
+        case Segment::kArm:
+          f = p.arm;
+          break;
+        case Segment::kHead:
+          f = p.head;
+          break;
+        case Segment::kTorso:
+          f = p.torso;
+          break;
+        case Segment::kRoot:
+          break;
       }
       offset *= f;
-      if (b.names[j].rfind("hip", 0) == 0 || b.names[j].rfind("clavicle", 0) == 0 || b.names[j].rfind("shoulder", 0) == 0)
+      if (b.names[j].rfind("hip", 0) == 0 || b.names[j].rfind("clavicle", 0) == 0 ||
+          b.names[j].rfind("shoulder", 0) == 0)
         offset.x() *= p.width;
       scaled.world[j] = scaled.world[parent] + offset;
     }

@@ -45,10 +45,13 @@ void ComputeKinematics(const OsimModel& model, const std::vector<double>& q, Kin
       const double x = a.coordinate >= 0 ? q[a.coordinate] : 0.0;
       const double v = a.function.Value(x);
       if (i < 3) {
-        if (a.coordinate >= 0) entries.push_back({a.coordinate, a.function.Derivative(x), true, r_gp * (r * a.axis), Eigen::Vector3d::Zero()});
+        if (a.coordinate >= 0)
+          entries.push_back(
+              {a.coordinate, a.function.Derivative(x), true, r_gp * (r * a.axis), Eigen::Vector3d::Zero()});
         r = r * Eigen::AngleAxisd(v, a.axis).toRotationMatrix();
       } else {
-        if (a.coordinate >= 0) entries.push_back({a.coordinate, a.function.Derivative(x), false, r_gp * a.axis, Eigen::Vector3d::Zero()});
+        if (a.coordinate >= 0)
+          entries.push_back({a.coordinate, a.function.Derivative(x), false, r_gp * a.axis, Eigen::Vector3d::Zero()});
         t += v * a.axis;
       }
     }
@@ -91,9 +94,9 @@ void AddMarkerColumns(const OsimModel& model, const Kinematics& k, const std::ve
 struct FrameData {
   const OsimModel* model = nullptr;
   const OpenSimIkTasks* tasks = nullptr;
-  std::vector<int> free;        // coordinate index per parameter
-  std::vector<int> column_of;   // parameter index per coordinate, -1 locked (an eliminated one: its independent's)
-  std::vector<double> q;        // full coordinates (locked at default)
+  std::vector<int> free;       // coordinate index per parameter
+  std::vector<int> column_of;  // parameter index per coordinate, -1 locked (an eliminated one: its independent's)
+  std::vector<double> q;       // full coordinates (locked at default)
   std::vector<Eigen::Vector3d> measured;  // per marker task
   std::vector<char> present;              // per marker task
   std::vector<int> body_joint;
@@ -119,9 +122,9 @@ struct FrameData {
   void Residuals(const std::vector<double>& qf, const std::vector<Eigen::Vector3d>& pos, double* r) const {
     const auto& mt = tasks->markers;
     for (size_t i = 0; i < mt.size(); ++i) {
-      const Eigen::Vector3d e =
-          present[i] ? Eigen::Vector3d(std::sqrt(mt[i].weight) * (pos[mt[i].model_marker] - measured[i]))
-                     : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d e = present[i]
+                                    ? Eigen::Vector3d(std::sqrt(mt[i].weight) * (pos[mt[i].model_marker] - measured[i]))
+                                    : Eigen::Vector3d::Zero();
       r[3 * i] = e.x();
       r[3 * i + 1] = e.y();
       r[3 * i + 2] = e.z();
@@ -303,8 +306,8 @@ void OsimMarkerJacobian(const OsimModel& model, const std::vector<double>& q, st
     for (size_t c = 0; c < nc; ++c) (*jacobian)(i, c) = rows[i * nc + c];
 }
 
-Status SolveOpenSimIk(const OsimModel& model, const OpenSimIkTasks& tasks, const MarkerTrajectories& markers,
-                      int first, int last, const OpenSimIkOptions& options, std::vector<OpenSimIkFrame>* frames,
+Status SolveOpenSimIk(const OsimModel& model, const OpenSimIkTasks& tasks, const MarkerTrajectories& markers, int first,
+                      int last, const OpenSimIkOptions& options, std::vector<OpenSimIkFrame>* frames,
                       OpenSimIkSummary* summary) {
   std::string why;
   if (!options.IsValid(&why)) return Status::Error("OpenSimIkOptions: " + why);

@@ -66,9 +66,9 @@ Status ResolveOpenSimIkTasks(const OsimModel& model, const OsimIkSetup& setup, c
                              OpenSimIkTasks* tasks, std::vector<std::string>* dropped = nullptr);
 
 struct OpenSimIkFrame {
-  int frame = 0;       // index into the marker file
-  double time = 0.0;   // s
-  std::vector<double> q;  // all coordinates, model order, radians / metres
+  int frame = 0;                     // index into the marker file
+  double time = 0.0;                 // s
+  std::vector<double> q;             // all coordinates, model order, radians / metres
   double total_squared_error = 0.0;  // m^2
   double marker_rms = 0.0;           // m
   double marker_max = 0.0;           // m
@@ -87,8 +87,8 @@ struct OpenSimIkSummary {
 // Solves frames first..last (inclusive) of `markers`. Refused: invalid
 // options, a frame range outside the file, a frame with fewer than 3 usable
 // markers is solved with coordinate tasks only and flagged by markers_used.
-Status SolveOpenSimIk(const OsimModel& model, const OpenSimIkTasks& tasks, const MarkerTrajectories& markers,
-                      int first, int last, const OpenSimIkOptions& options, std::vector<OpenSimIkFrame>* frames,
+Status SolveOpenSimIk(const OsimModel& model, const OpenSimIkTasks& tasks, const MarkerTrajectories& markers, int first,
+                      int last, const OpenSimIkOptions& options, std::vector<OpenSimIkFrame>* frames,
                       OpenSimIkSummary* summary = nullptr);
 
 // The frames of `markers` inside [start, end] s (time of frame i =

@@ -135,9 +135,9 @@ struct SolveOptions {
   // one, so the pose mostly follows the other markers there (a slipped or
   // pushed marker, a wrong label).
   double outlier_threshold = 0.045;
-  int min_markers = 3;   // frames with fewer matched markers keep the prediction
+  int min_markers = 3;    // frames with fewer matched markers keep the prediction
   SolveGateOptions gate;  // what SolveSummary::gates measure against
-  bool verbose = false;  // let Ceres log (glog) to stderr; off: the solve prints nothing
+  bool verbose = false;   // let Ceres log (glog) to stderr; off: the solve prints nothing
   bool IsValid(std::string* error) const;
 };
 
@@ -218,9 +218,9 @@ struct SolveSummary {
   // (pattern_fills): over because of a fill, not a measurement. Reported
   // only; the gate counts them.
   int frames_over_in_pattern_fills = 0;
-  std::vector<Gate> gates;                 // SolveOptions::gate's figures (EvaluateSolveGates)
-  int smoother_iterations = 0;             // LM iterations of the whole-clip smoother (0: off)
-  double seconds = 0.0;                    // wall time of the per-frame solves and the smoother
+  std::vector<Gate> gates;      // SolveOptions::gate's figures (EvaluateSolveGates)
+  int smoother_iterations = 0;  // LM iterations of the whole-clip smoother (0: off)
+  double seconds = 0.0;         // wall time of the per-frame solves and the smoother
   double ms_per_frame() const { return frames > 0 ? 1000.0 * seconds / frames : 0.0; }
   std::string BriefReport() const;  // one line
   bool passed() const;              // every gate passed
@@ -267,15 +267,15 @@ struct SubjectCalibrationOptions {
   // most this many, whose initial poses come from one warm-started solve of
   // the grid in time order (k = 1, every frame, on takes up to this long).
   int initial_pose_frames = 1000;
-  bool symmetric = true;              // left/right segments share one scale
-  double offset_prior_sigma = 0.02;   // m
-  double scale_prior_sigma = 0.1;     // relative
+  bool symmetric = true;             // left/right segments share one scale
+  double offset_prior_sigma = 0.02;  // m
+  double scale_prior_sigma = 0.1;    // relative
   // The prior sigmas hold for this many frames; with more, the priors'
   // weights grow with the frames as the data term does (sigmas / sqrt(frames /
   // prior_frames)), so more frames sharpen the data's say, not its balance.
   int prior_frames = 30;
-  double marker_sigma = 0.002;        // m, the data term's unit
-  double robust_scale = 0.02;         // m, Cauchy
+  double marker_sigma = 0.002;  // m, the data term's unit
+  double robust_scale = 0.02;   // m, Cauchy
   int max_iterations = 25;
   SolveOptions pose;  // the initial per-frame solve
   bool IsValid(std::string* error) const;

@@ -26,7 +26,6 @@ using testing::ReadBytes;
 using testing::RunMocap;
 using testing::WriteBytes;
 
-
 // A valid N-camera rig looking at the origin from a ring of radius 4 m.
 CameraRig RingRig(int n) {
   CameraRig rig;
@@ -56,7 +55,7 @@ struct Case {
   std::vector<std::pair<std::string, std::string>> files;  // relative path -> bytes, in the case's folder
   std::function<void(const std::string& dir)> setup;       // more set-up (valid rigs...), may be empty
   std::vector<std::string> args;                           // "@" is replaced by the case's folder
-  std::string names;   // the error line must contain this ("@" -> folder)
+  std::string names;                                       // the error line must contain this ("@" -> folder)
   std::string output;  // pre-seeded output that must survive ("@" -> folder), "" = none
 };
 
@@ -73,9 +72,7 @@ const std::string kTrc =
     "OrigDataStartFrame\tOrigNumFrames\n100\t100\t2\t1\tmm\t100\t1\t2\nFrame#\tTime\tLFWT\t\t\n\t\tX1\tY1\tZ1\n"
     "1\t0\t1\t2\t3\n2\t0.01\t1\t2\t3\n";
 
-void WriteRig(const std::string& path, int n) {
-  ASSERT_TRUE(WriteCameraRig(path, RingRig(n)).ok()) << path;
-}
+void WriteRig(const std::string& path, int n) { ASSERT_TRUE(WriteCameraRig(path, RingRig(n)).ok()) << path; }
 
 std::vector<Case> Cases() {
   const std::string walk = testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh");
@@ -87,22 +84,44 @@ std::vector<Case> Cases() {
   c.push_back({"info folder as file", {{"d.trc/x", "x"}}, {}, {"info", "@/d.trc"}, "@/d.trc", ""});
   c.push_back({"info unknown extension", {{"x.xyz", "x"}}, {}, {"info", "@/x.xyz"}, "@/x.xyz", ""});
   c.push_back({"info trc without header", {{"h.trc", "1\t2\t3\n"}}, {}, {"info", "@/h.trc"}, "@/h.trc", ""});
-  c.push_back({"info trc frame count lies", {{"l.trc", [] {
-                 std::string s = kTrc;
-                 s.replace(s.find("\t2\t1\tmm"), 7, "\t9\t1\tmm");
-                 return s;
-               }()}},
-               {}, {"info", "@/l.trc"}, "@/l.trc", ""});
-  c.push_back({"info bvh truncated motion", {{"t.bvh", kBvhHeader + "MOTION\nFrames: 3\nFrame Time: 0.1\n0 0 0 0 0 0\n"}},
-               {}, {"info", "@/t.bvh"}, "@/t.bvh", ""});
-  c.push_back({"info bvh NaN", {{"n.bvh", kBvhHeader + "MOTION\nFrames: 1\nFrame Time: 0.1\n0 nan 0 0 0 0\n"}},
-               {}, {"info", "@/n.bvh"}, "@/n.bvh", ""});
-  c.push_back({"info bvh zero frame time", {{"z.bvh", kBvhHeader + "MOTION\nFrames: 1\nFrame Time: 0\n0 0 0 0 0 0\n"}},
-               {}, {"info", "@/z.bvh"}, "@/z.bvh", ""});
-  c.push_back({"info glb wrong version", {{"v.glb", std::string("glTF\x01\x00\x00\x00\x0c\x00\x00\x00", 12)}}, {},
-               {"info", "@/v.glb"}, "@/v.glb", ""});
+  c.push_back({"info trc frame count lies",
+               {{"l.trc",
+                 [] {
+                   std::string s = kTrc;
+                   s.replace(s.find("\t2\t1\tmm"), 7, "\t9\t1\tmm");
+                   return s;
+                 }()}},
+               {},
+               {"info", "@/l.trc"},
+               "@/l.trc",
+               ""});
+  c.push_back({"info bvh truncated motion",
+               {{"t.bvh", kBvhHeader + "MOTION\nFrames: 3\nFrame Time: 0.1\n0 0 0 0 0 0\n"}},
+               {},
+               {"info", "@/t.bvh"},
+               "@/t.bvh",
+               ""});
+  c.push_back({"info bvh NaN",
+               {{"n.bvh", kBvhHeader + "MOTION\nFrames: 1\nFrame Time: 0.1\n0 nan 0 0 0 0\n"}},
+               {},
+               {"info", "@/n.bvh"},
+               "@/n.bvh",
+               ""});
+  c.push_back({"info bvh zero frame time",
+               {{"z.bvh", kBvhHeader + "MOTION\nFrames: 1\nFrame Time: 0\n0 0 0 0 0 0\n"}},
+               {},
+               {"info", "@/z.bvh"},
+               "@/z.bvh",
+               ""});
+  c.push_back({"info glb wrong version",
+               {{"v.glb", std::string("glTF\x01\x00\x00\x00\x0c\x00\x00\x00", 12)}},
+               {},
+               {"info", "@/v.glb"},
+               "@/v.glb",
+               ""});
   c.push_back({"info gltf json garbage", {{"g.gltf", "{\"asset\": "}}, {}, {"info", "@/g.gltf"}, "@/g.gltf", ""});
-  c.push_back({"info cameras NaN focal", {{"n.yaml", ""}},
+  c.push_back({"info cameras NaN focal",
+               {{"n.yaml", ""}},
                [](const std::string& dir) {
                  WriteRig(dir + "/n.yaml", 2);
                  std::string s = ReadBytes(dir + "/n.yaml");
@@ -111,64 +130,122 @@ std::vector<Case> Cases() {
                  s.replace(k, 4, ".nan");
                  WriteBytes(dir + "/n.yaml", s);
                },
-               {"info", "@/n.yaml"}, "@/n.yaml", ""});
-  c.push_back({"info toml without matrix", {{"c.toml", "[cam_01]\nname = \"c\"\nsize = [ 640.0, 480.0]\n"}}, {},
-               {"info", "@/c.toml"}, "@/c.toml", ""});
+               {"info", "@/n.yaml"},
+               "@/n.yaml",
+               ""});
+  c.push_back({"info toml without matrix",
+               {{"c.toml", "[cam_01]\nname = \"c\"\nsize = [ 640.0, 480.0]\n"}},
+               {},
+               {"info", "@/c.toml"},
+               "@/c.toml",
+               ""});
   // --- convert: inputs and outputs.
   c.push_back({"convert missing input", {}, {}, {"convert", "@/absent.bvh", "@/out.glb"}, "@/absent.bvh", "@/out.glb"});
-  c.push_back({"convert truncated bvh onto an old output", {{"t.bvh", kBvhHeader.substr(0, 40)}}, {},
-               {"convert", "@/t.bvh", "@/out.glb"}, "@/t.bvh", "@/out.glb"});
-  c.push_back({"convert across kinds", {{"m.trc", kTrc}}, {}, {"convert", "@/m.trc", "@/out.glb"}, "out.glb", "@/out.glb"});
-  c.push_back({"convert into a missing folder", {{"m.trc", kTrc}}, {}, {"convert", "@/m.trc", "@/no/such/dir/x.c3d"},
-               "@/no/such/dir", ""});
-  c.push_back({"convert below a regular file", {{"m.trc", kTrc}, {"file", "x"}}, {},
-               {"convert", "@/m.trc", "@/file/x.c3d"}, "@/file", ""});
+  c.push_back({"convert truncated bvh onto an old output",
+               {{"t.bvh", kBvhHeader.substr(0, 40)}},
+               {},
+               {"convert", "@/t.bvh", "@/out.glb"},
+               "@/t.bvh",
+               "@/out.glb"});
+  c.push_back(
+      {"convert across kinds", {{"m.trc", kTrc}}, {}, {"convert", "@/m.trc", "@/out.glb"}, "out.glb", "@/out.glb"});
+  c.push_back({"convert into a missing folder",
+               {{"m.trc", kTrc}},
+               {},
+               {"convert", "@/m.trc", "@/no/such/dir/x.c3d"},
+               "@/no/such/dir",
+               ""});
+  c.push_back({"convert below a regular file",
+               {{"m.trc", kTrc}, {"file", "x"}},
+               {},
+               {"convert", "@/m.trc", "@/file/x.c3d"},
+               "@/file",
+               ""});
   // --- studio.
-  c.push_back({"studio missing motion", {}, {}, {"studio", "--motion", "@/absent.bvh", "--out", "@/take"},
-               "@/absent.bvh", ""});
-  c.push_back({"studio corrupt motion", {{"bad.bvh", "HIERARCHY\n"}}, {},
-               {"studio", "--motion", "@/bad.bvh", "--out", "@/take"}, "@/bad.bvh", ""});
-  c.push_back({"studio zero cameras", {}, {}, {"studio", "--motion", walk, "--out", "@/take", "--cameras", "0"},
-               "--cameras", ""});
-  c.push_back({"studio bad size", {}, {}, {"studio", "--motion", walk, "--out", "@/take", "--size", "640x"},
-               "--size", ""});
-  c.push_back({"studio negative fps", {}, {}, {"studio", "--motion", walk, "--out", "@/take", "--fps", "-5"},
-               "--fps", ""});
+  c.push_back(
+      {"studio missing motion", {}, {}, {"studio", "--motion", "@/absent.bvh", "--out", "@/take"}, "@/absent.bvh", ""});
+  c.push_back({"studio corrupt motion",
+               {{"bad.bvh", "HIERARCHY\n"}},
+               {},
+               {"studio", "--motion", "@/bad.bvh", "--out", "@/take"},
+               "@/bad.bvh",
+               ""});
+  c.push_back({"studio zero cameras",
+               {},
+               {},
+               {"studio", "--motion", walk, "--out", "@/take", "--cameras", "0"},
+               "--cameras",
+               ""});
+  c.push_back(
+      {"studio bad size", {}, {}, {"studio", "--motion", walk, "--out", "@/take", "--size", "640x"}, "--size", ""});
+  c.push_back(
+      {"studio negative fps", {}, {}, {"studio", "--motion", walk, "--out", "@/take", "--fps", "-5"}, "--fps", ""});
   c.push_back({"studio marker set naming an unknown segment",
-               {{"set.json", R"({"markers": [{"name": "LFWT", "segment": "tail", "offset": [0, 0, 0]}]})"}}, {},
+               {{"set.json", R"({"markers": [{"name": "LFWT", "segment": "tail", "offset": [0, 0, 0]}]})"}},
+               {},
                {"studio", "--motion", walk, "--out", "@/take", "--markerset", "@/set.json", "--seconds", "0.1"},
-               "@/set.json", ""});
+               "@/set.json",
+               ""});
   // --- calibrate.
   c.push_back({"calibrate missing take", {}, {}, {"calibrate", "@/absent"}, "@/absent", ""});
-  c.push_back({"calibrate take without footage", {{"take/videos/.keep", ""}}, {}, {"calibrate", "@/take"}, "@/take",
+  c.push_back(
+      {"calibrate take without footage", {{"take/videos/.keep", ""}}, {}, {"calibrate", "@/take"}, "@/take", ""});
+  c.push_back({"calibrate board file garbage",
+               {{"take/calibration/cam00/000000.png", "not a png"}, {"board.json", "{"}},
+               {},
+               {"calibrate", "@/take", "--board", "@/board.json"},
+               "@/board.json",
                ""});
-  c.push_back({"calibrate board file garbage", {{"take/calibration/cam00/000000.png", "not a png"}, {"board.json", "{"}},
-               {}, {"calibrate", "@/take", "--board", "@/board.json"}, "@/board.json", ""});
-  c.push_back({"calibrate unreadable PNG", {{"take/calibration/cam00/000000.png", "not a png"}}, {},
-               {"calibrate", "@/take", "--out", "@/cams.yaml"}, "000000.png", "@/cams.yaml"});
+  c.push_back({"calibrate unreadable PNG",
+               {{"take/calibration/cam00/000000.png", "not a png"}},
+               {},
+               {"calibrate", "@/take", "--out", "@/cams.yaml"},
+               "000000.png",
+               "@/cams.yaml"});
   // --- solve.
-  c.push_back({"solve missing markers", {}, {}, {"solve", "@/absent.c3d", "--out", "@/m.glb"}, "@/absent.c3d", "@/m.glb"});
+  c.push_back(
+      {"solve missing markers", {}, {}, {"solve", "@/absent.c3d", "--out", "@/m.glb"}, "@/absent.c3d", "@/m.glb"});
   c.push_back({"solve markers of another marker set",
-               {{"m.trc", [] {
-                  std::string s = kTrc;
-                  s.replace(s.find("LFWT"), 4, "XXXX");
-                  return s;
-                }()}},
-               {}, {"solve", "@/m.trc", "--out", "@/m.glb"}, "@/m.trc", "@/m.glb"});
-  c.push_back({"solve marker set naming an unknown segment",
-               {{"m.trc", kTrc}, {"set.json", R"({"markers": [{"name": "LFWT", "segment": "tail", "offset": [0, 0, 0]}]})"}},
-               {}, {"solve", "@/m.trc", "--markerset", "@/set.json", "--out", "@/m.glb"}, "@/set.json", "@/m.glb"});
-  c.push_back({"solve corrupt static trial", {{"m.trc", kTrc}, {"s.c3d", std::string(700, '\0')}}, {},
-               {"solve", "@/m.trc", "--static", "@/s.c3d", "--out", "@/m.glb"}, "@/s.c3d", "@/m.glb"});
-  c.push_back({"solve corrupt subject", {{"m.trc", kTrc}, {"subject.json", "[1, 2"}}, {},
-               {"solve", "@/m.trc", "--subject", "@/subject.json", "--out", "@/m.glb"}, "@/subject.json", "@/m.glb"});
-  c.push_back({"solve unknown output format", {{"m.trc", kTrc}}, {}, {"solve", "@/m.trc", "--out", "@/m.fbx"},
-               "@/m.fbx", ""});
+               {{"m.trc",
+                 [] {
+                   std::string s = kTrc;
+                   s.replace(s.find("LFWT"), 4, "XXXX");
+                   return s;
+                 }()}},
+               {},
+               {"solve", "@/m.trc", "--out", "@/m.glb"},
+               "@/m.trc",
+               "@/m.glb"});
+  c.push_back(
+      {"solve marker set naming an unknown segment",
+       {{"m.trc", kTrc}, {"set.json", R"({"markers": [{"name": "LFWT", "segment": "tail", "offset": [0, 0, 0]}]})"}},
+       {},
+       {"solve", "@/m.trc", "--markerset", "@/set.json", "--out", "@/m.glb"},
+       "@/set.json",
+       "@/m.glb"});
+  c.push_back({"solve corrupt static trial",
+               {{"m.trc", kTrc}, {"s.c3d", std::string(700, '\0')}},
+               {},
+               {"solve", "@/m.trc", "--static", "@/s.c3d", "--out", "@/m.glb"},
+               "@/s.c3d",
+               "@/m.glb"});
+  c.push_back({"solve corrupt subject",
+               {{"m.trc", kTrc}, {"subject.json", "[1, 2"}},
+               {},
+               {"solve", "@/m.trc", "--subject", "@/subject.json", "--out", "@/m.glb"},
+               "@/subject.json",
+               "@/m.glb"});
+  c.push_back(
+      {"solve unknown output format", {{"m.trc", kTrc}}, {}, {"solve", "@/m.trc", "--out", "@/m.fbx"}, "@/m.fbx", ""});
   // --- triangulate.
-  c.push_back({"triangulate fewer sources than cameras", {{"a.csv", "frame,label,x,y\n0,LFWT,1,2\n"}},
+  c.push_back({"triangulate fewer sources than cameras",
+               {{"a.csv", "frame,label,x,y\n0,LFWT,1,2\n"}},
                [](const std::string& dir) { WriteRig(dir + "/cams.yaml", 4); },
-               {"triangulate", "@/cams.yaml", "--points2d", "@/a.csv", "--out", "@/t.trc"}, "--points2d", "@/t.trc"});
-  c.push_back({"triangulate NaN camera", {{"a.csv", "frame,label,x,y\n0,LFWT,1,2\n"}},
+               {"triangulate", "@/cams.yaml", "--points2d", "@/a.csv", "--out", "@/t.trc"},
+               "--points2d",
+               "@/t.trc"});
+  c.push_back({"triangulate NaN camera",
+               {{"a.csv", "frame,label,x,y\n0,LFWT,1,2\n"}},
                [](const std::string& dir) {
                  WriteRig(dir + "/cams.yaml", 2);
                  std::string s = ReadBytes(dir + "/cams.yaml");
@@ -179,44 +256,73 @@ std::vector<Case> Cases() {
                  WriteBytes(dir + "/cams.yaml", s);
                },
                {"triangulate", "@/cams.yaml", "--points2d", "@/a.csv", "--points2d", "@/a.csv", "--out", "@/t.trc"},
-               "@/cams.yaml", "@/t.trc"});
-  c.push_back({"triangulate CSV garbage", {{"a.csv", "frame,label,x,y\n0,LFWT,one,2\n"}},
+               "@/cams.yaml",
+               "@/t.trc"});
+  c.push_back({"triangulate CSV garbage",
+               {{"a.csv", "frame,label,x,y\n0,LFWT,one,2\n"}},
                [](const std::string& dir) { WriteRig(dir + "/cams.yaml", 2); },
                {"triangulate", "@/cams.yaml", "--points2d", "@/a.csv", "--points2d", "@/a.csv", "--out", "@/t.trc"},
-               "@/a.csv", "@/t.trc"});
-  c.push_back({"triangulate missing JSON folder", {},
+               "@/a.csv",
+               "@/t.trc"});
+  c.push_back({"triangulate missing JSON folder",
+               {},
                [](const std::string& dir) { WriteRig(dir + "/cams.yaml", 2); },
                {"triangulate", "@/cams.yaml", "--points2d", "@/absent", "--points2d", "@/absent", "--out", "@/t.trc"},
-               "@/absent", "@/t.trc"});
-  c.push_back({"triangulate label twice in a frame", {{"a.csv", "frame,label,x,y\n0,LFWT,1,2\n0,LFWT,3,4\n"}},
+               "@/absent",
+               "@/t.trc"});
+  c.push_back({"triangulate label twice in a frame",
+               {{"a.csv", "frame,label,x,y\n0,LFWT,1,2\n0,LFWT,3,4\n"}},
                [](const std::string& dir) { WriteRig(dir + "/cams.yaml", 2); },
                {"triangulate", "@/cams.yaml", "--points2d", "@/a.csv", "--points2d", "@/a.csv", "--out", "@/t.trc"},
-               "@/a.csv", "@/t.trc"});
+               "@/a.csv",
+               "@/t.trc"});
   // --- label: both sets, a template with too few markers, NaN / inf, no points at all.
-  c.push_back({"label both markerset and template", {{"in.trc", kTrc}, {"s.json", "{}"}, {"t.trc", kTrc}},
-               {}, {"label", "@/in.trc", "--markerset", "@/s.json", "--template", "@/t.trc", "--out", "@/out.c3d"},
-               "--template", "@/out.c3d"});
-  c.push_back({"label template of fewer than 4 markers", {{"in.trc", kTrc}, {"t.trc", kTrc}}, {},
-               {"label", "@/in.trc", "--template", "@/t.trc", "--out", "@/out.c3d"}, "@/t.trc", "@/out.c3d"});
-  c.push_back({"label NaN coordinate", {{"n.trc", [] {
-                 std::string s = kTrc;
-                 s.replace(s.rfind("\t1\t2\t3"), 6, "\tnan\t2\t3");
-                 return s;
-               }()}},
-               {}, {"label", "@/n.trc", "--out", "@/out.c3d"}, "@/n.trc", "@/out.c3d"});
-  c.push_back({"label inf coordinate", {{"i.trc", [] {
-                 std::string s = kTrc;
-                 s.replace(s.rfind("\t1\t2\t3"), 6, "\t1e999\t2\t3");
-                 return s;
-               }()}},
-               {}, {"label", "@/i.trc", "--out", "@/out.c3d"}, "@/i.trc", "@/out.c3d"});
-  c.push_back({"label no points at all", {{"e.trc", [] {
-                 std::string s = kTrc;
-                 s.replace(s.find("1\t0\t1\t2\t3"), 9, "1\t0\t\t\t");
-                 s.replace(s.find("2\t0.01\t1\t2\t3"), 12, "2\t0.01\t\t\t");
-                 return s;
-               }()}},
-               {}, {"label", "@/e.trc", "--out", "@/out.c3d"}, "@/e.trc", "@/out.c3d"});
+  c.push_back({"label both markerset and template",
+               {{"in.trc", kTrc}, {"s.json", "{}"}, {"t.trc", kTrc}},
+               {},
+               {"label", "@/in.trc", "--markerset", "@/s.json", "--template", "@/t.trc", "--out", "@/out.c3d"},
+               "--template",
+               "@/out.c3d"});
+  c.push_back({"label template of fewer than 4 markers",
+               {{"in.trc", kTrc}, {"t.trc", kTrc}},
+               {},
+               {"label", "@/in.trc", "--template", "@/t.trc", "--out", "@/out.c3d"},
+               "@/t.trc",
+               "@/out.c3d"});
+  c.push_back({"label NaN coordinate",
+               {{"n.trc",
+                 [] {
+                   std::string s = kTrc;
+                   s.replace(s.rfind("\t1\t2\t3"), 6, "\tnan\t2\t3");
+                   return s;
+                 }()}},
+               {},
+               {"label", "@/n.trc", "--out", "@/out.c3d"},
+               "@/n.trc",
+               "@/out.c3d"});
+  c.push_back({"label inf coordinate",
+               {{"i.trc",
+                 [] {
+                   std::string s = kTrc;
+                   s.replace(s.rfind("\t1\t2\t3"), 6, "\t1e999\t2\t3");
+                   return s;
+                 }()}},
+               {},
+               {"label", "@/i.trc", "--out", "@/out.c3d"},
+               "@/i.trc",
+               "@/out.c3d"});
+  c.push_back({"label no points at all",
+               {{"e.trc",
+                 [] {
+                   std::string s = kTrc;
+                   s.replace(s.find("1\t0\t1\t2\t3"), 9, "1\t0\t\t\t");
+                   s.replace(s.find("2\t0.01\t1\t2\t3"), 12, "2\t0.01\t\t\t");
+                   return s;
+                 }()}},
+               {},
+               {"label", "@/e.trc", "--out", "@/out.c3d"},
+               "@/e.trc",
+               "@/out.c3d"});
   return c;
 }
 
@@ -238,8 +344,8 @@ TEST(BadInput, EveryCaseExitsTwoWithOneLineAndLosesNothing) {
     const auto r = RunMocap(args);
     EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-    EXPECT_NE(r.err.find(Sub(k.names, dir)), std::string::npos) << "the line should name " << Sub(k.names, dir)
-                                                                << ": " << r.err;
+    EXPECT_NE(r.err.find(Sub(k.names, dir)), std::string::npos)
+        << "the line should name " << Sub(k.names, dir) << ": " << r.err;
     if (!output.empty()) {
       EXPECT_EQ(ReadBytes(output), "previous result");
     }

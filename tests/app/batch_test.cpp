@@ -48,9 +48,12 @@ std::vector<std::vector<std::string>> ParseCsv(const std::string& text) {
   for (size_t i = 0; i < text.size(); ++i) {
     const char c = text[i];
     if (quoted) {
-      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') field += text[++i];
-      else if (c == '"') quoted = false;
-      else field += c;
+      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"')
+        field += text[++i];
+      else if (c == '"')
+        quoted = false;
+      else
+        field += c;
     } else if (c == '"') {
       quoted = true;
     } else if (c == ',') {
@@ -129,7 +132,8 @@ TEST(Batch, RefusesBadInput) {
   expect_refused({"batch", session, "--to", rig, "--out", out, "--jobs", "-1"}, "--jobs");
 
   // session.json naming a take that is not there: the file and the place.
-  WriteBytes(session + "/session.json", R"({"subjects": [{"name": "S01", "static": "S01_static", "takes": ["S01_walk"]}]})");
+  WriteBytes(session + "/session.json",
+             R"({"subjects": [{"name": "S01", "static": "S01_static", "takes": ["S01_walk"]}]})");
   expect_refused({"batch", session, "--to", rig, "--out", out}, session + "/session.json: subjects[0].static");
   WriteBytes(session + "/session.json", R"({"subjects": [{"name": "S01", "takes": ["S01_walk", 3]}]})");
   expect_refused({"batch", session, "--to", rig, "--out", out}, "subjects[0].takes[1]: not a string");
@@ -202,8 +206,8 @@ class BatchSession : public ::testing::Test {
     session_ = dir_ + "/session";
     rig_ = dir_ + "/stocky.glb";
     const std::string take = take_ = dir_ + "/take";
-    auto r = RunMocap({"studio", "--motion", testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh"),
-                       "--out", take, "--seconds", "1", "--size", "640x480", "--no-calibration"});
+    auto r = RunMocap({"studio", "--motion", testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh"), "--out",
+                       take, "--seconds", "1", "--size", "640x480", "--no-calibration"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     fs::copy_file(take + "/truth/cameras.yaml", take + "/cameras.yaml");  // calibration is tested on its own
     fs::remove_all(take + "/truth");
@@ -224,8 +228,8 @@ class BatchSession : public ::testing::Test {
 TEST_F(BatchSession, BadTakeFailsAloneRerunIsNoOpFixRunsOnlyIt) {
   const std::string out = dir_ + "/out", video = session_ + "/" + bad_ + "/videos/cam03.mkv";
   WriteBytes(video, good_video_.substr(0, good_video_.size() / 4));  // truncated mid-stream
-  const std::vector<std::string> args = {"batch", session_, "--to", rig_, "--out", out, "--jobs", "2",
-                                         "--seconds", "0.25", "--size", "96x54"};
+  const std::vector<std::string> args = {"batch",  session_, "--to",      rig_,   "--out",  out,
+                                         "--jobs", "2",      "--seconds", "0.25", "--size", "96x54"};
   auto r = RunMocap(args);
   ASSERT_EQ(r.exit_code, 1) << r.out << r.err;
   EXPECT_NE(r.out.find(bad_ + ": FAILED"), std::string::npos) << r.out;
@@ -271,7 +275,8 @@ TEST_F(BatchSession, BadTakeFailsAloneRerunIsNoOpFixRunsOnlyIt) {
       EXPECT_EQ(solve.value("subject", ""), "S01_static/subject.json") << t;
       EXPECT_FALSE(solve.contains("calibration")) << t;
     }
-    for (const char* stage : {"track", "solve"}) EXPECT_TRUE(fs::is_regular_file(out + "/logs/" + t + "/" + stage + ".log"));
+    for (const char* stage : {"track", "solve"})
+      EXPECT_TRUE(fs::is_regular_file(out + "/logs/" + t + "/" + stage + ".log"));
   }
   const std::string html = ReadBytes(out + "/summary.html");
   size_t rows = 0;
@@ -337,8 +342,8 @@ TEST_F(BatchSession, SlurmProfileRunsEveryStageAsASlurmJob) {
   const std::string session = dir_ + "/slurm-session", out = dir_ + "/slurm-out";
   fs::create_directories(session);
   fs::copy(take_, session + "/walk", fs::copy_options::recursive);
-  const auto r = RunMocap({"batch", session, "--to", rig_, "--out", out, "--profile", "slurm", "--seconds", "0.25",
-                           "--size", "96x54"});
+  const auto r = RunMocap(
+      {"batch", session, "--to", rig_, "--out", out, "--profile", "slurm", "--seconds", "0.25", "--size", "96x54"});
   unsetenv("SLURM_CONF");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err << ReadBytes(out + "/logs/snakemake.log");
   const auto summary = ReadSummary(out + "/summary.csv");

@@ -80,11 +80,10 @@ TEST(BenchCli, RefusesBadOptions) {
 TEST(BenchCli, ListsEveryRow) {
   const testing::CliResult r = RunMocap({"bench", "--list"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  for (const char* id :
-       {"detection/threshold-floor", "detection/simple-blob", "matching/cv-triangulate", "labelling/nearest-neighbour",
-        "label/nearest-neighbour", "gapfill/spline", "solve/plain-ceres", "solve/ceres-same-costs",
-        "solve-real/plain-autodiff", "retarget/plain-fk", "render/clear-readback", "playback/clear-readback",
-        "c3d/plain-read"})
+  for (const char* id : {"detection/threshold-floor", "detection/simple-blob", "matching/cv-triangulate",
+                         "labelling/nearest-neighbour", "label/nearest-neighbour", "gapfill/spline",
+                         "solve/plain-ceres", "solve/ceres-same-costs", "solve-real/plain-autodiff",
+                         "retarget/plain-fk", "render/clear-readback", "playback/clear-readback", "c3d/plain-read"})
     EXPECT_NE(r.out.find(std::string(id) + ": "), std::string::npos) << id << "\n" << r.out;
 }
 

@@ -7,13 +7,12 @@
 // Each command is run once uninterrupted into a reference folder (the complete
 // new output and its wall time), then into a folder holding an older output
 // and stopped at 15 %, 40 %, 70 % and 90 % of that time, alternating the two signals.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <fcntl.h>
 
 #include <chrono>
 #include <filesystem>
@@ -181,8 +180,8 @@ class Interrupt : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new std::string(testing::TempDir());
     const std::string take = Take(), walk = testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh");
-    auto r = RunMocap({"studio", "--motion", walk, "--out", take, "--seconds", "1", "--size", "640x480",
-                       "--no-calibration"});
+    auto r = RunMocap(
+        {"studio", "--motion", walk, "--out", take, "--seconds", "1", "--size", "640x480", "--no-calibration"});
     if (r.exit_code != 0) return Fail("studio: " + r.err);
     fs::copy_file(take + "/truth/cameras.yaml", take + "/cameras.yaml");
     r = RunMocap({"rig", "--preset", "stocky", "--out", *dir_ + "/stocky.glb"});
@@ -223,8 +222,8 @@ class Interrupt : public ::testing::Test {
         if (old.count(rel) && old.at(rel) == bytes) continue;
         std::string why;
         EXPECT_TRUE(reference.count(rel) && CompleteLike(work + "/" + rel, ref + "/" + rel, &why))
-            << c.name << ", " << (sig == SIGINT ? "SIGINT" : "SIGKILL") << " at " << fractions[k] * 100
-            << " %: " << rel << " is neither the old output nor a complete new one (" << why << ")";
+            << c.name << ", " << (sig == SIGINT ? "SIGINT" : "SIGKILL") << " at " << fractions[k] * 100 << " %: " << rel
+            << " is neither the old output nor a complete new one (" << why << ")";
       }
       old = now;  // what a later stop must keep
     }
@@ -256,8 +255,8 @@ std::function<void(const std::string&)> SeedWith(std::vector<std::pair<std::stri
 
 TEST_F(Interrupt, Studio) {
   const std::string walk = testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh");
-  const std::vector<std::string> base = {"studio", "--motion", walk, "--size", "320x240", "--cameras", "4",
-                                         "--no-calibration", "--out", "@/take"};
+  const std::vector<std::string> base = {"studio", "--motion",         walk,    "--size", "320x240", "--cameras",
+                                         "4",      "--no-calibration", "--out", "@/take"};
   std::vector<std::string> args = base, older = base;
   args.insert(args.end(), {"--seconds", "1.5"});
   older.insert(older.end(), {"--seconds", "0.5"});
@@ -281,8 +280,8 @@ TEST_F(Interrupt, Solve) {
 
 TEST_F(Interrupt, Play) {
   const std::string older = testing::TempDir();
-  const auto r = RunMocap({"play", "builtin:pman-walk", "--out", older + "/torus.mp4", "--size", "160x90",
-                           "--seconds", "1"});
+  const auto r =
+      RunMocap({"play", "builtin:pman-walk", "--out", older + "/torus.mp4", "--size", "160x90", "--seconds", "1"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Check({"play",
          {"play", Dir() + "/solved.glb", "--out", "@/torus.mp4", "--size", "320x180", "--seconds", "3"},
@@ -291,8 +290,7 @@ TEST_F(Interrupt, Play) {
 
 TEST_F(Interrupt, Run) {
   Check({"run",
-         {"run", Take(), "--to", Dir() + "/stocky.glb", "--out", "@", "--seconds", "1", "--size", "160x90",
-          "--force"},
+         {"run", Take(), "--to", Dir() + "/stocky.glb", "--out", "@", "--seconds", "1", "--size", "160x90", "--force"},
          [](const std::string& dir) {
            const auto r = RunMocap({"run", Take(), "--to", Dir() + "/stocky.glb", "--out", dir, "--seconds", "0.5",
                                     "--size", "96x54", "--no-html"});

@@ -4,13 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
-#include <cmath>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -64,8 +63,8 @@ TEST(Play, WritesAVideoAndAPngFolder) {
   ASSERT_GT(mp4.size(), 1000u);
   EXPECT_EQ(mp4.substr(4, 4), "ftyp");
   EXPECT_NE(r.out.find("10 frames 320x240"), std::string::npos) << r.out;
-  r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/png", "--size", "320x240", "--seconds", "0.5", "--fps",
-                "8"});
+  r = RunMocap(
+      {"play", "builtin:pman-walk", "--out", dir + "/png", "--size", "320x240", "--seconds", "0.5", "--fps", "8"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   int pngs = 0;
   for (const auto& e : fs::directory_iterator(dir + "/png")) pngs += e.path().extension() == ".png";
@@ -83,8 +82,8 @@ TEST(Play, WritesAVideoAndAPngFolder) {
 TEST(Play, AClipPlaysForItsOwnLengthUnlessToldOtherwise) {
   const std::string dir = testing::TempDir();
   MOCAP_REAL_FILE(bvh, "bvh/bvhpython_test_mocapbank.bvh");
-  auto r = RunMocap({"play", bvh, "--out", dir + "/once", "--size", "64x36", "--fps", "10", "--report",
-                     dir + "/report.json"});
+  auto r = RunMocap(
+      {"play", bvh, "--out", dir + "/once", "--size", "64x36", "--fps", "10", "--report", dir + "/report.json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   int pngs = 0;
   for (const auto& e : fs::directory_iterator(dir + "/once")) pngs += e.path().extension() == ".png";
@@ -96,8 +95,8 @@ TEST(Play, AClipPlaysForItsOwnLengthUnlessToldOtherwise) {
   EXPECT_EQ(play["frames"], pngs);
   EXPECT_EQ(play["camera"], "follow");
   EXPECT_FALSE(play["looped"].get<bool>());
-  r = RunMocap({"play", bvh, "--out", dir + "/looped", "--size", "64x36", "--fps", "10", "--seconds", "16",
-                "--inset", "pov", "--report", dir + "/report.json"});
+  r = RunMocap({"play", bvh, "--out", dir + "/looped", "--size", "64x36", "--fps", "10", "--seconds", "16", "--inset",
+                "pov", "--report", dir + "/report.json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json looped = nlohmann::json::parse(Slurp(dir + "/report.json"))["stages"].back();
   EXPECT_EQ(looped["frames"], 160);
@@ -119,8 +118,8 @@ TEST(Play, PlantedFeetFollowTheCurvedFloor) {
                      "--fps", "5", "--lane", "0.6", "--no-jump"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const double with_ik = FeetMm(r.out);
-  r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/noik.mp4", "--size", "64x48", "--seconds", "3",
-                "--fps", "5", "--lane", "0.6", "--no-jump", "--no-foot-ik"});
+  r = RunMocap({"play", "builtin:pman-walk", "--out", dir + "/noik.mp4", "--size", "64x48", "--seconds", "3", "--fps",
+                "5", "--lane", "0.6", "--no-jump", "--no-foot-ik"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const double without_ik = FeetMm(r.out);
   std::printf("[ figures  ] planted feet off the torus floor: %.3f mm with foot IK, %.3f mm without\n", with_ik,

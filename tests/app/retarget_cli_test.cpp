@@ -36,14 +36,13 @@ std::string Clip() {
   return shared.empty() ? SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh") : shared;
 }
 
-bool OneLine(const std::string& s) {
-  return !s.empty() && s.find('\n') == s.size() - 1;
-}
+bool OneLine(const std::string& s) { return !s.empty() && s.find('\n') == s.size() - 1; }
 
 // tests/tools/validate_gltf.mjs: exit status, errors and warnings.
 int Validate(const std::string& file, int* errors, int* warnings, std::string* report) {
   const std::string out = file + ".report.json";
-  const std::string command = "node '" + SourceFile("tests/tools/validate_gltf.mjs") + "' '" + file + "' > '" + out + "' 2>&1";
+  const std::string command =
+      "node '" + SourceFile("tests/tools/validate_gltf.mjs") + "' '" + file + "' > '" + out + "' 2>&1";
   const int status = std::system(command.c_str());
   std::ifstream in(out);
   std::stringstream text;
@@ -368,8 +367,9 @@ void CheckInBlender(const std::string& rig, size_t num_meshes, bool fresh_node_t
   std::string list;
   for (int f : frames) list += (list.empty() ? "" : ",") + std::to_string(f);
   const std::string out = dir + "/blender.txt";
-  const std::string cmd = "blender -b --factory-startup -noaudio --python '" + SourceFile("tests/tools/blender_pose.py") +
-                          "' -- '" + dir + "/walk.glb' " + list + " > '" + out + "' 2>&1";
+  const std::string cmd = "blender -b --factory-startup -noaudio --python '" +
+                          SourceFile("tests/tools/blender_pose.py") + "' -- '" + dir + "/walk.glb' " + list + " > '" +
+                          out + "' 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   std::ifstream in(out);
   std::string line, json;
@@ -401,11 +401,13 @@ void CheckInBlender(const std::string& rig, size_t num_meshes, bool fresh_node_t
     for (int j = 0; j < ours.skeleton.num_joints(); ++j) {
       const std::string& name = ours.skeleton.joints[j].name;
       ASSERT_TRUE(heads.contains(name)) << name;
-      const Eigen::Vector3d p(heads[name][0].get<double>(), heads[name][2].get<double>(), -heads[name][1].get<double>());
+      const Eigen::Vector3d p(heads[name][0].get<double>(), heads[name][2].get<double>(),
+                              -heads[name][1].get<double>());
       worst = std::max(worst, (p - w[j].translation).norm());
     }
     auto z = [&](const char* bone) { return heads[bone][2].get<double>(); };
-    lowest_foot = std::min({lowest_foot, z("leg_joint_L_5"), z("leg_joint_R_5"), z("leg_joint_L_3"), z("leg_joint_R_3")});
+    lowest_foot =
+        std::min({lowest_foot, z("leg_joint_L_5"), z("leg_joint_R_5"), z("leg_joint_L_3"), z("leg_joint_R_3")});
     least_upright = std::min(least_upright, z("neck_joint_2") - z("torso_joint_1"));
   }
   EXPECT_LT(worst, 1e-4) << "bone heads in Blender vs our FK of the file (m)";

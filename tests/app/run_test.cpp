@@ -39,8 +39,8 @@ TEST(Run, RefusesBadInput) {
 TEST(Run, StudioTakeThroughEveryStage) {
   const std::string dir = testing::TempDir();
   const std::string take = dir + "/take", out = dir + "/out", rig = dir + "/stocky.glb";
-  auto r = RunMocap({"studio", "--motion", testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh"),
-                     "--out", take, "--seconds", "1", "--size", "640x480", "--no-calibration"});
+  auto r = RunMocap({"studio", "--motion", testing::SourceFile("data/assets/cmu_131_01_start_walk_stop.bvh"), "--out",
+                     take, "--seconds", "1", "--size", "640x480", "--no-calibration"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   fs::copy_file(take + "/truth/cameras.yaml", take + "/cameras.yaml");  // calibration is tested on its own
   r = RunMocap({"rig", "--preset", "stocky", "--out", rig});

@@ -54,9 +54,9 @@ std::vector<Expected> ReadExpected(const std::string& path) {
 }
 
 struct Match {
-  int matched = 0;       // expected detections found (same id, every corner within tolerance)
+  int matched = 0;  // expected detections found (same id, every corner within tolerance)
   int unmatched_ours = 0;
-  double worst_px = 0;   // over matched corners
+  double worst_px = 0;  // over matched corners
   double rms_px = 0;
 };
 
@@ -129,7 +129,8 @@ void CheckPhoto(const Photo& photo, const TagDetectorOptions& options, double to
                 int allowed_misses = 0) {
   const std::string image_path = testing::RealFile(std::string("apriltag/") + photo.name + ".jpg");
   const std::string expected_path = testing::RealFile(std::string("apriltag/") + photo.name + ".expected.txt");
-  if (image_path.empty() || expected_path.empty()) FAIL() << "in-repo AprilTag photos missing under tests/data/real/apriltag";
+  if (image_path.empty() || expected_path.empty())
+    FAIL() << "in-repo AprilTag photos missing under tests/data/real/apriltag";
   const std::vector<Expected> expected = ReadExpected(expected_path);
   ASSERT_EQ(static_cast<int>(expected.size()), photo.tags);
   const cv::Mat grey = cv::imread(image_path, cv::IMREAD_GRAYSCALE);
@@ -142,8 +143,8 @@ void CheckPhoto(const Photo& photo, const TagDetectorOptions& options, double to
   std::vector<TagDetection> ours;
   detector.Detect(grey.data, grey.cols, grey.rows, &ours);
   const Match m = Compare(expected, ours, tolerance_px, allowed_misses > 0);
-  std::printf("%s %s: %d/%d tags matched, %d extra; corners RMS %.3f px, worst %.3f px\n", photo.name, what,
-              m.matched, photo.tags, m.unmatched_ours, m.rms_px, m.worst_px);
+  std::printf("%s %s: %d/%d tags matched, %d extra; corners RMS %.3f px, worst %.3f px\n", photo.name, what, m.matched,
+              photo.tags, m.unmatched_ours, m.rms_px, m.worst_px);
   EXPECT_GE(m.matched, photo.tags - allowed_misses);
   EXPECT_EQ(m.unmatched_ours, 0);
 }

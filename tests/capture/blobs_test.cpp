@@ -29,8 +29,8 @@ struct Image {
   void Add(double x0, double y0, double x1, double y1, double value, double bg, Inside inside) {
     for (int y = std::max(0, static_cast<int>(std::floor(y0)) - 1); y <= std::min(height - 1, static_cast<int>(y1) + 1);
          ++y)
-      for (int x = std::max(0, static_cast<int>(std::floor(x0)) - 1); x <= std::min(width - 1, static_cast<int>(x1) + 1);
-           ++x) {
+      for (int x = std::max(0, static_cast<int>(std::floor(x0)) - 1);
+           x <= std::min(width - 1, static_cast<int>(x1) + 1); ++x) {
         int hits = 0;
         for (int sy = 0; sy < 8; ++sy)
           for (int sx = 0; sx < 8; ++sx) hits += inside(x - 0.5 + (sx + 0.5) / 8, y - 0.5 + (sy + 0.5) / 8);
@@ -215,7 +215,8 @@ TEST(Blobs, StudioMarkersMatchTruth) {
       // Every blob is one of the markers (no spurious detections).
       for (const Blob& b : blobs) {
         bool near = false;
-        for (const MarkerView& v : s.views) near |= v.pixel.allFinite() && (v.pixel - Eigen::Vector2d(b.x, b.y)).norm() < 8;
+        for (const MarkerView& v : s.views)
+          near |= v.pixel.allFinite() && (v.pixel - Eigen::Vector2d(b.x, b.y)).norm() < 8;
         EXPECT_TRUE(near) << b.x << "," << b.y;
       }
       for (int i : Isolated(s)) {
@@ -262,8 +263,10 @@ TEST(Blobs, SensorNoiseAgainstCramerRaoBound) {
     std::vector<double> fisher_x(s.markers.size(), 0), fisher_y(s.markers.size(), 0);
     for (int axis = 0; axis < 2; ++axis) {
       const Eigen::Vector2d d = axis == 0 ? Eigen::Vector2d(delta, 0) : Eigen::Vector2d(0, delta);
-      const StudioScene plus = RenderScene(s.camera, 0, 0, std::vector<Eigen::Vector2d>(s.markers.size(), d), &s.markers);
-      const StudioScene minus = RenderScene(s.camera, 0, 0, std::vector<Eigen::Vector2d>(s.markers.size(), -d), &s.markers);
+      const StudioScene plus =
+          RenderScene(s.camera, 0, 0, std::vector<Eigen::Vector2d>(s.markers.size(), d), &s.markers);
+      const StudioScene minus =
+          RenderScene(s.camera, 0, 0, std::vector<Eigen::Vector2d>(s.markers.size(), -d), &s.markers);
       for (int i : isolated) {
         const Eigen::Vector2d& p = s.views[i].pixel;
         double sum = 0;
@@ -283,7 +286,8 @@ TEST(Blobs, SensorNoiseAgainstCramerRaoBound) {
       ASSERT_TRUE(detector.Detect(noisy.data(), kW, kH, kW, &blobs).ok());
       for (const Blob& b : blobs) {
         bool near = false;
-        for (const MarkerView& v : s.views) near |= v.pixel.allFinite() && (v.pixel - Eigen::Vector2d(b.x, b.y)).norm() < 8;
+        for (const MarkerView& v : s.views)
+          near |= v.pixel.allFinite() && (v.pixel - Eigen::Vector2d(b.x, b.y)).norm() < 8;
         EXPECT_TRUE(near) << "spurious blob at " << b.x << "," << b.y;
       }
       for (int i : isolated) {
@@ -310,11 +314,11 @@ TEST(Blobs, SensorNoiseAgainstCramerRaoBound) {
 
 TEST(Blobs, ShapeAndSizeGates) {
   Image img(400, 300, 8);
-  img.Disc(50.3, 60.7, 4);                 // kept
-  img.Rect(100, 50, 140, 53);              // a 41x4 bar: not circular
-  img.Disc(250, 150, 45);                  // ~6400 px > max_area
-  img.Rect(330.6, 40.6, 331.4, 41.4);      // one pixel: < min_area
-  img.Rect(40, 200, 120, 201);             // a 1-pixel-thin line
+  img.Disc(50.3, 60.7, 4);             // kept
+  img.Rect(100, 50, 140, 53);          // a 41x4 bar: not circular
+  img.Disc(250, 150, 45);              // ~6400 px > max_area
+  img.Rect(330.6, 40.6, 331.4, 41.4);  // one pixel: < min_area
+  img.Rect(40, 200, 120, 201);         // a 1-pixel-thin line
   BlobStats stats;
   const std::vector<Blob> blobs = DetectAll(img, BlobOptions{}, &stats);
   ASSERT_EQ(blobs.size(), 1u);
@@ -384,8 +388,8 @@ TEST(Blobs, HalfOccludedMarkerScoresLower) {
   const Rigid3d world_from_cam = c.cam_from_world.Inverse();
   const std::vector<Eigen::Vector3d> markers = {world_from_cam * Eigen::Vector3d(0.3, 0, 2.0),
                                                 world_from_cam * Eigen::Vector3d(0.3, 0.3, 2.0)};
-  const std::vector<Capsule> body = {{world_from_cam * Eigen::Vector3d(0.275, 0.1, 1.5),
-                                      world_from_cam * Eigen::Vector3d(0.275, 0.5, 1.5), 0.05}};
+  const std::vector<Capsule> body = {
+      {world_from_cam * Eigen::Vector3d(0.275, 0.1, 1.5), world_from_cam * Eigen::Vector3d(0.275, 0.5, 1.5), 0.05}};
   std::vector<uint8_t> img(static_cast<size_t>(c.width) * c.height, 8);
   std::vector<MarkerView> views;
   imager.Render({markers}, markers, body, {}, img.data(), &views);
@@ -418,9 +422,9 @@ TEST(Blobs, HalfOccludedMarkerScoresLower) {
 
 TEST(Blobs, BorderBlobsAreFlagged) {
   Image img(200, 100, 8);
-  img.Disc(1.2, 50.3, 4);      // cut by the left edge
-  img.Disc(197.0, 98.5, 3);    // in the bottom-right corner
-  img.Disc(100.4, 50.6, 4);    // clear
+  img.Disc(1.2, 50.3, 4);    // cut by the left edge
+  img.Disc(197.0, 98.5, 3);  // in the bottom-right corner
+  img.Disc(100.4, 50.6, 4);  // clear
   BlobStats stats;
   const std::vector<Blob> blobs = DetectAll(img, BlobOptions{}, &stats);
   ASSERT_EQ(blobs.size(), 3u);

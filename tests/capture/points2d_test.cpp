@@ -23,7 +23,8 @@ TEST(Points2d, RoundTripWithAndWithoutConfidence) {
   for (bool confidence : {false, true}) {
     Points2d in;
     in.has_confidence = confidence;
-    in.points = {{0, "LASI", 12.25, 1023.5, 0.75, true, 1}, {0, "", -3.125, 7, 1, true, 1},
+    in.points = {{0, "LASI", 12.25, 1023.5, 0.75, true, 1},
+                 {0, "", -3.125, 7, 1, true, 1},
                  {41, "R Knee", 640.000001, 0.5, 0, true, 1}};
     const std::string path = (fs::path(testing::TempDir()) / (confidence ? "c.csv" : "p.csv")).string();
     ASSERT_TRUE(WritePoints2dCsv(path, in).ok());

@@ -285,7 +285,8 @@ TEST(OpenPoseJson, FramesAndBadInput) {
   // Keypoint 3 written as OpenPose's "not detected" triple.
   std::string kp;
   for (int k = 0; k < 25; ++k)
-    kp += std::string(k ? ", " : "") + (k == 3 ? "0, 0, 0" : std::to_string(10 + k) + ", " + std::to_string(20 + k) + ", 0.5");
+    kp += std::string(k ? ", " : "") +
+          (k == 3 ? "0, 0, 0" : std::to_string(10 + k) + ", " + std::to_string(20 + k) + ", 0.5");
   Status st = ParseOpenPoseFrame("f.json", "{\"people\": [{\"pose_keypoints_2d\": [" + kp + "]}]}", 7, layout, &p);
   ASSERT_TRUE(st.ok()) << st.message();
   ASSERT_EQ(p.points.size(), 24u);
@@ -293,7 +294,8 @@ TEST(OpenPoseJson, FramesAndBadInput) {
   EXPECT_EQ(p.points[3].x, 14);
   EXPECT_EQ(p.points[3].frame, 7);
   EXPECT_EQ(p.points[3].confidence, 0.5);
-  for (const char* empty : {"{\"people\": []}", "{\"people\": [{}]}", "{}", "{\"people\": [{\"pose_keypoints_2d\": null}]}"}) {
+  for (const char* empty :
+       {"{\"people\": []}", "{\"people\": [{}]}", "{}", "{\"people\": [{\"pose_keypoints_2d\": null}]}"}) {
     Points2d e;
     EXPECT_TRUE(ParseOpenPoseFrame("e.json", empty, 0, layout, &e).ok()) << empty;
     EXPECT_TRUE(e.points.empty());
@@ -395,8 +397,8 @@ TEST(TriangulationReal, ReproducesPose2SimDemo) {
     ASSERT_EQ(ours.first_frame, 0);
     const Differences d = Compare(ours, expected);
     std::printf("[ figures ] %s search: %zu samples, median %.6f mm, p90 %.6f mm, max %.6f mm; %s\n",
-                search == TriangulationOptions::Search::kGreedy ? "greedy" : "all-subsets", d.count,
-                1e3 * d.median, 1e3 * d.p90, 1e3 * d.max, s.OneLine().c_str());
+                search == TriangulationOptions::Search::kGreedy ? "greedy" : "all-subsets", d.count, 1e3 * d.median,
+                1e3 * d.p90, 1e3 * d.max, s.OneLine().c_str());
     // MANIFEST: 2100 point-frames of which Pose2Sim skipped 6 (then interpolated them).
     EXPECT_EQ(d.count, 2094u);
     EXPECT_LE(d.median, 0.002);
@@ -428,8 +430,8 @@ TEST(TriangulationReal, ReproducesPose2SimDemo) {
     TrackTriangulationSummary s;
     ASSERT_TRUE(TriangulateTracks(rig, views, u, &ours, &s).ok());
     const Differences d = Compare(ours, expected);
-    std::printf("[ figures ] undistort + refine: %zu samples, median %.3f mm, p90 %.3f mm, max %.3f mm; %s\n",
-                d.count, 1e3 * d.median, 1e3 * d.p90, 1e3 * d.max, s.OneLine().c_str());
+    std::printf("[ figures ] undistort + refine: %zu samples, median %.3f mm, p90 %.3f mm, max %.3f mm; %s\n", d.count,
+                1e3 * d.median, 1e3 * d.p90, 1e3 * d.max, s.OneLine().c_str());
   }
   // Without the camera exclusion the answer is visibly worse (MANIFEST: p90 56 mm).
   o.point.max_reprojection_error_px = 1e9;
@@ -445,10 +447,9 @@ std::string DemoJson(int camera) {
 TEST(TriangulationCli, WritesTrcAndRefusesBadInput) {
   MOCAP_REAL_FILE(calib, std::string(kDemo) + "calibration/Calib_qualisys.toml");
   const std::string out = (fs::path(testing::TempDir()) / "tri.trc").string();
-  testing::CliResult r = testing::RunMocap({"triangulate", calib, "--points2d", DemoJson(1), "--points2d",
-                                            DemoJson(2), "--points2d", DemoJson(3), "--points2d", DemoJson(4),
-                                            "--keypoints", "body25b", "--min-confidence", "0.3", "--fps", "60",
-                                            "--out", out});
+  testing::CliResult r = testing::RunMocap({"triangulate", calib, "--points2d", DemoJson(1), "--points2d", DemoJson(2),
+                                            "--points2d", DemoJson(3), "--points2d", DemoJson(4), "--keypoints",
+                                            "body25b", "--min-confidence", "0.3", "--fps", "60", "--out", out});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   MarkerTrajectories m;
   Status st = ReadTrc(out, &m);

@@ -37,19 +37,23 @@ TEST(Board, InvalidLayoutsAreRefused) {
   refused([](BoardLayout& b) { b.cols = 100, b.rows = 100; }, "at most 1000 tags");
   refused([](BoardLayout& b) { b.spacing = 0.02; }, "spacing_m");  // < 2 cells of 0.015 m
   refused([](BoardLayout& b) { b.spacing = kNaN; }, "spacing_m");
-  refused([](BoardLayout& b) { b.margin = 0.01; }, "margin_m");   // < 1 cell
+  refused([](BoardLayout& b) { b.margin = 0.01; }, "margin_m");  // < 1 cell
   refused([](BoardLayout& b) { b.first_id = 570; }, "id 587 is outside tag36h11's 0..586");
   refused([](BoardLayout& b) { b.first_id = -1; }, "id -1 is outside");
   refused([](BoardLayout& b) { b.first_id = std::numeric_limits<int>::max(); }, "is outside");
   refused([](BoardLayout& b) { b.ids = {1, 2, 3}; }, "3 ids for a 6 x 4 grid");
-  refused([](BoardLayout& b) {
-    for (int i = 0; i < 24; ++i) b.ids.push_back(100 + i);
-    b.ids[17] = 105;
-  }, "ids[17]: duplicate id 105");
-  refused([](BoardLayout& b) {
-    b.family = "tag25h9";  // 35 codes, 7-cell border: 0.12/7 m cells
-    b.rows = 6;
-  }, "id 35 is outside tag25h9's 0..34");
+  refused(
+      [](BoardLayout& b) {
+        for (int i = 0; i < 24; ++i) b.ids.push_back(100 + i);
+        b.ids[17] = 105;
+      },
+      "ids[17]: duplicate id 105");
+  refused(
+      [](BoardLayout& b) {
+        b.family = "tag25h9";  // 35 codes, 7-cell border: 0.12/7 m cells
+        b.rows = 6;
+      },
+      "id 35 is outside tag25h9's 0..34");
 }
 
 TEST(Board, DefaultBoardGeometry) {

@@ -63,8 +63,7 @@ void ExpectSameCamera(const Camera& a, const Camera& b, double tolerance) {
                 .maxCoeff(),
             tolerance)
       << a.name;
-  EXPECT_LE((a.cam_from_world.translation - b.cam_from_world.translation).cwiseAbs().maxCoeff(), tolerance)
-      << a.name;
+  EXPECT_LE((a.cam_from_world.translation - b.cam_from_world.translation).cwiseAbs().maxCoeff(), tolerance) << a.name;
 }
 
 CameraRig SyntheticRig() {
@@ -111,9 +110,9 @@ TEST(CameraFiles, YamlRoundTrip) {
   ASSERT_TRUE(WriteCameraRig(path, rig).ok());
   const std::string text = Slurp(path);
   EXPECT_EQ(text.rfind("%YAML", 0), 0u);
-  for (const char* key : {"units: m", "up_axis: Y", "camera_names:", "cam01:", "side_view:", "cam_01:",
-                          "cam_01_2:", "left___2:", "camera_matrix: !!opencv-matrix", "distortion_coefficients:", "rotation:",
-                          "translation:", "image_width: 1280"})
+  for (const char* key :
+       {"units: m", "up_axis: Y", "camera_names:", "cam01:", "side_view:", "cam_01:", "cam_01_2:", "left___2:",
+        "camera_matrix: !!opencv-matrix", "distortion_coefficients:", "rotation:", "translation:", "image_width: 1280"})
     EXPECT_NE(text.find(key), std::string::npos) << key << "\n" << text;
 }
 
@@ -207,10 +206,10 @@ std::vector<double> MedianReprojection(const CameraRig& rig, const MarkerTraject
                                        bool convert_axes) {
   // BODY_25B index of each TRC point (MANIFEST order).
   const std::vector<std::pair<std::string, int>> body25b = {
-      {"RHip", 12},   {"RKnee", 14},     {"RAnkle", 16},    {"RBigToe", 22}, {"RSmallToe", 23}, {"RHeel", 24},
-      {"LHip", 11},   {"LKnee", 13},     {"LAnkle", 15},    {"LBigToe", 19}, {"LSmallToe", 20}, {"LHeel", 21},
-      {"Neck", 17},   {"Head", 18},      {"Nose", 0},       {"RShoulder", 6}, {"RElbow", 8},     {"RWrist", 10},
-      {"LShoulder", 5}, {"LElbow", 7},   {"LWrist", 9}};
+      {"RHip", 12},     {"RKnee", 14}, {"RAnkle", 16}, {"RBigToe", 22},  {"RSmallToe", 23}, {"RHeel", 24},
+      {"LHip", 11},     {"LKnee", 13}, {"LAnkle", 15}, {"LBigToe", 19},  {"LSmallToe", 20}, {"LHeel", 21},
+      {"Neck", 17},     {"Head", 18},  {"Nose", 0},    {"RShoulder", 6}, {"RElbow", 8},     {"RWrist", 10},
+      {"LShoulder", 5}, {"LElbow", 7}, {"LWrist", 9}};
   std::vector<double> medians;
   for (int c = 0; c < 4; ++c) {
     Camera camera = rig.cameras[c];
@@ -351,7 +350,8 @@ TEST(CameraFiles, QcaRefusesBadInput) {
   auto bad = [&](const std::string& text, const std::string& fragment) {
     ExpectRefused(WriteTemp(dir, "bad" + std::to_string(n++) + ".qca.txt", text), fragment);
   };
-  bad(ReplaceOnce(full, "focalLengthU=\"107599.671875\"", ""), "camera 1 'cam_01', intrinsic: no attribute focalLengthU");
+  bad(ReplaceOnce(full, "focalLengthU=\"107599.671875\"", ""),
+      "camera 1 'cam_01', intrinsic: no attribute focalLengthU");
   bad(ReplaceOnce(full, "focalLengthU=\"107599.671875\"", "focalLengthU=\"-107599.671875\""),
       "focal lengths must be positive");
   bad(ReplaceOnce(full, "focalLengthU=\"107599.671875\"", "focalLengthU=\"fast\""), "'fast' is not a number");
@@ -390,7 +390,8 @@ TEST(CameraFiles, YamlRefusesBadInput) {
   bad(ReplaceOnce(good, "image_width: 1280", "image_width: -3"), "image_width: must be a positive whole number");
   bad(ReplaceOnce(good, "units: m", "units: ft"), "units: must be");
   bad(ReplaceOnce(good, "up_axis: Y", "up_axis: X"), "up_axis: must be");
-  bad(ReplaceOnce(good, "rows: 3\n      cols: 3", "rows: 1\n      cols: 9"), "camera 'cam01', camera_matrix: must be 3x3");
+  bad(ReplaceOnce(good, "rows: 3\n      cols: 3", "rows: 1\n      cols: 9"),
+      "camera 'cam01', camera_matrix: must be 3x3");
   // Three distortion coefficients.
   {
     std::string text = ReplaceOnce(good, "rows: 1\n      cols: 5", "rows: 1\n      cols: 3");

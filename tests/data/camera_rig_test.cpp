@@ -32,8 +32,8 @@ TEST(Camera, ProjectsHandWorkedPoints) {
   EXPECT_FALSE(c.Project(Eigen::Vector3d(0, 0, -1), &px));
   // A camera 5 m up the world's +Z axis looking back at the origin (rotated 180 degrees about Y).
   c.distortion = {};
-  c.cam_from_world = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY())),
-                             Eigen::Vector3d(0, 0, 5));
+  c.cam_from_world =
+      Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY())), Eigen::Vector3d(0, 0, 5));
   ASSERT_TRUE(c.Project(Eigen::Vector3d(0, 0, 0), &px));
   EXPECT_TRUE(px.isApprox(Eigen::Vector2d(640, 512), 1e-12));
   EXPECT_TRUE(c.center_in_world().isApprox(Eigen::Vector3d(0, 0, 5), 1e-12));

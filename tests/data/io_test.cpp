@@ -44,16 +44,15 @@ TEST(Io, RemoveStaleTemporariesTakesOnlyThoseOfDeadProcesses) {
   const std::string dead = std::to_string(DeadPid()), self = std::to_string(::getpid());
   // What stopped runs leave: WriteFileAtomic's, the video writer's (file and PNG
   // folder), the studio's folder.
-  for (const std::string& name : {"out.glb.tmp-" + dead + "-0", ".torus.tmp-" + dead + ".mp4", "png.tmp-" + dead,
-                                  ".studio-tmp-" + dead})
-    testing::WriteBytes(dir + "/" + name + (name.find("png") == 0 || name.find("studio") != std::string::npos
-                                                 ? "/inner.png"
-                                                 : ""),
-                        "x");
+  for (const std::string& name :
+       {"out.glb.tmp-" + dead + "-0", ".torus.tmp-" + dead + ".mp4", "png.tmp-" + dead, ".studio-tmp-" + dead})
+    testing::WriteBytes(
+        dir + "/" + name + (name.find("png") == 0 || name.find("studio") != std::string::npos ? "/inner.png" : ""),
+        "x");
   // What must stay: a running process's temporaries (this one's, pid 1's) and
   // files that only look similar.
   const std::vector<std::string> kept = {"out.glb.tmp-" + self + "-3", ".video.tmp-1.mp4", "notes.tmp-draft",
-                                         "attempt-tmp-.txt", "stmp-" + dead, "out.glb"};
+                                         "attempt-tmp-.txt",           "stmp-" + dead,     "out.glb"};
   for (const std::string& name : kept) testing::WriteBytes(dir + "/" + name, "k");
   RemoveStaleTemporaries(dir);
   std::vector<std::string> left;

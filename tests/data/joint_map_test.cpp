@@ -14,8 +14,7 @@
 namespace mocap {
 namespace {
 
-Joint MakeJoint(const std::string& name, int parent, const Eigen::Vector3d& offset,
-                JointType type = JointType::kBall) {
+Joint MakeJoint(const std::string& name, int parent, const Eigen::Vector3d& offset, JointType type = JointType::kBall) {
   Joint j;
   j.name = name;
   j.parent = parent;
@@ -64,8 +63,8 @@ TEST(JointMap, NameKeysAndDialects) {
 
   // Mixamo: LeftShoulder is the clavicle, LeftArm the humerus.
   Skeleton mixamo;
-  const char* names[] = {"Hips", "Spine", "Spine1", "Spine2", "Neck", "Head", "LeftShoulder", "LeftArm",
-                         "LeftForeArm", "LeftHand", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"};
+  const char* names[] = {"Hips",    "Spine",       "Spine1",   "Spine2",    "Neck",    "Head",     "LeftShoulder",
+                         "LeftArm", "LeftForeArm", "LeftHand", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"};
   for (int i = 0; i < 14; ++i)
     mixamo.joints.push_back(MakeJoint(std::string("mixamorig:") + names[i], i - 1, Eigen::Vector3d(0, 0.1, 0)));
   JointMap map;
@@ -177,8 +176,8 @@ TEST(JointMap, CmuBvhDrivesTheHumanoid) {
 
   // Bones whose parent joint is a ball (or the root) point where the source's do.
   const std::vector<std::pair<std::string, std::string>> bones = {
-      {"hip_l", "knee_l"},     {"hip_r", "knee_r"},         {"shoulder_l", "elbow_l"}, {"shoulder_r", "elbow_r"},
-      {"clavicle_l", "shoulder_l"}, {"neck", "head"},       {"spine", "chest"},        {"ankle_l", "toe_l"}};
+      {"hip_l", "knee_l"},          {"hip_r", "knee_r"}, {"shoulder_l", "elbow_l"}, {"shoulder_r", "elbow_r"},
+      {"clavicle_l", "shoulder_l"}, {"neck", "head"},    {"spine", "chest"},        {"ankle_l", "toe_l"}};
   std::vector<Rigid3d> tw, sw;
   double worst = 0, worst_shin = 0;
   double min_foot_t = 1e9, min_foot_s = 1e9;
@@ -193,9 +192,9 @@ TEST(JointMap, CmuBvhDrivesTheHumanoid) {
       worst = std::max(worst, AngleDeg(dt, ds));
     }
     const int tk = human.FindJoint("knee_l");
-    worst_shin = std::max(worst_shin, AngleDeg(tw[ankle_l].translation - tw[tk].translation,
-                                               sw[map.source_of_target[ankle_l]].translation -
-                                                   sw[map.source_of_target[tk]].translation));
+    worst_shin = std::max(
+        worst_shin, AngleDeg(tw[ankle_l].translation - tw[tk].translation,
+                             sw[map.source_of_target[ankle_l]].translation - sw[map.source_of_target[tk]].translation));
     // The root path is the scaled source path.
     EXPECT_LT((tw[0].translation - scale * sw[map.source_of_target[0]].translation).norm(), 1e-9) << f;
     for (int a : {ankle_l, ankle_r}) {

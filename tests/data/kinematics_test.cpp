@@ -112,8 +112,7 @@ TEST(ForwardKinematics, JetDerivativesMatchFiniteDifferences) {
       using T = typename std::decay_t<decltype(rotvec)>::Scalar;
       const T angle = rotvec.norm();
       const Eigen::Matrix<T, 3, 1> axis = rotvec / angle;
-      std::vector<Eigen::Quaternion<T>> r = {root_r.cast<T>(),
-                                             Eigen::Quaternion<T>(Eigen::AngleAxis<T>(angle, axis)),
+      std::vector<Eigen::Quaternion<T>> r = {root_r.cast<T>(), Eigen::Quaternion<T>(Eigen::AngleAxis<T>(angle, axis)),
                                              Eigen::Quaternion<T>::Identity()};
       std::vector<Eigen::Matrix<T, 3, 1>> t;
       for (const Joint& j : s.joints) t.push_back(j.rest_translation.cast<T>());

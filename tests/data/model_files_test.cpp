@@ -66,11 +66,13 @@ TEST(SkeletonJson, RefusesBadFiles) {
   fails("[]", "object");
   fails(R"({"format":"other","joints":[]})", "mocap-skeleton");
   fails(R"({"format":"mocap-skeleton","joints":[{"name":"a","offset":[0,0]}]})", "3 numbers");
-  fails(R"({"format":"mocap-skeleton","joints":[{"name":"a","offset":[0,0,0]},{"name":"b","parent":"zz","offset":[0,0,0]}]})",
-        "not an earlier joint");
+  fails(
+      R"({"format":"mocap-skeleton","joints":[{"name":"a","offset":[0,0,0]},{"name":"b","parent":"zz","offset":[0,0,0]}]})",
+      "not an earlier joint");
   fails(R"({"format":"mocap-skeleton","joints":[{"name":"a","offset":[0,0,0],"type":"slider"}]})", "unknown type");
-  fails(R"({"format":"mocap-skeleton","joints":[{"name":"a","offset":[0,0,0]},{"name":"b","parent":"a","type":"hinge","offset":[0,0,0]}]})",
-        "axis");
+  fails(
+      R"({"format":"mocap-skeleton","joints":[{"name":"a","offset":[0,0,0]},{"name":"b","parent":"a","type":"hinge","offset":[0,0,0]}]})",
+      "axis");
   fails(R"({"format":"mocap-skeleton","joints":[]})", "no joints");
 }
 

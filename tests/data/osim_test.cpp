@@ -21,7 +21,8 @@ std::string TinyModel(const std::string& joint_xml, const std::string& extra = "
   return "<?xml version=\"1.0\"?><OpenSimDocument Version=\"" + version +
          "\"><Model name=\"tiny\"><Ground name=\"ground\"/>"
          "<BodySet><objects><Body name=\"b\"/></objects></BodySet>"
-         "<JointSet><objects>" + joint_xml + "</objects></JointSet>" + extra +
+         "<JointSet><objects>" +
+         joint_xml + "</objects></JointSet>" + extra +
          "<MarkerSet><objects><Marker name=\"m\"><socket_parent_frame>/bodyset/b</socket_parent_frame>"
          "<location>1 0 0</location></Marker></objects></MarkerSet></Model></OpenSimDocument>";
 }
@@ -31,19 +32,21 @@ std::string Coord(const std::string& name, const std::string& def = "0") {
          "</default_value><range>-3 3</range><clamped>true</clamped><locked>false</locked></Coordinate>";
 }
 
-std::string Axis(const std::string& name, const std::string& coord, const std::string& axis,
-                 const std::string& fn) {
-  return "<TransformAxis name=\"" + name + "\"><coordinates>" + coord + "</coordinates><axis>" + axis +
-         "</axis>" + fn + "</TransformAxis>";
+std::string Axis(const std::string& name, const std::string& coord, const std::string& axis, const std::string& fn) {
+  return "<TransformAxis name=\"" + name + "\"><coordinates>" + coord + "</coordinates><axis>" + axis + "</axis>" + fn +
+         "</TransformAxis>";
 }
 const std::string kLinear = "<LinearFunction name=\"function\"><coefficients>1 0</coefficients></LinearFunction>";
-std::string ConstantFn(const std::string& v) { return "<Constant name=\"function\"><value>" + v + "</value></Constant>"; }
+std::string ConstantFn(const std::string& v) {
+  return "<Constant name=\"function\"><value>" + v + "</value></Constant>";
+}
 
 // A CustomJoint: rotation1 about Z by q, translation1 along X by Constant 0.5,
 // parent offset frame at (0, 1, 0) rotated +90 degrees about X (body-fixed XYZ).
 std::string CustomJointXml(const std::string& fn_r1 = kLinear) {
   return "<CustomJoint name=\"j\"><socket_parent_frame>g_off</socket_parent_frame>"
-         "<socket_child_frame>b_off</socket_child_frame><coordinates>" + Coord("q") +
+         "<socket_child_frame>b_off</socket_child_frame><coordinates>" +
+         Coord("q") +
          "</coordinates><frames>"
          "<PhysicalOffsetFrame name=\"g_off\"><socket_parent>/ground</socket_parent>"
          "<translation>0 1 0</translation><orientation>1.5707963267948966 0 0</orientation></PhysicalOffsetFrame>"
@@ -140,19 +143,26 @@ TEST(OsimIkSetup, RefusesBadSetups) {
     return "<OpenSimDocument Version=\"30000\"><InverseKinematicsTool name=\"t\">" + body +
            "</InverseKinematicsTool></OpenSimDocument>";
   };
-  const std::string good = doc("<IKTaskSet><objects><IKMarkerTask name=\"a\"><apply>true</apply><weight>2</weight>"
-                               "</IKMarkerTask></objects></IKTaskSet><time_range>0.4 1.6</time_range>");
+  const std::string good =
+      doc("<IKTaskSet><objects><IKMarkerTask name=\"a\"><apply>true</apply><weight>2</weight>"
+          "</IKMarkerTask></objects></IKTaskSet><time_range>0.4 1.6</time_range>");
   ASSERT_TRUE(ParseOsimIkSetup("s.xml", good, &s).ok());
   EXPECT_FALSE(ParseOsimIkSetup("s.xml", good.substr(0, 60), &s).ok());
   EXPECT_FALSE(ParseOsimIkSetup("s.xml", "<OpenSimDocument/>", &s).ok());
   EXPECT_FALSE(ParseOsimIkSetup("s.xml", doc("<time_range>2 1</time_range>"), &s).ok());
   EXPECT_FALSE(ParseOsimIkSetup("s.xml", doc("<time_range>nan 1</time_range>"), &s).ok());
-  EXPECT_FALSE(ParseOsimIkSetup("s.xml", doc("<IKTaskSet><objects><IKMarkerTask name=\"a\"><weight>-1</weight>"
-                                              "</IKMarkerTask></objects></IKTaskSet>"), &s).ok());
-  const Status ff = ParseOsimIkSetup("s.xml", doc("<IKTaskSet><objects><IKCoordinateTask name=\"a\">"
-                                                  "<value_type>from_file</value_type></IKCoordinateTask></objects></IKTaskSet>"), &s);
+  EXPECT_FALSE(ParseOsimIkSetup("s.xml",
+                                doc("<IKTaskSet><objects><IKMarkerTask name=\"a\"><weight>-1</weight>"
+                                    "</IKMarkerTask></objects></IKTaskSet>"),
+                                &s)
+                   .ok());
+  const Status ff = ParseOsimIkSetup("s.xml",
+                                     doc("<IKTaskSet><objects><IKCoordinateTask name=\"a\">"
+                                         "<value_type>from_file</value_type></IKCoordinateTask></objects></IKTaskSet>"),
+                                     &s);
   EXPECT_NE(ff.message().find("from_file is not supported"), std::string::npos) << ff.message();
-  EXPECT_FALSE(ParseOsimIkSetup("s.xml", doc("<IKTaskSet><objects><IKFooTask name=\"a\"/></objects></IKTaskSet>"), &s).ok());
+  EXPECT_FALSE(
+      ParseOsimIkSetup("s.xml", doc("<IKTaskSet><objects><IKFooTask name=\"a\"/></objects></IKTaskSet>"), &s).ok());
 }
 
 TEST(OsimModel, ReadsInfinityAndCouplers) {
@@ -324,15 +334,17 @@ TEST(OsimModel, HandWorkedCustomJoint) {
 
 TEST(OsimModel, HandWorkedPinAndUniversal) {
   OsimModel m;
-  const std::string pin = "<PinJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>"
-                          "<socket_child_frame>/bodyset/b</socket_child_frame><coordinates>" + Coord("q") +
-                          "</coordinates></PinJoint>";
+  const std::string pin =
+      "<PinJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>"
+      "<socket_child_frame>/bodyset/b</socket_child_frame><coordinates>" +
+      Coord("q") + "</coordinates></PinJoint>";
   ASSERT_TRUE(Parse(TinyModel(pin), &m).ok());
   auto p = OsimMarkerPositions(m, {kPi / 2});  // about Z: (1,0,0) -> (0,1,0)
   EXPECT_NEAR((p[0] - Eigen::Vector3d(0, 1, 0)).norm(), 0.0, 1e-12);
-  const std::string uni = "<UniversalJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>"
-                          "<socket_child_frame>/bodyset/b</socket_child_frame><coordinates>" + Coord("a") + Coord("c") +
-                          "</coordinates></UniversalJoint>";
+  const std::string uni =
+      "<UniversalJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>"
+      "<socket_child_frame>/bodyset/b</socket_child_frame><coordinates>" +
+      Coord("a") + Coord("c") + "</coordinates></UniversalJoint>";
   ASSERT_TRUE(Parse(TinyModel(uni), &m).ok());
   // Rx(90) Ry(90) (1,0,0): Ry(90) -> (0,0,-1); Rx(90) -> (0,1,0).
   p = OsimMarkerPositions(m, {kPi / 2, kPi / 2});
@@ -369,8 +381,7 @@ TEST(OsimModel, SharedGait2354ForwardKinematicsMatchesOpenSimSolution) {
   int n_distal = 0;
   for (int r = 0; r < ref.num_rows(); ++r) {
     std::vector<double> q(23);
-    for (int c = 0; c < 23; ++c)
-      q[c] = ref.at(r, c) * (model.coordinates[c].rotational ? kPi / 180 : 1.0);
+    for (int c = 0; c < 23; ++c) q[c] = ref.at(r, c) * (model.coordinates[c].rotational ? kPi / 180 : 1.0);
     const auto pred = OsimMarkerPositions(model, q);
     const int frame = static_cast<int>(std::lround((ref.times[r] - info.first_time) * markers.frame_rate));
     double sq = 0;
@@ -383,15 +394,20 @@ TEST(OsimModel, SharedGait2354ForwardKinematicsMatchesOpenSimSolution) {
       ++n;
       worst = std::max(worst, e);
       const std::string& body = model.bodies[model.markers[mi].body];
-      if (body != "femur_r" && body != "femur_l" && body != "torso") { worst_distal = std::max(worst_distal, e); sum_distal += e; ++n_distal; }
+      if (body != "femur_r" && body != "femur_l" && body != "torso") {
+        worst_distal = std::max(worst_distal, e);
+        sum_distal += e;
+        ++n_distal;
+      }
     }
     const double rms = std::sqrt(sq / n);
     worst_rms = std::max(worst_rms, rms);
     sum_rms += rms;
   }
-  std::printf("FK of OpenSim's solution: marker RMS mean %.2f mm, worst %.2f mm, max marker error %.2f mm, "
-              "pelvis/shank/foot markers mean %.2f mm, max %.2f mm\n",
-              1e3 * sum_rms / ref.num_rows(), 1e3 * worst_rms, 1e3 * worst, 1e3 * sum_distal / n_distal, 1e3 * worst_distal);
+  std::printf(
+      "FK of OpenSim's solution: marker RMS mean %.2f mm, worst %.2f mm, max marker error %.2f mm, "
+      "pelvis/shank/foot markers mean %.2f mm, max %.2f mm\n",
+      1e3 * sum_rms / ref.num_rows(), 1e3 * worst_rms, 1e3 * worst, 1e3 * sum_distal / n_distal, 1e3 * worst_distal);
   // The thigh and torso markers sit 2-8 cm off in OpenSim's own solution too
   // (solve/opensim_test.cpp reproduces it); markers on the pelvis, shanks and
   // feet, whose poses chain through every leg joint, must sit close: mean

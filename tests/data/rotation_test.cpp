@@ -32,10 +32,10 @@ TEST(Rotation, EulerMatchesHandWorkedCase) {
   EXPECT_TRUE((q * Eigen::Vector3d::UnitX()).isApprox(Eigen::Vector3d::UnitY(), 1e-12));
   // XYZ (a, b, c) equals Rx(a) * Ry(b) * Rz(c) as matrices.
   const Eigen::Vector3d e(0.3, -0.7, 1.1);
-  const Eigen::Matrix3d expected = (Eigen::AngleAxisd(e[0], Eigen::Vector3d::UnitX()) *
-                                    Eigen::AngleAxisd(e[1], Eigen::Vector3d::UnitY()) *
-                                    Eigen::AngleAxisd(e[2], Eigen::Vector3d::UnitZ()))
-                                       .toRotationMatrix();
+  const Eigen::Matrix3d expected =
+      (Eigen::AngleAxisd(e[0], Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(e[1], Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(e[2], Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
   EXPECT_TRUE(QuaternionFromEuler(e, "XYZ").toRotationMatrix().isApprox(expected, 1e-12));
 }
 

@@ -152,9 +152,9 @@ TEST(Trc, ReadsPose2SimMetres) {
   EXPECT_EQ(m.num_markers(), 21);
   EXPECT_EQ(info.units, "m");
   EXPECT_NEAR(info.first_time, 1.0 / 60.0, 1e-15);
-  const std::vector<std::string> names = {"RHip",  "RKnee",     "RAnkle",    "RBigToe", "RSmallToe", "RHeel",
-                                          "LHip",  "LKnee",     "LAnkle",    "LBigToe", "LSmallToe", "LHeel",
-                                          "Neck",  "Head",      "Nose",      "RShoulder", "RElbow",  "RWrist",
+  const std::vector<std::string> names = {"RHip",      "RKnee",  "RAnkle", "RBigToe",   "RSmallToe", "RHeel",
+                                          "LHip",      "LKnee",  "LAnkle", "LBigToe",   "LSmallToe", "LHeel",
+                                          "Neck",      "Head",   "Nose",   "RShoulder", "RElbow",    "RWrist",
                                           "LShoulder", "LElbow", "LWrist"};
   EXPECT_EQ(m.labels, names);
   EXPECT_EQ(m.CountValid(), 100 * 21);
@@ -209,12 +209,13 @@ TEST(Trc, ToleratesLayoutVariants) {
   for (char c : SmallTrc()) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
   variants.emplace_back("CRLF", crlf);
   // Name row without its trailing tabs; no blank line after the axis row.
-  variants.emplace_back("no trailing tab", ReplaceOnce(ReplaceOnce(SmallTrc(), "RHip\t\t\n", "RHip\n"),
-                                                       "Z3\n\n", "Z3\n"));
+  variants.emplace_back("no trailing tab",
+                        ReplaceOnce(ReplaceOnce(SmallTrc(), "RHip\t\t\n", "RHip\n"), "Z3\n\n", "Z3\n"));
   // Header keys in another order, padded values, no CameraRate, cm units with values / 10.
   std::string reordered = ReplaceOnce(
-      SmallTrc(), "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n"
-                  "100\t100\t4\t3\tmm\t100\t1\t4\n",
+      SmallTrc(),
+      "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n"
+      "100\t100\t4\t3\tmm\t100\t1\t4\n",
       "Units\tNumMarkers\tNumFrames\tDataRate\nmm\t 3\t      4\t100.00\n");
   variants.emplace_back("reordered keys", reordered);
   // Extra columns after the last marker and a trailing blank line.
@@ -381,8 +382,7 @@ TEST(Trc, RefusesLyingCounts) {
                 "NumFrames '2147483648' is not a frame count");
   ExpectRefused(ReplaceOnce(SmallTrc(), "100\t100\t4\t3\t", "100\t100\t2147483647\t3\t"),
                 "NumFrames says 2147483647, the file has 4 rows");
-  ExpectRefused(ReplaceOnce(SmallTrc(), "100\t100\t4\t3\t", "100\t100\t4\t2147483647\t"),
-                "NumMarkers says 2147483647");
+  ExpectRefused(ReplaceOnce(SmallTrc(), "100\t100\t4\t3\t", "100\t100\t4\t2147483647\t"), "NumMarkers says 2147483647");
   ExpectRefused(ReplaceOnce(SmallTrc(), "100\t100\t4\t3\t", "100\t100\t-4\t3\t"), "NumFrames");
 
   MOCAP_REAL_FILE(path, "opensim_gait2354_subject01/subject01_walk1.trc");

@@ -9,8 +9,8 @@
 
 #include "playback/camera_view.h"
 #include "playback/gl_context.h"
-#include "tests/support/gl_test_context.h"
 #include "playback/shader.h"
+#include "tests/support/gl_test_context.h"
 
 namespace mocap {
 namespace {
@@ -33,8 +33,7 @@ TEST(GlContext, IsCore33OrNewer) {
   EXPECT_GE(context->major_version() * 10 + context->minor_version(), 33) << context->version_string();
   EXPECT_FALSE(context->renderer_string().empty());
   EXPECT_GE(context->max_samples(), 4);
-  std::printf("[ info     ] OpenGL %s on %s\n", context->version_string().c_str(),
-              context->renderer_string().c_str());
+  std::printf("[ info     ] OpenGL %s on %s\n", context->version_string().c_str(), context->renderer_string().c_str());
 }
 
 TEST(ShaderProgram, CompileErrorIsOneLineNamingTheStage) {

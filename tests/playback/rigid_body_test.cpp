@@ -43,7 +43,9 @@ TEST(RigidBody, SpinInFlightConservesAngularMomentum) {
   EXPECT_NEAR(rotational(), e0, 2e-3 * e0);
   EXPECT_GT(max_w_change, 1e-2);  // it does precess: the test is not about a trivial spin
   // The body turned: orientation is integrated, not frozen.
-  EXPECT_GT(b.orientation.angularDistance(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 0.5).normalized()))), 0.2);
+  EXPECT_GT(b.orientation.angularDistance(
+                Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 0.5).normalized()))),
+            0.2);
 }
 
 TEST(RigidBody, BoxInertiaMatchesTheTextbook) {

@@ -8,13 +8,13 @@
 
 #include "data/kinematics.h"
 #include "data/model_files.h"
+#include "data/procedural_body.h"
 #include "playback/camera_view.h"
 #include "playback/gl_context.h"
-#include "tests/support/gl_test_context.h"
-#include "data/procedural_body.h"
 #include "playback/render_target.h"
 #include "playback/renderer.h"
 #include "playback/skinning.h"
+#include "tests/support/gl_test_context.h"
 
 namespace mocap {
 namespace {
@@ -36,7 +36,8 @@ Scene MakeScene() {
   RestPose(s.skeleton, &s.world_from_joint);
   // 40 markers spread over the joints, 14 mm diameter, a little off each joint.
   for (int i = 0; i < 40; ++i) {
-    const Eigen::Vector3d p = s.world_from_joint[i % s.skeleton.num_joints()] * Eigen::Vector3d(0.03, 0.01 * (i % 3), 0.04);
+    const Eigen::Vector3d p =
+        s.world_from_joint[i % s.skeleton.num_joints()] * Eigen::Vector3d(0.03, 0.01 * (i % 3), 0.04);
     SphereInstance m;
     m.center_in_world = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
     m.radius = 0.007f;

@@ -4,6 +4,8 @@
 // rasterisation of the CPU-skinned triangles projected by Camera::Project.
 // Every pixel where they disagree must have its centre within 0.02 px of a
 // projected triangle edge (float rounding on the GPU side), and such pixels stay rare.
+#include "playback/skinning.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,13 +15,12 @@
 #include "data/gltf.h"
 #include "data/kinematics.h"
 #include "data/model_files.h"
+#include "data/procedural_body.h"
 #include "playback/camera_view.h"
 #include "playback/gl_context.h"
-#include "tests/support/gl_test_context.h"
-#include "data/procedural_body.h"
 #include "playback/render_target.h"
 #include "playback/renderer.h"
-#include "playback/skinning.h"
+#include "tests/support/gl_test_context.h"
 #include "tests/support/test_paths.h"
 
 namespace mocap {
@@ -252,8 +253,9 @@ TEST(Skinning, TwoBonesBentNinetyDegreesMatchCpuSkinning) {
   for (bool cull : {false, true}) {
     const std::vector<unsigned char> mask = RenderMask(cam, mesh, world_from_joint, cull);
     const SilhouetteComparison r = CompareSilhouette(cam, mesh, skinned, mask);
-    std::printf("[ info     ] two bones (cull %d): %d px covered (CPU %d), %d disagree, %d off an edge (worst %.3f px)\n",
-                cull, r.covered_gpu, r.covered_cpu, r.mismatches, r.mismatches_off_edge, r.worst_off_edge);
+    std::printf(
+        "[ info     ] two bones (cull %d): %d px covered (CPU %d), %d disagree, %d off an edge (worst %.3f px)\n", cull,
+        r.covered_gpu, r.covered_cpu, r.mismatches, r.mismatches_off_edge, r.worst_off_edge);
     EXPECT_GT(r.covered_cpu, 2000);
     EXPECT_EQ(r.mismatches_off_edge, 0) << "worst " << r.worst_off_edge << " px";
     EXPECT_LT(r.mismatches, r.covered_cpu / 200);
@@ -353,10 +355,11 @@ TEST(ProceduralBody, CapsulesFollowTheBonesAndRenderWhereCpuSkinningSays) {
   const Camera cam = FrontCamera(240, 320, 380, centre + Eigen::Vector3d(0.8, 0.3, 3.2), centre);
   const std::vector<unsigned char> mask = RenderMask(cam, mesh, posed);
   const SilhouetteComparison r = CompareSilhouette(cam, mesh, skinned, mask);
-  std::printf("[ info     ] procedural body (%d vertices, %zu triangles): %d px covered (CPU %d), %d disagree, "
-              "%d off an edge (worst %.3f px)\n",
-              mesh.num_vertices(), mesh.indices.size() / 3, r.covered_gpu, r.covered_cpu, r.mismatches,
-              r.mismatches_off_edge, r.worst_off_edge);
+  std::printf(
+      "[ info     ] procedural body (%d vertices, %zu triangles): %d px covered (CPU %d), %d disagree, "
+      "%d off an edge (worst %.3f px)\n",
+      mesh.num_vertices(), mesh.indices.size() / 3, r.covered_gpu, r.covered_cpu, r.mismatches, r.mismatches_off_edge,
+      r.worst_off_edge);
   EXPECT_GT(r.covered_cpu, 3000);
   EXPECT_EQ(r.mismatches_off_edge, 0);
   EXPECT_LT(r.mismatches, r.covered_cpu / 200);
@@ -387,10 +390,11 @@ Camera ExpectGltfSilhouetteMatches(const Animation& animation, const char* name)
   const Camera cam = FrontCamera(256, 320, 360, centre + size * Eigen::Vector3d(0.6, 0.3, 1.8), centre);
   const std::vector<unsigned char> mask = RenderMasks(cam, animation.meshes, world_from_joint);
   const SilhouetteComparison r = CompareSilhouette(cam, mesh, skinned, mask);
-  std::printf("[ info     ] %s (%zu meshes, %zu vertices): %d px covered (CPU %d), %d disagree, %d off an edge "
-              "(worst %.3f px)\n",
-              name, animation.meshes.size(), skinned.size(), r.covered_gpu, r.covered_cpu, r.mismatches,
-              r.mismatches_off_edge, r.worst_off_edge);
+  std::printf(
+      "[ info     ] %s (%zu meshes, %zu vertices): %d px covered (CPU %d), %d disagree, %d off an edge "
+      "(worst %.3f px)\n",
+      name, animation.meshes.size(), skinned.size(), r.covered_gpu, r.covered_cpu, r.mismatches, r.mismatches_off_edge,
+      r.worst_off_edge);
   EXPECT_GT(r.covered_cpu, 3000) << name;
   EXPECT_EQ(r.mismatches_off_edge, 0) << name;
   EXPECT_LT(r.mismatches, r.covered_cpu / 200) << name;
@@ -450,7 +454,6 @@ TEST(Skinning, CesiumManSilhouetteMatchesCpuSkinning) {
     }
   }
 }
-
 
 // RiggedFigure (Khronos sample, CC-BY 4.0; Blender re-export): 19 joints, STEP + LINEAR samplers, untextured.
 TEST(Skinning, RiggedFigureSilhouetteMatchesCpuSkinning) {

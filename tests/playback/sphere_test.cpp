@@ -9,9 +9,9 @@
 
 #include "playback/camera_view.h"
 #include "playback/gl_context.h"
-#include "tests/support/gl_test_context.h"
 #include "playback/render_target.h"
 #include "playback/renderer.h"
+#include "tests/support/gl_test_context.h"
 
 namespace mocap {
 namespace {
@@ -25,8 +25,8 @@ Camera TestCamera() {
   c.height = 480;
   c.K << 1000, 0, 319.5, 0, 1000, 239.5, 0, 0, 1;
   // Looking down world -Z from z = 2 (rotated 180 degrees about Y), so world +X is image left.
-  c.cam_from_world = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY())),
-                             Eigen::Vector3d(0, 0, 2));
+  c.cam_from_world =
+      Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY())), Eigen::Vector3d(0, 0, 2));
   return c;
 }
 
@@ -98,7 +98,8 @@ CentroidErrors MeasureCentroids(int msaa, int k, double radius, double area_tole
   for (int gy = 0; gy < 4; ++gy)
     for (int gx = 0; gx < 5; ++gx) {
       // Pick the pixel first, then the world point on its ray at depth 2 m.
-      const double u = 15 + gx * (cam.width - 31) / 4.0 + jitter(rng), v = 15 + gy * (cam.height - 31) / 3.0 + jitter(rng);
+      const double u = 15 + gx * (cam.width - 31) / 4.0 + jitter(rng),
+                   v = 15 + gy * (cam.height - 31) / 3.0 + jitter(rng);
       const Eigen::Vector3d ray((u - cam.K(0, 2)) / cam.K(0, 0), (v - cam.K(1, 2)) / cam.K(1, 1), 1.0);
       const Eigen::Vector3d centre_in_world = world_from_cam * (2.0 * ray);
       SphereInstance s;
@@ -127,9 +128,10 @@ CentroidErrors MeasureCentroids(int msaa, int k, double radius, double area_tole
       ++n;
     }
   e.rms_truth = std::sqrt(e.rms_truth / n);
-  std::printf("[ info     ] msaa %d, supersample %d, radius %.0f px: centroid - ellipse centre RMS %.4f px, max %.4f px;"
-              " centroid - Project(centre) max %.4f px (perspective bias up to %.4f px)\n",
-              msaa, k, 1000 * radius / 2.0, e.rms_truth, e.max_truth, e.max_project, e.max_bias);
+  std::printf(
+      "[ info     ] msaa %d, supersample %d, radius %.0f px: centroid - ellipse centre RMS %.4f px, max %.4f px;"
+      " centroid - Project(centre) max %.4f px (perspective bias up to %.4f px)\n",
+      msaa, k, 1000 * radius / 2.0, e.rms_truth, e.max_truth, e.max_project, e.max_bias);
   return e;
 }
 

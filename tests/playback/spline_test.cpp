@@ -17,8 +17,8 @@ TEST(Spline, RefusesBadKeys) {
   CatmullRomSpline c;
   CubicSpline s;
   EXPECT_FALSE(c.Fit({0}, Scalars({1})).ok());
-  EXPECT_FALSE(s.Fit({0, 0}, Scalars({1, 2})).ok());          // not increasing
-  EXPECT_FALSE(s.Fit({0, 1}, Scalars({1})).ok());             // count mismatch
+  EXPECT_FALSE(s.Fit({0, 0}, Scalars({1, 2})).ok());  // not increasing
+  EXPECT_FALSE(s.Fit({0, 1}, Scalars({1})).ok());     // count mismatch
   EXPECT_FALSE(c.Fit({0, NAN}, Scalars({1, 2})).ok());
   EXPECT_FALSE(c.Fit({0, 1}, Scalars({1, INFINITY})).ok());
 }

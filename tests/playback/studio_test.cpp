@@ -169,7 +169,8 @@ CameraFrameRender RenderInCameraFrame(double marker_radius, const std::vector<Ei
   std::vector<Eigen::Vector3d> markers;
   for (const Eigen::Vector3d& m : markers_cam) markers.push_back(world_from_cam * m);
   std::vector<Capsule> capsules;
-  for (const Capsule& cap : capsules_cam) capsules.push_back({world_from_cam * cap.a, world_from_cam * cap.b, cap.radius});
+  for (const Capsule& cap : capsules_cam)
+    capsules.push_back({world_from_cam * cap.a, world_from_cam * cap.b, cap.radius});
   out.img = cv::Mat(c.height, c.width, CV_8UC1, cv::Scalar(out.options.background));
   imager.Render({markers}, markers, capsules, {}, out.img.data, &out.views);
   return out;
@@ -272,7 +273,8 @@ TEST(Studio, TakeFolderTruthAndOcclusion) {
                         "videos/cam01/000000.png", "videos/cam03/000006.png", "board.json"})
     EXPECT_TRUE(fs::exists(fs::path(run.dir) / f)) << f;
   EXPECT_FALSE(fs::exists(fs::path(run.dir) / "videos/cam01/000007.png"));
-  EXPECT_TRUE(fs::exists(fs::path(run.dir) / "calibration/cam01") || fs::exists(fs::path(run.dir) / "calibration/cam01.mkv"));
+  EXPECT_TRUE(fs::exists(fs::path(run.dir) / "calibration/cam01") ||
+              fs::exists(fs::path(run.dir) / "calibration/cam01.mkv"));
 
   // The 3D truth is FK of the truth motion with the marker set written beside it.
   Animation anim;

@@ -2,10 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-
-#include <cmath>
 
 #include "data/kinematics.h"
 #include "data/pman.h"
@@ -89,8 +88,10 @@ TEST(TorusPhysics, NoTunnellingAtTenTimesTheStep) {
     }
     EXPECT_GE(lowest, -1e-9) << restitution;
     EXPECT_GT(light.bounces(), 100);
-    if (restitution == 1.0) EXPECT_NEAR(light.Energy(), e0, 0.01 * e0);
-    else EXPECT_LT(light.Energy(), 0.9 * e0);
+    if (restitution == 1.0)
+      EXPECT_NEAR(light.Energy(), e0, 0.01 * e0);
+    else
+      EXPECT_LT(light.Energy(), 0.9 * e0);
   }
 }
 
@@ -232,7 +233,8 @@ TEST(TorusPhysics, SpaceTimeJumpCrouchesHoldsTheFeetAndCostsLessEffort) {
       double worst = 0;
       for (const Eigen::Vector3d& a : ch.planted_ankles()) {
         double nearest = 1e9;
-        for (int leg = 0; leg < 2; ++leg) nearest = std::min(nearest, (pose[ch.ankle_joint(leg)].translation - a).norm());
+        for (int leg = 0; leg < 2; ++leg)
+          nearest = std::min(nearest, (pose[ch.ankle_joint(leg)].translation - a).norm());
         worst = std::max(worst, nearest);
       }
       (ch.pushing_off() ? worst_push_foot : worst_land_foot) =
@@ -258,9 +260,10 @@ TEST(TorusPhysics, SpaceTimeJumpCrouchesHoldsTheFeetAndCostsLessEffort) {
     }
     was_flying = ch.in_flight();
   }
-  std::printf("[ figures  ] %d jumps; push-off %d steps, ankles within %.4f mm, crouch %.3f m; flight centre of mass "
-              "within %.2e m of the parabola; landing %d steps, ankles within %.4f mm\n",
-              flights, push_steps, 1e3 * worst_push_foot, deepest, worst_flight, land_steps, 1e3 * worst_land_foot);
+  std::printf(
+      "[ figures  ] %d jumps; push-off %d steps, ankles within %.4f mm, crouch %.3f m; flight centre of mass "
+      "within %.2e m of the parabola; landing %d steps, ankles within %.4f mm\n",
+      flights, push_steps, 1e3 * worst_push_foot, deepest, worst_flight, land_steps, 1e3 * worst_land_foot);
   ASSERT_GE(flights, 1);
   EXPECT_GT(push_steps, 0);
   EXPECT_GT(land_steps, 0);

@@ -57,13 +57,13 @@ int J(const Skeleton& s, const std::string& name) {
 
 // Joint names of one rig, in a fixed order.
 struct RigNames {
-  std::string hip[2], knee[2], ankle[2], toe[2];  // toe "" when the rig has none
+  std::string hip[2], knee[2], ankle[2], toe[2];           // toe "" when the rig has none
   std::vector<std::pair<std::string, std::string>> upper;  // target joint, CMU joint it must follow
   std::string upper_arm_l, forearm_l;
 };
 
-const char* kCmuUpper[][2] = {{"chest", "Chest2"}, {"head", "Head"}, {"shoulder_l", "LeftShoulder"},
-                              {"elbow_l", "LeftElbow"}, {"wrist_l", "LeftWrist"}, {"shoulder_r", "RightShoulder"},
+const char* kCmuUpper[][2] = {{"chest", "Chest2"},       {"head", "Head"},         {"shoulder_l", "LeftShoulder"},
+                              {"elbow_l", "LeftElbow"},  {"wrist_l", "LeftWrist"}, {"shoulder_r", "RightShoulder"},
                               {"elbow_r", "RightElbow"}, {"wrist_r", "RightWrist"}};
 
 RigNames NamesFor(const std::string& rig) {
@@ -86,7 +86,8 @@ RigNames NamesFor(const std::string& rig) {
     set({"thigh_l", "calf_l", "foot_l", "ball_l"}, {"thigh_r", "calf_r", "foot_r", "ball_r"},
         {"spine_02", "head", "upperarm_l", "lowerarm_l", "hand_l", "upperarm_r", "lowerarm_r", "hand_r"});
   else if (rig == "stocky")
-    set({"leftUpperLeg", "leftLowerLeg", "leftFoot", "leftToes"}, {"rightUpperLeg", "rightLowerLeg", "rightFoot", "rightToes"},
+    set({"leftUpperLeg", "leftLowerLeg", "leftFoot", "leftToes"},
+        {"rightUpperLeg", "rightLowerLeg", "rightFoot", "rightToes"},
         {"chest", "head", "leftUpperArm", "leftLowerArm", "leftHand", "rightUpperArm", "rightLowerArm", "rightHand"});
   else if (rig == "longarms")
     set({"thigh.L", "shin.L", "foot.L", "toe.L"}, {"thigh.R", "shin.R", "foot.R", "toe.R"},
@@ -115,9 +116,10 @@ RigNames NamesFromRoles(const Skeleton& s) {
   const BodyRole legs[2][4] = {{BodyRole::kThighL, BodyRole::kShinL, BodyRole::kFootL, BodyRole::kToeL},
                                {BodyRole::kThighR, BodyRole::kShinR, BodyRole::kFootR, BodyRole::kToeR}};
   for (int i = 0; i < 2; ++i)
-    n.hip[i] = name(legs[i][0]), n.knee[i] = name(legs[i][1]), n.ankle[i] = name(legs[i][2]), n.toe[i] = name(legs[i][3]);
-  const BodyRole up[] = {BodyRole::kChest, BodyRole::kHead, BodyRole::kUpperArmL, BodyRole::kForearmL,
-                         BodyRole::kHandL, BodyRole::kUpperArmR, BodyRole::kForearmR, BodyRole::kHandR};
+    n.hip[i] = name(legs[i][0]), n.knee[i] = name(legs[i][1]), n.ankle[i] = name(legs[i][2]),
+    n.toe[i] = name(legs[i][3]);
+  const BodyRole up[] = {BodyRole::kChest, BodyRole::kHead,      BodyRole::kUpperArmL, BodyRole::kForearmL,
+                         BodyRole::kHandL, BodyRole::kUpperArmR, BodyRole::kForearmR,  BodyRole::kHandR};
   for (int k = 0; k < 8; ++k)
     if (!name(up[k]).empty()) n.upper.emplace_back(name(up[k]), kCmuUpper[k][1]);
   n.upper_arm_l = name(BodyRole::kUpperArmL);
@@ -238,7 +240,8 @@ void CheckOntoItsOwnRig(bool ik) {
           if (k == J(src.skeleton, hip)) leg[j] = true;
     double worst = 0, pelvis = 0;
     for (int f = 0; f < src.motion.num_frames; ++f) {
-      const Eigen::Vector3d shift = ik ? Eigen::Vector3d(wt[f][0].translation - ws[f][0].translation) : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d shift =
+          ik ? Eigen::Vector3d(wt[f][0].translation - ws[f][0].translation) : Eigen::Vector3d::Zero();
       pelvis = std::max(pelvis, shift.norm());
       for (int j = 0; j < src.skeleton.num_joints(); ++j)
         if (!ik || !leg[j]) worst = std::max(worst, (wt[f][j].translation - shift - ws[f][j].translation).norm());
@@ -320,7 +323,8 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
     ASSERT_GE(pelvis, 0);
     const double apart = (rest[head].translation - rest[pelvis].translation).norm();
     double least = 1e9;
-    for (int f = 0; f < frames; ++f) least = std::min(least, wt[f][head].translation.y() - wt[f][pelvis].translation.y());
+    for (int f = 0; f < frames; ++f)
+      least = std::min(least, wt[f][head].translation.y() - wt[f][pelvis].translation.y());
     EXPECT_GT(least, 0.5 * apart) << rig_name << ": head above the pelvis (m)";
   }
 
@@ -337,7 +341,8 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
   auto knee_angles = [&](const std::vector<std::vector<Rigid3d>>& w, int h, int k, int a) {
     std::vector<double> angles;
     for (int f = 0; f < frames; ++f) {
-      const Eigen::Vector3d thigh = w[f][k].translation - w[f][h].translation, shin = w[f][a].translation - w[f][k].translation;
+      const Eigen::Vector3d thigh = w[f][k].translation - w[f][h].translation,
+                            shin = w[f][a].translation - w[f][k].translation;
       angles.push_back(Deg(std::atan2(thigh.cross(shin).norm(), thigh.dot(shin))));
     }
     return angles;
@@ -345,8 +350,10 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
   const char* cmu_leg[2][3] = {{"LeftHip", "LeftKnee", "LeftAnkle"}, {"RightHip", "RightKnee", "RightAnkle"}};
   double worst_jump = 0, source_jump = 0, worst_added = 0;
   for (int side = 0; side < 2; ++side) {
-    const std::vector<double> kt = knee_angles(wt, J(ts, names.hip[side]), J(ts, names.knee[side]), J(ts, names.ankle[side]));
-    const std::vector<double> ks = knee_angles(ws, J(ss, cmu_leg[side][0]), J(ss, cmu_leg[side][1]), J(ss, cmu_leg[side][2]));
+    const std::vector<double> kt =
+        knee_angles(wt, J(ts, names.hip[side]), J(ts, names.knee[side]), J(ts, names.ankle[side]));
+    const std::vector<double> ks =
+        knee_angles(ws, J(ss, cmu_leg[side][0]), J(ss, cmu_leg[side][1]), J(ss, cmu_leg[side][2]));
     for (int f = 1; f < frames; ++f) {
       worst_jump = std::max(worst_jump, std::abs(kt[f] - kt[f - 1]));
       source_jump = std::max(source_jump, std::abs(ks[f] - ks[f - 1]));
@@ -395,19 +402,21 @@ TEST_P(RetargetOntoRig, CmuWalkFeetPlantedUpperBodyKept) {
   double path_t = 0, path_s = 0;
   const int tr = 0, sr = J(ss, "Hips");
   for (int f = 1; f < frames; ++f) {
-    Eigen::Vector3d a = wt[f][tr].translation - wt[f - 1][tr].translation, b = ws[f][sr].translation - ws[f - 1][sr].translation;
+    Eigen::Vector3d a = wt[f][tr].translation - wt[f - 1][tr].translation,
+                    b = ws[f][sr].translation - ws[f - 1][sr].translation;
     a.y() = 0, b.y() = 0;
     path_t += a.norm(), path_s += b.norm();
   }
   EXPECT_NEAR(path_t / path_s, ratio, 0.01 * ratio) << rig_name;
-  std::printf("[%s] %s | test: skate mean %.3f max %.3f mm over %d planted frames, lowest joint %.2f mm, knee jump %.2f deg, "
-              "upper dev %.4f deg, path ratio %.4f (legs %.4f), knee jump source %.2f added %.2f deg\n",
-              rig_name.c_str(), sum.OneLine().c_str(), skate_sum / skate_n, skate_max, planted_frames, 1000 * lowest,
-              worst_jump, worst_dev, path_t / path_s, ratio, source_jump, worst_added);
+  std::printf(
+      "[%s] %s | test: skate mean %.3f max %.3f mm over %d planted frames, lowest joint %.2f mm, knee jump %.2f deg, "
+      "upper dev %.4f deg, path ratio %.4f (legs %.4f), knee jump source %.2f added %.2f deg\n",
+      rig_name.c_str(), sum.OneLine().c_str(), skate_sum / skate_n, skate_max, planted_frames, 1000 * lowest,
+      worst_jump, worst_dev, path_t / path_s, ratio, source_jump, worst_added);
 }
 
-INSTANTIATE_TEST_SUITE_P(Rigs, RetargetOntoRig, ::testing::Values("tall", "child", "stocky", "longarms", "pman", "cesium",
-                                                                  "riggedfigure"));
+INSTANTIATE_TEST_SUITE_P(Rigs, RetargetOntoRig,
+                         ::testing::Values("tall", "child", "stocky", "longarms", "pman", "cesium", "riggedfigure"));
 // RiggedFigure as third-party exporters write characters (tests/data/characters/README.md).
 INSTANTIATE_TEST_SUITE_P(Characters, RetargetOntoRig,
                          ::testing::Values("scaled_armature", "two_skins", "extra_nodes", "leaf_joints"));

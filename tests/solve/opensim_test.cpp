@@ -173,7 +173,8 @@ TEST(OpenSimIk, ReproducesOpenSimGait2354Walk) {
     double worst = 0, spread = 0;
     for (int r = 0; r < s.reference.num_rows(); ++r) {
       worst = std::max(worst, std::abs(frames[r].q[c] * unit - s.reference.at(r, static_cast<int>(c))));
-      spread = std::max(spread, std::abs(s.alternative.at(r, static_cast<int>(c)) - s.reference.at(r, static_cast<int>(c))));
+      spread =
+          std::max(spread, std::abs(s.alternative.at(r, static_cast<int>(c)) - s.reference.at(r, static_cast<int>(c))));
     }
     std::printf("  %-18s max |ours - OpenSim| %8.4f %s (OpenSim vs OpenSim %8.4f)\n", coord.name.c_str(), worst,
                 coord.rotational ? "deg" : "m  ", spread);
@@ -184,7 +185,8 @@ TEST(OpenSimIk, ReproducesOpenSimGait2354Walk) {
     OpenSimMarkerErrors(s.model, tasks, s.markers, frames[r].frame, ReferenceQ(s.model, s.reference, r), &theirs);
     // We minimise OpenSim's weighted objective: ours must not be above its own.
     const double ours_cost = Objective(s.model, tasks, s.markers, frames[r].frame, frames[r].q);
-    const double theirs_cost = Objective(s.model, tasks, s.markers, frames[r].frame, ReferenceQ(s.model, s.reference, r));
+    const double theirs_cost =
+        Objective(s.model, tasks, s.markers, frames[r].frame, ReferenceQ(s.model, s.reference, r));
     EXPECT_LE(ours_cost, theirs_cost * (1 + 1e-9)) << "row " << r;
     // Unweighted RMS (what OpenSim reports): the same to 0.01 mm.
     EXPECT_LE(frames[r].marker_rms, theirs.marker_rms + 1e-5) << "row " << r;

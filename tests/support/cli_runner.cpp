@@ -33,8 +33,10 @@ CliResult RunMocap(const std::vector<std::string>& args) {
   cmd += " </dev/null >" + ShellQuote(dir + "/out") + " 2>" + ShellQuote(dir + "/err");
   CliResult r;
   const int status = std::system(cmd.c_str());
-  if (status != -1 && WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-  else if (status != -1 && WIFSIGNALED(status)) r.exit_code = 128 + WTERMSIG(status);
+  if (status != -1 && WIFEXITED(status))
+    r.exit_code = WEXITSTATUS(status);
+  else if (status != -1 && WIFSIGNALED(status))
+    r.exit_code = 128 + WTERMSIG(status);
   r.out = Slurp(dir + "/out");
   r.err = Slurp(dir + "/err");
   return r;
