@@ -1417,6 +1417,38 @@ class ModelBuilder {
   Model* model_;
 };
 
+// One glTF animation being written: a key per frame at t = frame / rate (one
+// shared time accessor), LINEAR channels added one at a time.
+class AnimationWriter {
+ public:
+  AnimationWriter(ModelBuilder* builder, const std::string& name, int frames, double rate) : builder_(builder) {
+    animation_.name = name;
+    std::vector<float> times(frames);
+    for (int f = 0; f < frames; ++f) times[f] = static_cast<float>(f / rate);
+    input_ = builder_->AddAccessor(times, 1, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 0, true);
+  }
+  // `values`: a VEC3 (translation) or VEC4 (rotation) per frame.
+  void Add(int node, const char* path, const std::vector<float>& values, int components) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input_;
+    sampler.output = builder_->AddAccessor(values, components, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                           components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, 0);
+    sampler.interpolation = "LINEAR";
+    animation_.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(animation_.samplers.size()) - 1;
+    channel.target_node = node;
+    channel.target_path = path;
+    animation_.channels.push_back(channel);
+  }
+  const tinygltf::Animation& animation() const { return animation_; }
+
+ private:
+  ModelBuilder* builder_;
+  tinygltf::Animation animation_;
+  int input_ = -1;
+};
+
 // Weights as float32 that sum to 1 as closely as float allows (the validator
 // checks the sum), with duplicate joints merged and zero-weight slots on joint 0.
 void CleanInfluences(const std::array<uint16_t, 4>& joints_in, const std::array<float, 4>& weights_in,
@@ -1677,24 +1709,7 @@ Status WriteGltf(const std::string& path, const Animation& animation, const Gltf
   // One animation, LINEAR, a key per frame at t = frame / rate.
   if (motion.num_frames > 0) {
     const int frames = motion.num_frames;
-    tinygltf::Animation anim;
-    anim.name = animation.name;
-    std::vector<float> times(frames);
-    for (int f = 0; f < frames; ++f) times[f] = static_cast<float>(f / motion.frame_rate);
-    const int input =
-        builder.AddAccessor(times, 1, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 0, /*min_max=*/true);
-    auto add_channel = [&](int joint, const char* target, int output) {
-      tinygltf::AnimationSampler sampler;
-      sampler.input = input;
-      sampler.output = output;
-      sampler.interpolation = "LINEAR";
-      anim.samplers.push_back(sampler);
-      tinygltf::AnimationChannel channel;
-      channel.sampler = static_cast<int>(anim.samplers.size()) - 1;
-      channel.target_node = joint;
-      channel.target_path = target;
-      anim.channels.push_back(channel);
-    };
+    AnimationWriter anim(&builder, animation.name, frames, motion.frame_rate);
     for (int j = 0; j < num_joints; ++j) {
       // Consecutive keys on the same hemisphere, so no player takes the long way round.
       std::vector<float> rotations(4 * frames);
@@ -1719,19 +1734,16 @@ Status WriteGltf(const std::string& path, const Animation& animation, const Gltf
         std::vector<float> translations(3 * frames);
         for (int f = 0; f < frames; ++f)
           for (int c = 0; c < 3; ++c) translations[3 * f + c] = static_cast<float>(motion.translation(f, j)[c]);
-        add_channel(j, "translation",
-                    builder.AddAccessor(translations, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 0));
+        anim.Add(j, "translation", translations, 3);
       }
       // A fixed joint (an end site) that never leaves its rest rotation gets no
       // rotation channel, so that it reads back as fixed.
       bool rotates = skeleton.joints[j].type != JointType::kFixed;
       for (int f = 0; f < frames && !rotates; ++f)
         rotates = !motion.rotation(f, j).isApprox(skeleton.joints[j].rest_rotation, 1e-12);
-      if (rotates)
-        add_channel(j, "rotation",
-                    builder.AddAccessor(rotations, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 0));
+      if (rotates) anim.Add(j, "rotation", rotations, 4);
     }
-    model.animations.push_back(anim);
+    model.animations.push_back(anim.animation());
   }
 
   // A skin only means something to a mesh that uses it: one per distinct set of
@@ -1803,23 +1815,7 @@ Status WriteGltfIntoSource(const std::string& source_path, const GltfInfo& info,
   // The nodes' local transforms, frame by frame: the reader's baking undone.
   const Eigen::Quaterniond base_r_inv = info.root_parent_rotation.conjugate();
   const int frames = motion.num_frames;
-  tinygltf::Animation anim;
-  anim.name = name;
-  std::vector<float> times(frames);
-  for (int f = 0; f < frames; ++f) times[f] = static_cast<float>(f / motion.frame_rate);
-  const int input = builder.AddAccessor(times, 1, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 0, true);
-  auto add_channel = [&](int node, const char* target, int output) {
-    tinygltf::AnimationSampler sampler;
-    sampler.input = input;
-    sampler.output = output;
-    sampler.interpolation = "LINEAR";
-    anim.samplers.push_back(sampler);
-    tinygltf::AnimationChannel channel;
-    channel.sampler = static_cast<int>(anim.samplers.size()) - 1;
-    channel.target_node = node;
-    channel.target_path = target;
-    anim.channels.push_back(channel);
-  };
+  AnimationWriter anim(&builder, name, frames, motion.frame_rate);
   for (int j = 0; j < num_joints; ++j) {
     const int node = info.joint_nodes[j];
     Trs rest;
@@ -1847,15 +1843,11 @@ Status WriteGltfIntoSource(const std::string& source_path, const GltfInfo& info,
       rotations[4 * f + 3] = static_cast<float>(r.w());
       for (int c = 0; c < 3; ++c) translations[3 * f + c] = static_cast<float>(t[c]);
     }
-    if (rotates || j == 0)
-      add_channel(node, "rotation",
-                  builder.AddAccessor(rotations, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 0));
-    if (moves)
-      add_channel(node, "translation",
-                  builder.AddAccessor(translations, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 0));
+    if (rotates || j == 0) anim.Add(node, "rotation", rotations, 4);
+    if (moves) anim.Add(node, "translation", translations, 3);
   }
   model.animations.clear();
-  model.animations.push_back(anim);
+  model.animations.push_back(anim.animation());
   model.asset.generator =
       "mocap (into " + (model.asset.generator.empty() ? std::string("a glTF") : model.asset.generator) + ")";
 
