@@ -124,15 +124,17 @@ Status HumanBodyOptions(const Skeleton& skeleton, const std::vector<std::string>
                          std::to_string(skeleton.num_joints()) + " joints");
   if (!(girth >= 0.3 && girth <= 3)) return Status::Error("human body: girth must be in [0.3, 3]");
   MOCAP_RETURN_IF_ERROR(skeleton.Validate());
-  // Size against the built-in humanoid (an adult of 1.75 m).
+  // Size against the built-in humanoid (an adult of 1.75 m); its asset is read once a process.
+  static const double reference_head_to_ankle = [] {
+    Skeleton reference;
+    if (!LoadBuiltinSkeleton(&reference).ok()) return 0.0;
+    std::vector<std::string> names;
+    for (const Joint& j : reference.joints) names.push_back(j.name);
+    return HeadToAnkle(reference, names);
+  }();
   double scale = 0;
-  Skeleton reference;
-  if (LoadBuiltinSkeleton(&reference).ok()) {
-    std::vector<std::string> reference_roles;
-    for (const Joint& j : reference.joints) reference_roles.push_back(j.name);
-    const double ours = HeadToAnkle(skeleton, roles), theirs = HeadToAnkle(reference, reference_roles);
-    if (ours > 0 && theirs > 0) scale = ours / theirs;
-  }
+  const double ours = HeadToAnkle(skeleton, roles);
+  if (ours > 0 && reference_head_to_ankle > 0) scale = ours / reference_head_to_ankle;
   if (!(scale > 0)) {
     std::vector<Rigid3d> rest;
     RestPose(skeleton, &rest);

@@ -19,9 +19,6 @@ void SpringStep(const T& target, double omega, double dt, T* x, T* v) {
   *v = (*v - omega * a * dt) * e;
 }
 
-// The ring angle of a point: Centre(u) = (-R cos u, minor, R sin u).
-double RingAngle(const Eigen::Vector3d& p) { return std::atan2(p.z(), -p.x()); }
-
 // `angle` moved by whole turns to lie within pi of `near`.
 double Unwrap(double angle, double near) { return angle + 2 * M_PI * std::round((near - angle) / (2 * M_PI)); }
 
@@ -49,6 +46,15 @@ bool FollowCameraOptions::IsValid(std::string* error) const {
   }
   if (error) *error = e;
   return e.empty();
+}
+
+int FollowSide(const Motion& motion) {
+  double travel = 0;
+  for (int f = 1; f < motion.num_frames; ++f)
+    travel += std::remainder(
+        TorusFrame::RingAngle(motion.root_translation(f)) - TorusFrame::RingAngle(motion.root_translation(f - 1)),
+        2 * M_PI);
+  return travel < 0 ? -1 : 1;
 }
 
 double BodyReach(const SkinnedMesh& mesh) {
@@ -122,7 +128,7 @@ void FollowCamera::Animate(double, double dt) {
   Eigen::Vector3d centre;
   double radius = 0;
   BoundingSphere(pose_, pad_, &centre, &radius);
-  ring_angle_ = Unwrap(RingAngle(centre), ring_angle_);
+  ring_angle_ = Unwrap(TorusFrame::RingAngle(centre), ring_angle_);
   const bool cut = dt > 0 && (centre - last_centre_).norm() > options_.cut_speed * dt;
   if (!started_ || cut) {
     if (started_ && !cutting_) ++cuts_;  // a jump spread over a few steps is one cut

@@ -34,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "data/motion.h"
 #include "data/rigid.h"
 #include "data/skinned_mesh.h"
 #include "data/status.h"
@@ -60,6 +61,10 @@ struct FollowCameraOptions {
 // to some joint in any pose.
 double BodyReach(const SkinnedMesh& mesh);
 
+// The camera's side for a clip already on the ring: +1 when its root travels
+// towards larger ring angles (its frame-to-frame turns summed), -1 otherwise.
+int FollowSide(const Motion& motion);
+
 // The sphere around `world_from_joint`'s joint positions grown by `pad`.
 void BoundingSphere(const std::vector<Rigid3d>& world_from_joint, double pad, Eigen::Vector3d* centre, double* radius);
 
@@ -73,7 +78,6 @@ class FollowCamera : public SimObject {
   void Animate(double t, double dt) override;
   Camera CurrentCamera() const;
   Eigen::Vector3d eye() const { return torus_.Centre(u_); }
-  const Eigen::Vector3d& look() const { return look_; }
   int cuts() const { return cuts_; }
 
  private:

@@ -497,7 +497,6 @@ void TorusCharacter::StartPushOff(double t) {
     want_jump_ = true;
     return;
   }
-  push_land_ = phase.land;
   // The ballistic blend on the same samples: the walk's path to the trigger,
   // then launched at once.
   std::vector<Eigen::Vector3d> blend = {phase.start - phase.start_velocity * h, phase.start};
@@ -563,8 +562,9 @@ void TorusCharacter::HoldAnkles(double weight, std::vector<Eigen::Quaterniond>* 
     const Eigen::Quaterniond knee_world = (d_knee * d_hip * (*world)[leg[1]].rotation).normalized();
     (*r)[leg[0]] = (parent_world.conjugate() * hip_world).normalized();
     (*r)[leg[1]] = (hip_world.conjugate() * knee_world).normalized();
-    ForwardKinematics(skeleton_, r->data(), p->data(), world->data());
   }
+  // The legs are sibling chains: one leg's new rotations do not move the other's joints, so one FK serves both.
+  if (!planted_legs_.empty()) ForwardKinematics(skeleton_, r->data(), p->data(), world->data());
 }
 
 void TorusCharacter::Pose(std::vector<Rigid3d>* world_from_joint) const {

@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -41,6 +42,8 @@ struct TorusFrame {
   Eigen::Vector3d Surface(double u, double v) const;
   // world_from_clip at ring angle u: origin on the bottom line, z along dC/du, y up, x inwards.
   Rigid3d RingFrame(double u) const;
+  // The ring angle u of a point (Centre(u) = (-major cos u, minor, major sin u)), in (-pi, pi].
+  static double RingAngle(const Eigen::Vector3d& p) { return std::atan2(p.z(), -p.x()); }
   GroundSurface Ground() const { return GroundSurface::TorusInside(major, minor); }
 };
 
@@ -242,7 +245,6 @@ class TorusCharacter : public SimObject {
   JumpPath push_path_, landing_path_;
   std::vector<int> planted_legs_;
   std::vector<Eigen::Vector3d> planted_;
-  Eigen::Vector3d push_land_ = Eigen::Vector3d::Zero();
   double last_effort_ = 0, last_ballistic_effort_ = 0;
 };
 

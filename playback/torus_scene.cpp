@@ -419,19 +419,12 @@ Status TorusPlayer::Create(const TorusPlayerOptions& options, const Skeleton& sk
       return Status::Error("TorusPlayer: mesh '" + m.name + "': " + st.message());
     reach = std::max(reach, BodyReach(m));
   }
-  // The follow camera stays behind the way the clip travels round the ring
-  // (its root's ring angle, summed frame to frame), after the character in the engine.
-  double travel = 0;
-  for (int f = 1; f < motion.num_frames; ++f) {
-    const Eigen::Vector3d& a = motion.root_translation(f - 1);
-    const Eigen::Vector3d& b = motion.root_translation(f);
-    travel += std::remainder(std::atan2(b.z(), -b.x()) - std::atan2(a.z(), -a.x()), 2 * M_PI);
-  }
+  // The follow camera stays behind the way the clip travels round the ring, after the character in the engine.
   FollowCameraOptions fo = options.follow;
   fo.width = options.width;
   fo.height = options.height;
   fo.hfov = options.hfov;
-  MOCAP_RETURN_IF_ERROR(follow_.Create(options.scene.torus, fo, &character_, reach, travel < 0 ? -1 : 1));
+  MOCAP_RETURN_IF_ERROR(follow_.Create(options.scene.torus, fo, &character_, reach, FollowSide(motion)));
   engine_.Add(&follow_);
   num_joints_ = skeleton.num_joints();
   head_ = std::max(0, skeleton.FindJoint("head"));

@@ -46,17 +46,12 @@ FollowFigures Follow(const Skeleton& s, const Motion& m, double seconds, bool ju
   EXPECT_TRUE(character.Create(s, m, jo, &ball).ok());
   SkinnedMesh body;
   EXPECT_TRUE(BuildProceduralBody(s, ProceduralBodyOptions(), &body).ok());
-  double travel = 0;
-  for (int f = 1; f < m.num_frames; ++f) {
-    const Eigen::Vector3d &a = m.root_translation(f - 1), &b = m.root_translation(f);
-    travel += std::remainder(std::atan2(b.z(), -b.x()) - std::atan2(a.z(), -a.x()), 2 * M_PI);
-  }
   FollowCameraOptions fo;
   fo.width = 640;
   fo.height = 360;
   fo.hfov = 1.3;
   FollowCamera camera;
-  EXPECT_TRUE(camera.Create(torus, fo, &character, BodyReach(body), travel < 0 ? -1 : 1).ok());
+  EXPECT_TRUE(camera.Create(torus, fo, &character, BodyReach(body), FollowSide(m)).ok());
   engine.Add(&ball);
   engine.Add(&character);
   engine.Add(&camera);

@@ -130,20 +130,25 @@ TEST(TorusPhysics, RollingBallContactPointDoesNotSlip) {
   std::printf("[ figures  ] contact point speed %.3g m/s (centre %.3g m/s)\n", worst, fastest);
 }
 
+// The 8 s pman walk wrapped onto the default torus's ring, and its rolling ball.
+Status WalkWithTheBall(Skeleton* s, Motion* m, RollingBall* ball) {
+  const TorusFrame t;
+  PmanWalkOptions w;
+  w.seconds = 8;
+  MOCAP_RETURN_IF_ERROR(PmanWalk(w, s, m, nullptr));
+  MOCAP_RETURN_IF_ERROR(WrapMotionOntoRing(t, 0.0, m));
+  return ball->Create(t, {});
+}
+
 // The character jumps when the ball comes; in flight the body's centre of
 // mass is on the closed-form parabola, every drawn pose has its centre of mass
 // there, the angular momentum (with spin) is constant; it lands at the
 // computed point.
 TEST(TorusPhysics, CharacterJumpsBallisticallyAndKeepsItsSpin) {
-  TorusFrame t;
   Skeleton s;
   Motion m;
-  PmanWalkOptions w;
-  w.seconds = 8;
-  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
-  ASSERT_TRUE(WrapMotionOntoRing(t, 0.0, &m).ok());
   RollingBall ball;
-  ASSERT_TRUE(ball.Create(t, {}).ok());
+  ASSERT_TRUE(WalkWithTheBall(&s, &m, &ball).ok());
   TorusJumpOptions j;
   j.spin = 2.5;
   TorusCharacter ch;
@@ -196,18 +201,13 @@ TEST(TorusPhysics, CharacterJumpsBallisticallyAndKeepsItsSpin) {
 // the ankles in contact stay within 1 mm of where they stood, the centre of mass
 // crouches below its standing height and leaves at the planned velocity; in
 // flight it is on the parabola within 1 mm; in the landing the ankles stay
-// within 1 mm of their touchdown points on the floor; each jump's effort is
+// within 1 mm of where they touched down; each jump's effort is
 // below the ballistic blend's on the same samples.
 TEST(TorusPhysics, SpaceTimeJumpCrouchesHoldsTheFeetAndCostsLessEffort) {
-  TorusFrame t;
   Skeleton s;
   Motion m;
-  PmanWalkOptions w;
-  w.seconds = 8;
-  ASSERT_TRUE(PmanWalk(w, &s, &m, nullptr).ok());
-  ASSERT_TRUE(WrapMotionOntoRing(t, 0.0, &m).ok());
   RollingBall ball;
-  ASSERT_TRUE(ball.Create(t, {}).ok());
+  ASSERT_TRUE(WalkWithTheBall(&s, &m, &ball).ok());
   TorusJumpOptions j;
   j.space_time = true;
   TorusCharacter ch;
