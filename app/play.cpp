@@ -178,12 +178,10 @@ int Run(const PlayArgs& a, bool seconds_given) {
     TorusPlayer player;
     // Every mesh of the character is drawn; a clip with no skin (BVH, a solved
     // take) gets a person's volume.
-    SkinnedMesh body;
-    if (anim.meshes.empty()) {
-      st = BuildHumanBody(anim.skeleton, {0.85f, 0.55f, 0.35f, 1.0f}, &body);
-      if (!st.ok()) return ReportError(a.motion + ": " + st.message());
-    }
-    st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? std::vector<SkinnedMesh>{body} : anim.meshes);
+    std::vector<SkinnedMesh> meshes;
+    st = CharacterMeshes(anim, &meshes);
+    if (!st.ok()) return ReportError(a.motion + ": " + st.message());
+    st = player.Create(po, anim.skeleton, played, meshes);
     if (!st.ok()) return ReportError(st.message());
 
     TorusFrameWriter writer;

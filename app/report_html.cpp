@@ -708,10 +708,9 @@ Status RenderStills(const Animation& anim, const ReportHtmlOptions& o, std::vect
   Status st;
   {
     TorusPlayer player;
-    SkinnedMesh body;  // a clip with no skin gets a person's volume, as in `mocap play`
-    if (anim.meshes.empty()) st = BuildHumanBody(anim.skeleton, {0.85f, 0.55f, 0.35f, 1.0f}, &body);
-    if (st.ok())
-      st = player.Create(po, anim.skeleton, played, anim.meshes.empty() ? std::vector<SkinnedMesh>{body} : anim.meshes);
+    std::vector<SkinnedMesh> meshes;  // as `mocap play` draws them
+    st = CharacterMeshes(anim, &meshes);
+    if (st.ok()) st = player.Create(po, anim.skeleton, played, meshes);
     std::vector<unsigned char> rgba(static_cast<size_t>(po.width) * po.height * 4);
     for (int i = 0; i < o.stills && st.ok(); ++i) {
       const double t = duration * (i + 0.5) / o.stills;

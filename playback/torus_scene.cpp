@@ -357,7 +357,7 @@ bool TorusPlayerOptions::IsValid(std::string* error) const {
   FollowCameraOptions follow_checked = follow;  // its size and field of view are the player's
   follow_checked.width = width;
   follow_checked.height = height;
-  follow_checked.hfov = std::clamp(hfov, 0.2, 2.9);
+  follow_checked.hfov = hfov;  // checked above it in the chain
   if (!rt.IsValid(&e)) {
   } else if (!eo.IsValid(&e)) {
   } else if (!scene.IsValid(&e)) {

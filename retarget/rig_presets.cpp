@@ -376,4 +376,13 @@ Status BuildHumanBody(const Skeleton& skeleton, const std::array<float, 4>& colo
   return BuildProceduralBody(skeleton, options, mesh);
 }
 
+Status CharacterMeshes(const Animation& animation, std::vector<SkinnedMesh>* meshes) {
+  if (!animation.meshes.empty()) {
+    *meshes = animation.meshes;
+    return Status::Ok();
+  }
+  meshes->assign(1, SkinnedMesh());
+  return BuildHumanBody(animation.skeleton, {0.85f, 0.55f, 0.35f, 1.0f}, &meshes->front());
+}
+
 }  // namespace mocap

@@ -41,4 +41,8 @@ Status BuildRigPreset(const std::string& name, double height, Animation* rig);
 // gets the plain capsules of ProceduralBodyOptions.
 Status BuildHumanBody(const Skeleton& skeleton, const std::array<float, 4>& color, SkinnedMesh* mesh);
 
+// What a player draws for `animation`: its own meshes, or, when it has none,
+// BuildHumanBody in the playback's skin colour.
+Status CharacterMeshes(const Animation& animation, std::vector<SkinnedMesh>* meshes);
+
 }  // namespace mocap

@@ -82,7 +82,7 @@ TEST(ProceduralBody, ALeafHeadGetsItsEnd) {
   ASSERT_TRUE(LoadBuiltinSkeleton(&h).ok());
   const int head = h.FindJoint("head");
   ASSERT_GE(head, 0);
-  if (!h.Children(head).empty()) GTEST_SKIP() << "the built-in humanoid's head is not a leaf";
+  ASSERT_TRUE(h.Children(head).empty()) << "the case needs a rig that stops at the head";
   ProceduralBodyOptions o;
   ASSERT_TRUE(HumanBodyOptions(h, NamesAsRoles(h), 1.0, &o).ok());
   SkinnedMesh mesh;

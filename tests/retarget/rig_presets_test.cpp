@@ -73,6 +73,16 @@ TEST(RigPresets, AClipWithoutASkinGetsAPersonsVolume) {
   const Shape a = Measure(rig.skeleton, rig.meshes[0]), b = Measure(rig.skeleton, body);
   // Girth 1 against the preset's 0.95.
   EXPECT_NEAR(b.thigh / a.thigh, 1.0 / 0.95, 0.02);
+  // What the player draws: the rig's own mesh; with none, that body.
+  std::vector<SkinnedMesh> drawn;
+  ASSERT_TRUE(CharacterMeshes(rig, &drawn).ok());
+  ASSERT_EQ(drawn.size(), 1u);
+  EXPECT_EQ(drawn[0].positions, rig.meshes[0].positions);
+  Animation bare = rig;
+  bare.meshes.clear();
+  ASSERT_TRUE(CharacterMeshes(bare, &drawn).ok());
+  ASSERT_EQ(drawn.size(), 1u);
+  EXPECT_EQ(drawn[0].positions, body.positions);
   // A chain with no humanoid part: plain capsules, no failure.
   Skeleton chain;
   chain.joints.resize(3);
