@@ -203,8 +203,8 @@ int Run(const PlayArgs& a, bool seconds_given) {
     // included); the builtin walk is made as long as asked (8 s by default).
     const bool builtin = a.motion.rfind("builtin:", 0) == 0;
     const double clip_seconds = anim.motion.duration();
-    const int frames = seconds_given || builtin ? static_cast<int>(std::lround(a.seconds * a.fps))
-                                                : static_cast<int>(std::floor(clip_seconds * a.fps + 1e-9)) + 1;
+    const int clip_frames = static_cast<int>(std::floor(clip_seconds * a.fps + 1e-9)) + 1;
+    const int frames = seconds_given || builtin ? static_cast<int>(std::lround(a.seconds * a.fps)) : clip_frames;
     std::vector<unsigned char> rgba(static_cast<size_t>(w) * h * 4);
     const auto t0 = std::chrono::steady_clock::now();
     const auto frame_period = std::chrono::duration<double>(1.0 / a.fps);
@@ -260,7 +260,7 @@ int Run(const PlayArgs& a, bool seconds_given) {
                               {"inset", a.inset},
                               {"seconds", shown / a.fps},
                               {"clip_seconds", clip_seconds},
-                              {"looped", !builtin && shown > std::floor(clip_seconds * a.fps + 1e-9) + 1},
+                              {"looped", !builtin && shown > clip_frames},
                               {"camera_cuts", player.follow_camera().cuts()},
                               {"jumps", player.character().jumps()},
                               {"jump_model", a.jump},
