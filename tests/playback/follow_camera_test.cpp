@@ -134,7 +134,7 @@ void ExpectWatchable(const FollowFigures& f) {
   EXPECT_LE(f.worst_shift_step, 0.02);
   EXPECT_GT(f.lowest_eye, 1.0) << "the camera clear of the wall";
   EXPECT_GT(f.lowest_sight, 0.3) << "nothing of the room between the camera and the character";
-  EXPECT_GT(f.smallest_fill, 0.2) << "the character is not a speck";
+  EXPECT_GT(f.smallest_fill, 0.25) << "the character is not a speck";
 }
 
 TEST(FollowCamera, ThirtySecondsRoundTheTorusWithJumps) {
