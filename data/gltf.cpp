@@ -1417,6 +1417,23 @@ class ModelBuilder {
   Model* model_;
 };
 
+// Serialises `model` (GLB when binary, else pretty-printed JSON) and writes it
+// to `path` atomically; tinygltf's exceptions become the file's error.
+Status SerialiseModel(Model& model, bool binary, const std::string& path) {
+  std::ostringstream stream;
+  bool ok = false;
+  try {
+    tinygltf::TinyGLTF writer;
+    ok = writer.WriteGltfSceneToStream(&model, stream, /*prettyPrint=*/!binary, binary);
+  } catch (const std::exception& e) {
+    return FileError(path, "writing glTF", e.what());
+  } catch (...) {
+    return FileError(path, "writing glTF", "unknown exception in tinygltf");
+  }
+  if (!ok || !stream) return FileError(path, "writing glTF", "tinygltf could not serialise the model");
+  return WriteFileAtomic(path, stream.str());
+}
+
 // One glTF animation being written: a key per frame at t = frame / rate (one
 // shared time accessor), LINEAR channels added one at a time.
 class AnimationWriter {
@@ -1755,18 +1772,7 @@ Status WriteGltf(const std::string& path, const Animation& animation, const Gltf
 
   if (model.buffers[0].data.empty()) model.buffers.clear();  // glTF forbids empty buffers
 
-  std::ostringstream stream;
-  bool ok = false;
-  try {
-    tinygltf::TinyGLTF writer;
-    ok = writer.WriteGltfSceneToStream(&model, stream, /*prettyPrint=*/!options.binary, options.binary);
-  } catch (const std::exception& e) {
-    return FileError(path, "writing glTF", e.what());
-  } catch (...) {
-    return FileError(path, "writing glTF", "unknown exception in tinygltf");
-  }
-  if (!ok || !stream) return FileError(path, "writing glTF", "tinygltf could not serialise the model");
-  return WriteFileAtomic(path, stream.str());
+  return SerialiseModel(model, options.binary, path);
 }
 
 Status WriteGltfIntoSource(const std::string& source_path, const GltfInfo& info, const Motion& motion,
@@ -1851,18 +1857,7 @@ Status WriteGltfIntoSource(const std::string& source_path, const GltfInfo& info,
   model.asset.generator =
       "mocap (into " + (model.asset.generator.empty() ? std::string("a glTF") : model.asset.generator) + ")";
 
-  std::ostringstream stream;
-  bool ok = false;
-  try {
-    tinygltf::TinyGLTF writer;
-    ok = writer.WriteGltfSceneToStream(&model, stream, /*prettyPrint=*/!options.binary, options.binary);
-  } catch (const std::exception& e) {
-    return FileError(out_path, "writing glTF", e.what());
-  } catch (...) {
-    return FileError(out_path, "writing glTF", "unknown exception in tinygltf");
-  }
-  if (!ok || !stream) return FileError(out_path, "writing glTF", "tinygltf could not serialise the model");
-  return WriteFileAtomic(out_path, stream.str());
+  return SerialiseModel(model, options.binary, out_path);
 }
 
 }  // namespace mocap
